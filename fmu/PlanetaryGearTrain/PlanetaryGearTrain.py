@@ -1,0 +1,154 @@
+"""PlanetaryGearTrain FMU: carrier, ring, sun and N planets with time-varying mesh
+stiffness, mesh damping, transmission error and backlash, plus the governed engine on
+the input side and the vehicle load on the ring.
+
+Inputs are the torques of the pump shaft on the sun and of the turbine shaft on the
+input shaft; outputs are the speeds those shafts need, and the mesh response.
+"""
+
+import math
+
+from prhts_pgt import gear_train as gt
+from prhts_pgt.operating_point import solve_operating_point
+from prhts_pgt.parameters import GearTrainParams, SystemParams
+from prhts_pgt.slave import ModelSlave
+from pythonfmu import DefaultExperiment
+
+
+class PlanetaryGearTrain(ModelSlave):
+    params_class = GearTrainParams
+    input_names = ("tau_sun", "tau_input")
+    description = (
+        "PRHTS planetary gear train (purely torsional, Lin & Parker) with engine and vehicle load"
+    )
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        op = solve_operating_point(SystemParams())
+        self.p = None
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, stop_time=0.006, step_size=1.5e-5
+        )
+        self.add_start(
+            "omega_carrier_start",
+            op.omega_carrier,
+            "rad/s",
+            "carrier (input shaft) speed at the start; default: operating point",
+        )
+        self.add_start(
+            "omega_ring_start",
+            op.omega_ring,
+            "rad/s",
+            "ring (output) speed at the start; default: operating point",
+        )
+        self.add_input("tau_sun", op.tau_sun, "N.m", "torque applied to the sun by the pump shaft")
+        self.add_input(
+            "tau_input",
+            op.tau_input,
+            "N.m",
+            "torque applied to the input shaft (carrier) by the turbine shaft",
+        )
+        speed = lambda i: lambda: gt.speeds(self.y, self.p)[i]  # noqa: E731
+        self.add_output("omega_carrier", speed(0), "rad/s", "carrier and input-shaft speed")
+        self.add_output("omega_ring", speed(1), "rad/s", "ring (output) speed")
+        self.add_output("omega_sun", speed(2), "rad/s", "sun speed (drives the pump shaft)")
+        self.add_output("omega_planet", speed(3), "rad/s", "planet 1 speed relative to the carrier")
+        self.add_output("omega_engine", speed(4), "rad/s", "engine flywheel speed")
+        self.add_output(
+            "x",
+            lambda: self.displacement()[0],
+            "1",
+            "dimensionless displacement x = delta_s1 / b of the sun-planet-1 mesh",
+        )
+        self.add_output("x_dot", lambda: self.displacement()[1], "1", "dx/dtau, tau = omega_n t")
+        self.add_output(
+            "F_sun_1",
+            lambda: gt.mesh_forces(self.time, self.y, self.p, 0)[0],
+            "N",
+            "sun-planet-1 mesh force",
+        )
+        self.add_output(
+            "F_ring_1",
+            lambda: gt.mesh_forces(self.time, self.y, self.p, 0)[1],
+            "N",
+            "ring-planet-1 mesh force",
+        )
+        self.add_output(
+            "F_sun_total", lambda: self.total_forces()[0], "N", "sum of the sun-planet mesh forces"
+        )
+        self.add_output(
+            "F_ring_total",
+            lambda: self.total_forces()[1],
+            "N",
+            "sum of the ring-planet mesh forces",
+        )
+        self.add_output(
+            "load_sharing",
+            self.load_sharing,
+            "1",
+            "largest sun-planet mesh force over the mean (1 = equal sharing)",
+        )
+        self.add_output(
+            "torque_engine",
+            lambda: gt.boundary_torques(self.y, self.p)[0],
+            "N.m",
+            "engine governor torque",
+        )
+        self.add_output(
+            "torque_load",
+            lambda: gt.boundary_torques(self.y, self.p)[2],
+            "N.m",
+            "vehicle load torque on the ring",
+        )
+        self.add_output(
+            "energy",
+            lambda: gt.stored_energy(self.time, self.y, self.p),
+            "J",
+            "kinetic and strain energy stored in the gear train and engine",
+        )
+        self.add_calculated(
+            "omega_n",
+            lambda: self.p[gt.OMEGA_N],
+            "rad/s",
+            "mesh natural frequency omega_n = sqrt(k_sp / m_e)",
+        )
+        self.add_calculated(
+            "mesh_period",
+            lambda: 2.0 * math.pi / self.p[gt.OMEGA_M],
+            "s",
+            "mesh period 2 pi / (Omega omega_n): the Poincare-section interval",
+        )
+
+    def initialize(self, params):
+        if not (self.omega_carrier_start >= 0 and self.omega_ring_start >= 0):
+            self.fail(
+                "omega_carrier_start and omega_ring_start must be finite and >= 0 "
+                f"(got {self.omega_carrier_start}, {self.omega_ring_start})"
+            )
+        self.p = params.pack(self.omega_carrier_start, self.omega_ring_start)
+        self.y = gt.static_state(self.p, self.tau_sun)
+
+    def derivatives(self, t, y, dy):
+        gt.rhs(t, y, self.tau_sun, self.tau_input, self.p, dy)
+
+    def displacement(self):
+        return gt.dimensionless_displacement(self.time, self.y, self.p)
+
+    def sun_forces(self):
+        return [
+            gt.mesh_forces(self.time, self.y, self.p, n)[0]
+            for n in range(int(self.p[gt.N_PLANETS]))
+        ]
+
+    def total_forces(self):
+        fs, fr = 0.0, 0.0
+        for n in range(int(self.p[gt.N_PLANETS])):
+            a, b = gt.mesh_forces(self.time, self.y, self.p, n)
+            fs += a
+            fr += b
+        return fs, fr
+
+    def load_sharing(self):
+        forces = self.sun_forces()
+        mean = sum(forces) / len(forces)
+        return max(abs(f) for f in forces) / abs(mean) if mean != 0.0 else 0.0

@@ -1,0 +1,108 @@
+"""TorqueConverter FMU: Hrovat-Tobler pump, turbine and stator (on a one-way clutch),
+the torus flow, and the compliant shafts to the sun (pump) and to the input shaft
+(turbine).
+
+Inputs are the speeds of the gear-train ends of the two shafts; outputs are the shaft
+reactions on the gear train and the converter's state.
+"""
+
+from prhts_tc import torque_converter as tc
+from prhts_tc.operating_point import converter_static_state, solve_operating_point
+from prhts_tc.parameters import SystemParams, TorqueConverterParams
+from prhts_tc.slave import ModelSlave
+from pythonfmu import DefaultExperiment
+
+
+class TorqueConverter(ModelSlave):
+    params_class = TorqueConverterParams
+    input_names = ("omega_pump", "omega_turbine")
+    description = "PRHTS torque converter (Hrovat & Tobler) with compliant pump and turbine shafts"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        op = solve_operating_point(SystemParams())
+        self.p = None
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, stop_time=0.006, step_size=1.5e-5
+        )
+        self.add_input(
+            "omega_pump",
+            op.omega_sun,
+            "rad/s",
+            "speed of the gear-train end of the pump shaft (the sun)",
+        )
+        self.add_input(
+            "omega_turbine",
+            op.omega_carrier,
+            "rad/s",
+            "speed of the gear-train end of the turbine shaft (the input shaft)",
+        )
+        self.add_output(
+            "tau_pump",
+            lambda: -self.shafts()[0],
+            "N.m",
+            "torque the pump shaft applies to the sun (= minus the torque driving the pump)",
+        )
+        self.add_output(
+            "tau_turbine",
+            lambda: -self.shafts()[1],
+            "N.m",
+            "torque the turbine shaft applies to the input shaft",
+        )
+        self.add_output(
+            "omega_pump_impeller", lambda: self.y[tc.N_P], "rad/s", "pump impeller speed n_p"
+        )
+        self.add_output(
+            "omega_turbine_impeller", lambda: self.y[tc.N_T], "rad/s", "turbine speed n_t"
+        )
+        self.add_output(
+            "omega_stator",
+            lambda: self.y[tc.N_ST],
+            "rad/s",
+            "stator speed n_st (0 while the one-way clutch holds)",
+        )
+        self.add_output("Q", lambda: self.y[tc.Q], "m3/s", "torus volume flow")
+        self.add_output(
+            "speed_ratio", lambda: self.y[tc.N_T] / self.y[tc.N_P], "1", "turbine over pump speed"
+        )
+        self.add_output(
+            "torque_ratio",
+            self.torque_ratio,
+            "1",
+            "turbine over pump hydrodynamic torque, -h_t / h_p",
+        )
+        self.add_output(
+            "torque_stator",
+            self.stator_torque,
+            "N.m",
+            "torque from the housing on the stator (one-way clutch reaction)",
+        )
+        self.add_output(
+            "energy",
+            lambda: tc.stored_energy(self.y, self.p),
+            "J",
+            "kinetic energy of impellers and fluid plus shaft strain energy",
+        )
+
+    def initialize(self, params):
+        self.p = params.pack()
+        try:
+            self.y = converter_static_state(self.p, self.omega_pump, self.omega_turbine)
+        except ValueError as err:
+            self.fail(f"start inputs omega_pump / omega_turbine: {err}")
+
+    def derivatives(self, t, y, dy):
+        tc.rhs(y, self.omega_pump, self.omega_turbine, self.p, dy)
+
+    def shafts(self):
+        return tc.shaft_torques(self.y, self.omega_pump, self.omega_turbine, self.p)
+
+    def torque_ratio(self):
+        h_p, h_t, h_st, h_q = tc.hydraulic_terms(
+            self.y[tc.N_P], self.y[tc.N_T], self.y[tc.N_ST], self.y[tc.Q], self.p
+        )
+        return -h_t / h_p if h_p != 0.0 else 0.0
+
+    def stator_torque(self):
+        dy = [0.0] * tc.N_STATES
+        return tc.rhs(self.y, self.omega_pump, self.omega_turbine, self.p, dy)

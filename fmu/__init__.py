@@ -1,0 +1,1 @@
+"""Build the PRHTS FMUs (``python -m fmu.build``)."""

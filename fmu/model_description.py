@@ -1,0 +1,81 @@
+"""Complete the modelDescription.xml that PythonFMU writes.
+
+PythonFMU 0.7 writes no units and no <InitialUnknowns>, so `fmpy validate` fails and
+importers show bare numbers.  This adds <UnitDefinitions> (SI base-unit exponents),
+a ``unit`` on every Real, output dependencies (direct feedthrough stated, nothing else)
+and <InitialUnknowns> listing every output and calculated parameter.
+"""
+
+import xml.etree.ElementTree as ET
+from xml.dom.minidom import parseString
+
+# unit name -> SI base-unit exponents (FMI 2.0 <BaseUnit> attributes)
+BASE_UNITS = {
+    "1": {},
+    "m": {"m": 1},
+    "m2": {"m": 2},
+    "m3/s": {"m": 3, "s": -1},
+    "s": {"s": 1},
+    "kg": {"kg": 1},
+    "kg/m3": {"kg": 1, "m": -3},
+    "kg.m2": {"kg": 1, "m": 2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "W": {"kg": 1, "m": 2, "s": -3},
+}
+
+
+def complete(xml: bytes, units: dict, feedthrough: dict) -> bytes:
+    """Return the completed XML.
+
+    ``units`` maps variable name -> unit name (every Real must have one);
+    ``feedthrough`` maps output name -> names of the inputs it depends on directly.
+    """
+    root = ET.fromstring(xml)
+    variables = root.find("ModelVariables")
+    index = {}  # name -> 1-based index
+    for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        name = sv.get("name")
+        index[name] = i
+        if not sv.get("description"):
+            raise ValueError(f"variable {name} has no description")
+        real = sv.find("Real")
+        if real is not None:
+            if name not in units:
+                raise ValueError(f"variable {name} has no unit")
+            real.set("unit", units[name])
+
+    used = sorted({u for u in units.values()})
+    unknown = [u for u in used if u not in BASE_UNITS]
+    if unknown:
+        raise ValueError(f"no base-unit definition for {unknown}")
+    unit_defs = ET.Element("UnitDefinitions")
+    for u in used:
+        unit = ET.SubElement(unit_defs, "Unit", name=u)
+        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in BASE_UNITS[u].items()})
+    position = list(root).index(root.find("CoSimulation")) + 1
+    root.insert(position, unit_defs)
+
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    svs = variables.findall("ScalarVariable")
+    outputs = [sv for sv in svs if sv.get("causality") == "output"]
+    calculated = [sv for sv in svs if sv.get("causality") == "calculatedParameter"]
+    if outputs:
+        node = ET.SubElement(structure, "Outputs")
+        for sv in outputs:
+            deps = " ".join(str(index[n]) for n in feedthrough.get(sv.get("name"), ()))
+            ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]), dependencies=deps)
+    if outputs or calculated:
+        node = ET.SubElement(structure, "InitialUnknowns")
+        for sv in sorted(outputs + calculated, key=lambda s: index[s.get("name")]):
+            ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]))
+    text = ET.tostring(root, encoding="UTF-8")
+    return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")

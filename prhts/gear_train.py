@@ -1,0 +1,278 @@
+"""Purely torsional planetary gear train (paper eq. 1-3, after Lin & Parker 1999).
+
+Plain Python (``math`` only): the PlanetaryGearTrain FMU carries this file and numba
+compiles it for the monolithic reference.  ``p`` is the packed parameter vector built
+by :func:`prhts.parameters.GearTrainParams.pack`.
+
+Coordinates are Lin & Parker's translational displacements along the lines of action,
+``u = r_b * theta`` (carrier: ``u_c = r_c * theta_c``; planets: rotation relative to
+the carrier).  They are integrated as deviations ``q = u - v_ref * t`` from a rigid
+rotation at the reference speeds, which deflects no mesh, so the states stay bounded
+and integration tolerances mean something.  With ``n = 3 + N``::
+
+    y[0:n]      q   of carrier, ring, sun, planet 1..N       m
+    y[n:2n]     du/dt (absolute) of the same                 m/s
+    y[2n]       engine (flywheel) speed omega_e              rad/s
+    y[2n+1]     engine damper twist theta_e - theta_c        rad
+
+Mesh deflections (paper eq. 2-3), sign convention of the paper::
+
+    delta_sn = u_s - u_c cos(alpha) + u_n + e_s(t)
+    delta_rn = u_r - u_c cos(alpha) - u_n + e_r(t)
+
+Mesh force ``F = k(t) f(delta) + c d(delta)/dt`` with the backlash dead zone ``f``.
+"""
+
+import math
+
+from ._kernel import kernel
+
+# coordinate indices inside each block of n = 3 + N
+C = 0
+R = 1
+S = 2
+P1 = 3
+
+# packed parameter layout (see GearTrainParams.pack)
+N_PLANETS = 0
+COS_A = 1
+R_C = 2
+R_BS = 3
+R_BP = 4
+R_BR = 5
+M_C = 6  # equivalent masses, kg (carrier includes the orbiting planets)
+M_R = 7
+M_S = 8
+M_P = 9
+K_SP = 10
+K_RP = 11
+EPS = 12
+BACKLASH = 13
+E_S = 14
+E_R = 15
+PHI_R = 16
+OMEGA_M = 17
+OMEGA_N = 18
+C_S = 19
+C_R = 20
+J_E = 21
+D_GOV = 22
+W_HI = 23
+K_D = 24
+C_D = 25
+T_L0 = 26
+C_L = 27
+V_C = 28  # reference velocities, m/s
+V_R = 29
+V_S = 30
+V_P = 31
+N_PARAMS = 32
+
+
+def n_states(n_planets: int) -> int:
+    """Length of the gear-train state vector for ``n_planets`` planets."""
+    return 2 * (3 + n_planets) + 2
+
+
+@kernel
+def dead_zone(delta, b):
+    """Backlash nonlinearity: zero inside the clearance |delta| <= b."""
+    if delta > b:
+        return delta - b
+    if delta < -b:
+        return delta + b
+    return 0.0
+
+
+@kernel
+def excitation(t, p):
+    """Mesh stiffness and static transmission error of the sun and ring meshes.
+
+    Returns (k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r) at time t: stiffness
+    k = k_m (1 + eps cos(w_m t + phase)), error e = e_a cos(w_m t + phase) and their
+    time derivatives.  The N planets mesh in phase (sun tooth count divisible by N).
+    """
+    w = p[OMEGA_M]
+    a_s = w * t
+    a_r = a_s + p[PHI_R]
+    cs = math.cos(a_s)
+    cr = math.cos(a_r)
+    ss = math.sin(a_s)
+    sr = math.sin(a_r)
+    k_s = p[K_SP] * (1.0 + p[EPS] * cs)
+    k_r = p[K_RP] * (1.0 + p[EPS] * cr)
+    dk_s = -p[K_SP] * p[EPS] * w * ss
+    dk_r = -p[K_RP] * p[EPS] * w * sr
+    return k_s, k_r, p[E_S] * cs, p[E_R] * cr, -p[E_S] * w * ss, -p[E_R] * w * sr, dk_s, dk_r
+
+
+@kernel
+def mesh_deflections(t, y, p, n):
+    """Deflection and deflection rate of the sun and ring meshes of planet n (0-based)."""
+    m = 3 + int(p[N_PLANETS])
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
+    ca = p[COS_A]
+    d_s = y[S] - y[C] * ca + y[P1 + n] + e_s
+    d_r = y[R] - y[C] * ca - y[P1 + n] + e_r
+    v_s = y[m + S] - y[m + C] * ca + y[m + P1 + n] + de_s
+    v_r = y[m + R] - y[m + C] * ca - y[m + P1 + n] + de_r
+    return d_s, d_r, v_s, v_r
+
+
+@kernel
+def mesh_forces(t, y, p, n):
+    """Sun-planet and ring-planet mesh forces (N) of planet n (0-based)."""
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
+    d_s, d_r, v_s, v_r = mesh_deflections(t, y, p, n)
+    b = p[BACKLASH]
+    f_s = k_s * dead_zone(d_s, b) + p[C_S] * v_s
+    f_r = k_r * dead_zone(d_r, b) + p[C_R] * v_r
+    return f_s, f_r
+
+
+@kernel
+def boundary_torques(y, p):
+    """Engine governor torque, engine-damper torque and vehicle load torque (N m)."""
+    m = 3 + int(p[N_PLANETS])
+    w_e = y[2 * m]
+    w_c = y[m + C] / p[R_C]
+    w_r = y[m + R] / p[R_BR]
+    t_gov = p[D_GOV] * (p[W_HI] - w_e)
+    t_damper = p[K_D] * y[2 * m + 1] + p[C_D] * (w_e - w_c)
+    t_load = p[T_L0] + p[C_L] * w_r
+    return t_gov, t_damper, t_load
+
+
+@kernel
+def rhs(t, y, tau_sun, tau_input, p, dy):
+    """Time derivative of the gear-train state.
+
+    ``tau_sun`` is the torque the pump shaft applies to the sun, ``tau_input`` the
+    torque the turbine shaft applies to the input shaft (carrier), both N m.
+    """
+    n_pl = int(p[N_PLANETS])
+    m = 3 + n_pl
+    ca = p[COS_A]
+    sum_s = 0.0
+    sum_r = 0.0
+    for n in range(n_pl):
+        f_s, f_r = mesh_forces(t, y, p, n)
+        sum_s += f_s
+        sum_r += f_r
+        dy[m + P1 + n] = (f_r - f_s) / p[M_P]
+    t_gov, t_damper, t_load = boundary_torques(y, p)
+    dy[m + C] = ((sum_s + sum_r) * ca + (tau_input + t_damper) / p[R_C]) / p[M_C]
+    dy[m + R] = (-sum_r - t_load / p[R_BR]) / p[M_R]
+    dy[m + S] = (-sum_s + tau_sun / p[R_BS]) / p[M_S]
+    dy[C] = y[m + C] - p[V_C]
+    dy[R] = y[m + R] - p[V_R]
+    dy[S] = y[m + S] - p[V_S]
+    for n in range(n_pl):
+        dy[P1 + n] = y[m + P1 + n] - p[V_P]
+    w_e = y[2 * m]
+    dy[2 * m] = (t_gov - t_damper) / p[J_E]
+    dy[2 * m + 1] = w_e - y[m + C] / p[R_C]
+
+
+@kernel
+def speeds(y, p):
+    """(omega_carrier, omega_ring, omega_sun, omega_planet_1 rel. carrier, omega_engine)."""
+    m = 3 + int(p[N_PLANETS])
+    return (
+        y[m + C] / p[R_C],
+        y[m + R] / p[R_BR],
+        y[m + S] / p[R_BS],
+        y[m + P1] / p[R_BP],
+        y[2 * m],
+    )
+
+
+@kernel
+def dimensionless_displacement(t, y, p):
+    """x = delta_s1 / b and dx/dtau = (d delta_s1/dt) / (b omega_n), tau = omega_n t."""
+    d_s, d_r, v_s, v_r = mesh_deflections(t, y, p, 0)
+    b = p[BACKLASH]
+    return d_s / b, v_s / (b * p[OMEGA_N])
+
+
+@kernel
+def stored_energy(t, y, p):
+    """Kinetic energy of all bodies plus mesh and damper strain energy, J."""
+    n_pl = int(p[N_PLANETS])
+    m = 3 + n_pl
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
+    b = p[BACKLASH]
+    energy = 0.5 * (p[M_C] * y[m + C] ** 2 + p[M_R] * y[m + R] ** 2 + p[M_S] * y[m + S] ** 2)
+    for n in range(n_pl):
+        energy += 0.5 * p[M_P] * y[m + P1 + n] ** 2
+        d_s, d_r, v_s, v_r = mesh_deflections(t, y, p, n)
+        energy += 0.5 * (k_s * dead_zone(d_s, b) ** 2 + k_r * dead_zone(d_r, b) ** 2)
+    energy += 0.5 * p[J_E] * y[2 * m] ** 2 + 0.5 * p[K_D] * y[2 * m + 1] ** 2
+    return energy
+
+
+@kernel
+def power_flows(t, y, tau_sun, tau_input, p):
+    """Power terms of the gear-train energy balance, W.
+
+    Returns (P_engine, P_load, P_dissipated, P_excitation, P_sun_port, P_input_port):
+    dE/dt = P_engine - P_load - P_dissipated + P_excitation + P_sun_port + P_input_port.
+    P_excitation is the work of the time-varying stiffness and transmission error,
+    sum(de/dt F + 0.5 dk/dt f(delta)^2); P_dissipated is mesh damping plus the engine
+    damper.
+    """
+    n_pl = int(p[N_PLANETS])
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
+    b = p[BACKLASH]
+    dissipated = 0.0
+    excitation_power = 0.0
+    for n in range(n_pl):
+        d_s, d_r, v_s, v_r = mesh_deflections(t, y, p, n)
+        f_s = dead_zone(d_s, b)
+        f_r = dead_zone(d_r, b)
+        force_s = k_s * f_s + p[C_S] * v_s
+        force_r = k_r * f_r + p[C_R] * v_r
+        dissipated += p[C_S] * v_s * v_s + p[C_R] * v_r * v_r
+        excitation_power += de_s * force_s + de_r * force_r
+        excitation_power += 0.5 * (dk_s * f_s * f_s + dk_r * f_r * f_r)
+    w_c, w_r, w_s, w_p, w_e = speeds(y, p)
+    t_gov, t_damper, t_load = boundary_torques(y, p)
+    dissipated += p[C_D] * (w_e - w_c) ** 2
+    return (
+        t_gov * w_e,
+        t_load * w_r,
+        dissipated,
+        excitation_power,
+        tau_sun * w_s,
+        tau_input * w_c,
+    )
+
+
+def static_state(p, tau_sun: float) -> list:
+    """Gear-train state on the mean operating point at t = 0.
+
+    Speeds are the reference speeds of ``p``; every mesh carries the static force of
+    the sun torque ``tau_sun`` (sun equilibrium: N F_s r_bs = tau_sun; planet
+    equilibrium: F_r = F_s) at the mean stiffness, and the engine damper carries the
+    governor torque at the reference carrier speed.
+    """
+    n_pl = int(p[N_PLANETS])
+    m = 3 + n_pl
+    b = p[BACKLASH]
+    force = tau_sun / (n_pl * p[R_BS])
+    sign = 1.0 if force >= 0.0 else -1.0
+    d_s = force / p[K_SP] + sign * b
+    d_r = force / p[K_RP] + sign * b
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(0.0, p)
+    y = [0.0] * n_states(n_pl)
+    y[S] = d_s - e_s
+    y[R] = d_r - e_r
+    y[m + C] = p[V_C]
+    y[m + R] = p[V_R]
+    y[m + S] = p[V_S]
+    for n in range(n_pl):
+        y[m + P1 + n] = p[V_P]
+    w_c = p[V_C] / p[R_C]
+    y[2 * m] = w_c
+    y[2 * m + 1] = p[D_GOV] * (p[W_HI] - w_c) / p[K_D]
+    return y

@@ -1,0 +1,156 @@
+"""Monolithic reference: the merged PRHTS equations as one ODE, fixed-step RK4 (numba).
+
+The paper integrates with the classical fourth-order Runge-Kutta method; so does this
+reference, at a fixed number of steps per mesh period so that the stroboscopic
+Poincaré section falls exactly on a step.
+"""
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import system
+from .operating_point import initial_state
+from .parameters import SystemParams
+
+
+@numba.njit(cache=True)
+def rhs_compiled(t, y, pg, pc):
+    """dy/dt of the monolithic model (compiled), for use by other solvers."""
+    dy = np.empty_like(y)
+    system.rhs(t, y, pg, pc, dy)
+    return dy
+
+
+@numba.njit(cache=True)
+def outputs_compiled(t, y, pg, pc):
+    out = np.empty(system.N_OUTPUTS)
+    system.outputs(t, y, pg, pc, out)
+    return out
+
+
+@numba.njit(cache=True)
+def _rk4(y, t0, dt, n_steps, record_every, pg, pc, out):
+    """Advance ``y`` in place by n_steps RK4 steps; record outputs every record_every."""
+    n = y.size
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    tmp = np.empty(n)
+    row = np.empty(system.N_OUTPUTS)
+    rec = 0
+    if record_every > 0:
+        system.outputs(t0, y, pg, pc, row)
+        out[0, :] = row
+        rec = 1
+    for i in range(n_steps):
+        t = t0 + i * dt
+        system.rhs(t, y, pg, pc, k1)
+        for j in range(n):
+            tmp[j] = y[j] + 0.5 * dt * k1[j]
+        system.rhs(t + 0.5 * dt, tmp, pg, pc, k2)
+        for j in range(n):
+            tmp[j] = y[j] + 0.5 * dt * k2[j]
+        system.rhs(t + 0.5 * dt, tmp, pg, pc, k3)
+        for j in range(n):
+            tmp[j] = y[j] + dt * k3[j]
+        system.rhs(t + dt, tmp, pg, pc, k4)
+        for j in range(n):
+            y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if record_every > 0 and (i + 1) % record_every == 0:
+            system.outputs(t0 + (i + 1) * dt, y, pg, pc, row)
+            out[rec, :] = row
+            rec += 1
+    return y
+
+
+@dataclass
+class Trajectory:
+    """Sampled outputs of a run: ``t`` (s) and one array per name in OUTPUT_NAMES."""
+
+    t: np.ndarray
+    outputs: dict
+    y_final: np.ndarray
+    t_final: float
+    mesh_period: float
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.outputs[name]
+
+
+def prepare(params: SystemParams | None = None):
+    """(p_gear, p_converter, y0) as NumPy arrays, starting on the operating point."""
+    pg, pc, y0 = initial_state(params or SystemParams())
+    return np.asarray(pg, float), np.asarray(pc, float), np.asarray(y0, float)
+
+
+def simulate(
+    params: SystemParams | None = None,
+    *,
+    periods: float = 100,
+    steps_per_period: int = 128,
+    record_every: int = 1,
+    y0: np.ndarray | None = None,
+    t0: float = 0.0,
+) -> Trajectory:
+    """Integrate ``periods`` mesh periods with RK4, recording every ``record_every`` steps.
+
+    ``y0`` defaults to the operating point; pass a previous ``y_final`` (with ``t0`` =
+    its ``t_final``) to continue a run.
+    """
+    params = params or SystemParams()
+    if steps_per_period < 4:
+        raise ValueError(f"steps_per_period must be >= 4 (got {steps_per_period})")
+    if not periods > 0:
+        raise ValueError(f"periods must be > 0 (got {periods})")
+    if record_every < 1:
+        raise ValueError(f"record_every must be >= 1 (got {record_every})")
+    pg, pc, y_start = prepare(params)
+    y = np.array(y_start if y0 is None else y0, dtype=float)
+    if y.shape != y_start.shape:
+        raise ValueError(f"y0 must have {y_start.size} entries (got {y.size})")
+    period = params.gear.mesh_period
+    dt = period / steps_per_period
+    n_steps = int(round(periods * steps_per_period))
+    n_rec = n_steps // record_every + 1
+    out = np.empty((n_rec, system.N_OUTPUTS))
+    _rk4(y, t0, dt, n_steps, record_every, pg, pc, out)
+    t = t0 + dt * record_every * np.arange(n_rec)
+    data = {name: out[:, i].copy() for i, name in enumerate(system.OUTPUT_NAMES)}
+    return Trajectory(t, data, y, t0 + n_steps * dt, period)
+
+
+def poincare_section(
+    params: SystemParams | None = None,
+    *,
+    transient_periods: int = 800,
+    periods: int = 200,
+    steps_per_period: int = 128,
+    y0: np.ndarray | None = None,
+) -> Trajectory:
+    """Stroboscopic section: the outputs exactly at t = k T_m after the transient.
+
+    The step is T_m / steps_per_period, so each section time is a step time.
+    """
+    params = params or SystemParams()
+    if transient_periods > 0:
+        warm = simulate(
+            params,
+            periods=transient_periods,
+            steps_per_period=steps_per_period,
+            record_every=transient_periods * steps_per_period,
+            y0=y0,
+        )
+        y0, t0 = warm.y_final, warm.t_final
+    else:
+        t0 = 0.0
+    return simulate(
+        params,
+        periods=periods,
+        steps_per_period=steps_per_period,
+        record_every=steps_per_period,
+        y0=y0,
+        t0=t0,
+    )

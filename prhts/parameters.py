@@ -1,0 +1,504 @@
+"""Validated parameter sets of the gear train and the torque converter.
+
+Each field carries its unit, a description and the reason for its default value; the
+FMUs and ``docs/model.md`` take them from here.  ``pack()`` turns a parameter set into
+the flat vector of derived quantities that the equation kernels index.
+Plain Python (stdlib only) so that the FMUs can carry it.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from . import gear_train as gt
+from . import torque_converter as tc
+
+
+def _p(default, unit, description, reason, check="positive"):
+    return field(
+        default=default,
+        metadata={"unit": unit, "description": description, "reason": reason, "check": check},
+    )
+
+
+def _check(owner: str, name: str, value, check) -> None:
+    """Raise ValueError naming the parameter when ``value`` breaks ``check``."""
+    label = f"{owner}.{name}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{label} must be a number (got {value!r})")
+    if not math.isfinite(value):
+        raise ValueError(f"{label} must be finite (got {value})")
+    if check == "positive" and not value > 0:
+        raise ValueError(f"{label} must be > 0 (got {value})")
+    if check == "nonnegative" and not value >= 0:
+        raise ValueError(f"{label} must be >= 0 (got {value})")
+    if check == "integer" and (value != int(value) or value < 1):
+        raise ValueError(f"{label} must be an integer >= 1 (got {value})")
+    if isinstance(check, tuple):
+        lo, hi = check
+        if not lo <= value < hi:
+            raise ValueError(f"{label} must be in [{lo}, {hi}) (got {value})")
+
+
+class _Validated:
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            _check(type(self).__name__, f.name, getattr(self, f.name), f.metadata["check"])
+        self._check_consistency()
+
+    def _check_consistency(self):
+        pass
+
+    def replace(self, **changes):
+        """A validated copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def describe(cls):
+        """(name, default, unit, description, reason) of every field."""
+        return [
+            (f.name, f.default, f.metadata["unit"], f.metadata["description"], f.metadata["reason"])
+            for f in dataclasses.fields(cls)
+        ]
+
+
+@dataclass(frozen=True)
+class GearTrainParams(_Validated):
+    """Planetary gear train with engine (input side) and vehicle load (ring side)."""
+
+    n_planets: int = _p(
+        3,
+        "1",
+        "number of planets N",
+        "three equally spaced planets, as in the paper's Fig. 2",
+        "integer",
+    )
+    z_sun: int = _p(
+        18,
+        "1",
+        "sun tooth count",
+        "smallest count free of undercut at 20 deg; divisible by N so that the sun meshes are in phase",
+        "integer",
+    )
+    z_planet: int = _p(
+        27,
+        "1",
+        "planet tooth count",
+        "ring/sun ratio k = z_r/z_s = 4 keeps the reflux pump speed within 2x engine speed at 75 % output speed",
+        "integer",
+    )
+    module: float = _p(
+        4.0e-3,
+        "m",
+        "normal module",
+        "a 4 mm module carries the ~1 kN m ring torque at 40 mm face width",
+    )
+    pressure_angle: float = _p(
+        math.radians(20.0),
+        "rad",
+        "pressure angle alpha (sun and ring meshes)",
+        "standard 20 deg involute, no profile shift",
+        (0.0, math.pi / 4),
+    )
+    J_sun: float = _p(
+        1.1e-3,
+        "kg.m2",
+        "sun gear and its shaft stub to the pump-shaft spline",
+        "solid steel gear at the pitch radius (36 mm, 40 mm wide) plus the stub",
+    )
+    J_planet: float = _p(
+        4.2e-3,
+        "kg.m2",
+        "planet inertia about its own axis",
+        "steel gear, 54 mm pitch radius, 40 mm wide, 30 mm bearing bore",
+    )
+    m_planet: float = _p(
+        2.7, "kg", "planet mass (orbits with the carrier)", "same planet body as J_planet"
+    )
+    J_carrier: float = _p(
+        0.25,
+        "kg.m2",
+        "carrier with input shaft and turbine-drive hub",
+        "two carrier plates and the hollow input shaft of a 190 kW transmission",
+    )
+    J_ring: float = _p(
+        30.0,
+        "kg.m2",
+        "ring, output shaft and vehicle inertia reflected to the ring",
+        "16 t wheel loader, 0.78 m tyre radius, 17:1 ring-to-wheel reduction: 16000*0.78^2/17^2",
+    )
+    k_sp: float = _p(
+        6.0e8,
+        "N/m",
+        "mean sun-planet mesh stiffness k_m",
+        "ISO 6336 mesh stiffness ~15 N/(mm um) times 40 mm face width",
+    )
+    k_rp: float = _p(
+        6.0e8,
+        "N/m",
+        "mean ring-planet mesh stiffness",
+        "same face width; internal mesh taken as stiff as the external one (kappa = 1)",
+    )
+    epsilon: float = _p(
+        0.22,
+        "1",
+        "stiffness variation amplitude eps in k(t) = k_m (1 + eps cos w_m t)",
+        "single/double tooth contact alternation at contact ratio ~1.6",
+        (0.0, 1.0),
+    )
+    backlash: float = _p(
+        23.5e-6,
+        "m",
+        "half backlash b (dead-zone half-width, along the line of action)",
+        "47 um total play, normal for module 4; makes the static mesh load F* = F/(k_m b) = 0.177 as in the reduced model of PHYSICS-NOTES",
+    )
+    te_sun: float = _p(
+        6.4e-6,
+        "m",
+        "static transmission-error amplitude of the sun meshes",
+        "0.27 b: an ISO quality 6-7 profile error; the reduced model of PHYSICS-NOTES reproduces the paper with e_a = 0.271",
+        "nonnegative",
+    )
+    te_ring: float = _p(
+        6.4e-6,
+        "m",
+        "static transmission-error amplitude of the ring meshes",
+        "as te_sun",
+        "nonnegative",
+    )
+    phase_ring: float = _p(
+        3.094,
+        "rad",
+        "mesh phase of the ring meshes relative to the sun meshes",
+        "177 deg: the sun-ring phasing that reproduces the paper's sequence in the reduced model (PHYSICS-NOTES)",
+        (-2 * math.pi, 2 * math.pi),
+    )
+    Omega: float = _p(
+        1.1,
+        "1",
+        "dimensionless mesh frequency Omega = w_m / w_n",
+        "paper sample point 1.1 (period-1 in the paper)",
+    )
+    zeta: float = _p(
+        0.035,
+        "1",
+        "mesh damping ratio zeta, c = 2 zeta k_m / w_n",
+        "inside the paper's quasi-periodic band at the Omega sweep",
+        "nonnegative",
+    )
+    J_engine: float = _p(1.6, "kg.m2", "engine crankshaft and flywheel", "9 L six-cylinder diesel")
+    omega_high_idle: float = _p(
+        240.86,
+        "rad/s",
+        "governor high-idle speed (2300 rpm)",
+        "typical construction-machine diesel",
+    )
+    governor_gain: float = _p(
+        33.0,
+        "N.m.s/rad",
+        "governor droop slope D, T_e = D (w_hi - w_e)",
+        "about 700 N m of droop over 200 rpm",
+    )
+    k_damper: float = _p(
+        2.0e4, "N.m/rad", "engine torsional damper stiffness", "heavy-duty flywheel damper"
+    )
+    c_damper: float = _p(
+        30.0,
+        "N.m.s/rad",
+        "engine torsional damper damping",
+        "damper friction linearised",
+        "nonnegative",
+    )
+    load_torque: float = _p(
+        500.0,
+        "N.m",
+        "constant part of the vehicle load on the ring",
+        "rolling resistance and grade of a loaded wheel loader reflected to the ring",
+        "nonnegative",
+    )
+    load_damping: float = _p(
+        3.2,
+        "N.m.s/rad",
+        "speed-proportional part of the vehicle load on the ring",
+        "linearised tyre and driveline losses; places the operating point at ~75 % output speed",
+        "nonnegative",
+    )
+
+    def _check_consistency(self):
+        n = self.n_planets
+        z_ring = self.z_sun + 2 * self.z_planet
+        if (self.z_sun + z_ring) % n:
+            raise ValueError(
+                f"GearTrainParams: (z_sun + z_ring) = {self.z_sun + z_ring} must be divisible by "
+                f"n_planets = {n} for equally spaced planets"
+            )
+        r_c = self.module * (self.z_sun + self.z_planet) / 2
+        tip = self.module * (self.z_planet + 2) / 2
+        if n > 1 and 2 * r_c * math.sin(math.pi / n) <= 2 * tip:
+            raise ValueError(f"GearTrainParams.n_planets = {n}: neighbouring planets would overlap")
+
+    # --- derived geometry -------------------------------------------------------------
+    @property
+    def z_ring(self) -> int:
+        return self.z_sun + 2 * self.z_planet
+
+    @property
+    def ratio(self) -> float:
+        """Ring-to-sun ratio k = z_r / z_s (Willis: w_s + k w_r = (1 + k) w_c)."""
+        return self.z_ring / self.z_sun
+
+    def base_radii(self):
+        """(r_bs, r_bp, r_br, r_c): base radii of sun, planet, ring and carrier radius, m."""
+        ca = math.cos(self.pressure_angle)
+        m = self.module
+        return (
+            m * self.z_sun / 2 * ca,
+            m * self.z_planet / 2 * ca,
+            m * self.z_ring / 2 * ca,
+            m * (self.z_sun + self.z_planet) / 2,
+        )
+
+    def equivalent_masses(self):
+        """(m_c, m_r, m_s, m_p): J / r^2 of carrier (+ N orbiting planets), ring, sun, planet, kg."""
+        r_bs, r_bp, r_br, r_c = self.base_radii()
+        return (
+            self.J_carrier / r_c**2 + self.n_planets * self.m_planet,
+            self.J_ring / r_br**2,
+            self.J_sun / r_bs**2,
+            self.J_planet / r_bp**2,
+        )
+
+    @property
+    def mesh_mass(self) -> float:
+        """Equivalent mass m_e of the in-phase sun-planet mesh mode, kg.
+
+        1/m_e = N/m_s + 1/m_p + N cos^2(alpha)/m_c: the acceleration of delta_s per unit
+        mesh force when all N sun meshes carry it and the ring is held.
+        """
+        m_c, m_r, m_s, m_p = self.equivalent_masses()
+        ca = math.cos(self.pressure_angle)
+        n = self.n_planets
+        return 1.0 / (n / m_s + 1.0 / m_p + n * ca * ca / m_c)
+
+    @property
+    def omega_n(self) -> float:
+        """Mesh natural frequency w_n = sqrt(k_m / m_e), rad/s."""
+        return math.sqrt(self.k_sp / self.mesh_mass)
+
+    @property
+    def omega_m(self) -> float:
+        """Mesh (excitation) frequency w_m = Omega w_n, rad/s."""
+        return self.Omega * self.omega_n
+
+    @property
+    def mesh_period(self) -> float:
+        """Mesh period 2 pi / w_m, s."""
+        return 2.0 * math.pi / self.omega_m
+
+    def reference_velocities(self, omega_carrier: float, omega_ring: float):
+        """Line-of-action velocities (v_c, v_r, v_s, v_p) of the rigid rotation, m/s."""
+        r_bs, r_bp, r_br, r_c = self.base_radii()
+        v_c = r_c * omega_carrier
+        v_r = r_br * omega_ring
+        v_s = (r_bs + r_br) * omega_carrier - r_br * omega_ring
+        v_p = v_c * math.cos(self.pressure_angle) - v_s
+        return v_c, v_r, v_s, v_p
+
+    def pack(self, omega_carrier: float, omega_ring: float) -> list:
+        """Flat parameter vector for the gear_train kernels (reference speeds in rad/s)."""
+        _check("GearTrainParams", "omega_carrier_start", omega_carrier, "nonnegative")
+        _check("GearTrainParams", "omega_ring_start", omega_ring, "nonnegative")
+        p = [0.0] * gt.N_PARAMS
+        r_bs, r_bp, r_br, r_c = self.base_radii()
+        m_c, m_r, m_s, m_p = self.equivalent_masses()
+        w_n = self.omega_n
+        p[gt.N_PLANETS] = float(self.n_planets)
+        p[gt.COS_A] = math.cos(self.pressure_angle)
+        p[gt.R_C], p[gt.R_BS], p[gt.R_BP], p[gt.R_BR] = r_c, r_bs, r_bp, r_br
+        p[gt.M_C], p[gt.M_R], p[gt.M_S], p[gt.M_P] = m_c, m_r, m_s, m_p
+        p[gt.K_SP], p[gt.K_RP] = self.k_sp, self.k_rp
+        p[gt.EPS] = self.epsilon
+        p[gt.BACKLASH] = self.backlash
+        p[gt.E_S], p[gt.E_R] = self.te_sun, self.te_ring
+        p[gt.PHI_R] = self.phase_ring
+        p[gt.OMEGA_M] = self.Omega * w_n
+        p[gt.OMEGA_N] = w_n
+        p[gt.C_S] = 2.0 * self.zeta * self.k_sp / w_n
+        p[gt.C_R] = 2.0 * self.zeta * self.k_rp / w_n
+        p[gt.J_E] = self.J_engine
+        p[gt.D_GOV] = self.governor_gain
+        p[gt.W_HI] = self.omega_high_idle
+        p[gt.K_D], p[gt.C_D] = self.k_damper, self.c_damper
+        p[gt.T_L0], p[gt.C_L] = self.load_torque, self.load_damping
+        p[gt.V_C], p[gt.V_R], p[gt.V_S], p[gt.V_P] = self.reference_velocities(
+            omega_carrier, omega_ring
+        )
+        return p
+
+
+@dataclass(frozen=True)
+class TorqueConverterParams(_Validated):
+    """Hrovat-Tobler torque converter (pump, turbine, stator on a one-way clutch) and its shafts."""
+
+    J_pump: float = _p(
+        0.08,
+        "kg.m2",
+        "pump (impeller) with its share of fluid",
+        "0.24 m converter of a 190 kW wheel loader",
+    )
+    J_turbine: float = _p(0.05, "kg.m2", "turbine with its share of fluid", "same converter")
+    J_stator: float = _p(0.006, "kg.m2", "stator (reactor)", "same converter")
+    rho: float = _p(860.0, "kg/m3", "oil density", "transmission oil at 80 degC")
+    R_pump: float = _p(
+        0.12, "m", "pump exit radius R_p", "converter outer torus radius (D = 0.24 m)"
+    )
+    R_turbine: float = _p(0.09, "m", "turbine exit radius R_t", "inner torus radius, 0.75 R_p")
+    R_stator: float = _p(0.09, "m", "stator exit radius R_st", "inner torus radius, 0.75 R_p")
+    alpha_pump: float = _p(
+        0.0, "rad", "pump blade exit angle alpha_p", "radial pump blades", (-1.5, 1.5)
+    )
+    alpha_turbine: float = _p(
+        math.radians(-65.0),
+        "rad",
+        "turbine blade exit angle alpha_t",
+        "strongly reversed turbine exit: stall torque ratio ~2.5",
+        (-1.5, 1.5),
+    )
+    alpha_stator: float = _p(
+        math.radians(65.0),
+        "rad",
+        "stator blade exit angle alpha_st",
+        "with alpha_t: stall torque ratio ~2.5, coupling point ~0.83",
+        (-1.5, 1.5),
+    )
+    beta_pump: float = _p(
+        math.radians(-60.72),
+        "rad",
+        "pump blade inlet angle beta_p",
+        "shock-free entry at the design speed ratio 0.6",
+        (-1.5, 1.5),
+    )
+    beta_turbine: float = _p(
+        math.radians(64.48),
+        "rad",
+        "turbine blade inlet angle beta_t",
+        "shock-free entry at the design speed ratio 0.6",
+        (-1.5, 1.5),
+    )
+    beta_stator: float = _p(
+        math.radians(11.99),
+        "rad",
+        "stator blade inlet angle beta_st",
+        "shock-free entry at the design speed ratio 0.6",
+        (-1.5, 1.5),
+    )
+    flow_area: float = _p(
+        0.0065,
+        "m2",
+        "torus flow area A",
+        "sets the capacity: ~235 N m pump torque at 420 rad/s, speed ratio 0.5",
+    )
+    fluid_length: float = _p(
+        0.25,
+        "m",
+        "torus fluid inertia length L_f",
+        "torus centre-line length of a 0.24 m converter",
+    )
+    S_pump: float = _p(
+        -7.5e-3,
+        "m2",
+        "pump shape factor S_p (fluid angular momentum per unit flow)",
+        "r_mean * mean(tan beta, tan alpha) * blade length = 0.105 * -0.89 * 0.08",
+        "finite",
+    )
+    S_turbine: float = _p(
+        -2.0e-4,
+        "m2",
+        "turbine shape factor S_t",
+        "inlet and exit angles nearly cancel: 0.105 * -0.02 * 0.08",
+        "finite",
+    )
+    S_stator: float = _p(3.2e-3, "m2", "stator shape factor S_st", "0.09 * 1.18 * 0.03", "finite")
+    C_shock: float = _p(
+        1.0,
+        "1",
+        "shock loss coefficient C_sh (eq. 9)",
+        "full loss of the tangential velocity mismatch (Hrovat & Tobler)",
+        "nonnegative",
+    )
+    C_friction: float = _p(
+        0.5,
+        "1",
+        "friction loss coefficient C_f (eq. 10)",
+        "gives a peak efficiency of 0.86, typical of loader converters",
+        "nonnegative",
+    )
+    k_pump_shaft: float = _p(
+        4.0e4,
+        "N.m/rad",
+        "sun-to-pump shaft torsional stiffness",
+        "hollow 40 mm shaft, 0.5 m long, G J / L",
+    )
+    c_pump_shaft: float = _p(
+        5.0, "N.m.s/rad", "sun-to-pump shaft damping", "about 3 % modal damping", "nonnegative"
+    )
+    k_turbine_shaft: float = _p(
+        4.0e4, "N.m/rad", "turbine-to-input-shaft torsional stiffness", "as the pump shaft"
+    )
+    c_turbine_shaft: float = _p(
+        5.0, "N.m.s/rad", "turbine-to-input-shaft damping", "as the pump shaft", "nonnegative"
+    )
+
+    def _check_consistency(self):
+        p = self.pack()
+        rho = p[tc.RHO]
+        den = rho * p[tc.L_F] / p[tc.AREA] - sum(
+            (rho * p[s]) ** 2 / p[j]
+            for s, j in ((tc.S_P, tc.J_P), (tc.S_T, tc.J_T), (tc.S_ST, tc.J_ST))
+        )
+        if not den > 0:
+            raise ValueError(
+                "TorqueConverterParams: shape factors S_pump/S_turbine/S_stator too large for the "
+                "inertias: the fluid-impeller mass matrix is not positive definite"
+            )
+
+    def pack(self) -> list:
+        """Flat parameter vector for the torque_converter kernels."""
+        p = [0.0] * tc.N_PARAMS
+        p[tc.J_P], p[tc.J_T], p[tc.J_ST] = self.J_pump, self.J_turbine, self.J_stator
+        p[tc.RHO] = self.rho
+        p[tc.R_P], p[tc.R_T], p[tc.R_ST] = self.R_pump, self.R_turbine, self.R_stator
+        p[tc.TA_P] = math.tan(self.alpha_pump)
+        p[tc.TA_T] = math.tan(self.alpha_turbine)
+        p[tc.TA_ST] = math.tan(self.alpha_stator)
+        p[tc.TB_P] = math.tan(self.beta_pump)
+        p[tc.TB_T] = math.tan(self.beta_turbine)
+        p[tc.TB_ST] = math.tan(self.beta_stator)
+        p[tc.AREA], p[tc.L_F] = self.flow_area, self.fluid_length
+        p[tc.S_P], p[tc.S_T], p[tc.S_ST] = self.S_pump, self.S_turbine, self.S_stator
+        p[tc.C_SH], p[tc.C_F] = self.C_shock, self.C_friction
+        p[tc.K_PS], p[tc.C_PS] = self.k_pump_shaft, self.c_pump_shaft
+        p[tc.K_TS], p[tc.C_TS] = self.k_turbine_shaft, self.c_turbine_shaft
+        return p
+
+
+@dataclass(frozen=True)
+class SystemParams:
+    """The whole PRHTS: gear train (with engine and load) and torque converter."""
+
+    gear: GearTrainParams = field(default_factory=GearTrainParams)
+    converter: TorqueConverterParams = field(default_factory=TorqueConverterParams)
+
+    def replace(self, **changes) -> "SystemParams":
+        """Copy with fields changed by name, looked up in gear, then converter."""
+        gear, conv = {}, {}
+        names_g = {f.name for f in dataclasses.fields(GearTrainParams)}
+        names_c = {f.name for f in dataclasses.fields(TorqueConverterParams)}
+        for key, value in changes.items():
+            if key in names_g:
+                gear[key] = value
+            elif key in names_c:
+                conv[key] = value
+            else:
+                raise ValueError(f"unknown parameter {key!r}")
+        return SystemParams(self.gear.replace(**gear), self.converter.replace(**conv))

@@ -1,0 +1,234 @@
+"""Hrovat–Tobler torque converter (paper eq. 4–10) with compliant pump and turbine shafts.
+
+Plain Python (``math`` only): the TorqueConverter FMU carries this file, and numba
+compiles it for the monolithic reference.  Every function takes the packed parameter
+vector ``p`` built by :func:`prhts.parameters.TorqueConverterParams.pack`.
+
+State ``y`` (SI units)::
+
+    y[N_P]   pump speed n_p            rad/s
+    y[N_T]   turbine speed n_t         rad/s
+    y[N_ST]  stator speed n_st         rad/s   (0 while the one-way clutch holds it)
+    y[Q]     torus flow Q              m^3/s
+    y[PHI_P] pump-shaft twist          rad     theta_sun - theta_pump
+    y[PHI_T] turbine-shaft twist       rad     theta_carrier - theta_turbine
+
+Torque signs: ``T_p`` and ``T_t`` act *on* the pump and turbine (positive along their
+rotation).  The FMU outputs the reactions on the gear train, ``tau_pump = -T_p`` on the
+sun and ``tau_turbine = -T_t`` on the carrier / input shaft.
+"""
+
+import math
+
+from ._kernel import kernel
+
+# state layout
+N_P = 0
+N_T = 1
+N_ST = 2
+Q = 3
+PHI_P = 4
+PHI_T = 5
+N_STATES = 6
+
+# packed parameter layout (see TorqueConverterParams.pack)
+J_P = 0
+J_T = 1
+J_ST = 2
+RHO = 3
+R_P = 4
+R_T = 5
+R_ST = 6
+TA_P = 7  # tan of blade exit angles
+TA_T = 8
+TA_ST = 9
+TB_P = 10  # tan of blade inlet angles
+TB_T = 11
+TB_ST = 12
+AREA = 13
+L_F = 14
+S_P = 15
+S_T = 16
+S_ST = 17
+C_SH = 18
+C_F = 19
+K_PS = 20
+C_PS = 21
+K_TS = 22
+C_TS = 23
+N_PARAMS = 24
+
+
+@kernel
+def loss_pressure(n_p, n_t, n_st, q, p):
+    """Shock (eq. 9) plus friction (eq. 10) pressure loss of the torus flow, Pa (>= 0)."""
+    v = q / p[AREA]
+    a = p[R_ST] * (n_st - n_p) + v * (p[TA_ST] - p[TB_P])
+    b = p[R_P] * (n_p - n_t) + v * (p[TA_P] - p[TB_T])
+    c = p[R_T] * (n_t - n_st) + v * (p[TA_T] - p[TB_ST])
+    shock = 0.5 * p[RHO] * p[C_SH] * (a * a + b * b + c * c)
+    tan_sq = p[TA_P] * p[TA_P] + p[TA_T] * p[TA_T] + p[TA_ST] * p[TA_ST]
+    friction = 0.5 * p[RHO] * p[C_F] * v * v * (3.0 + tan_sq)
+    return shock + friction
+
+
+@kernel
+def hydraulic_terms(n_p, n_t, n_st, q, p):
+    """Right-hand sides of eq. 4-7 without the shaft torques.
+
+    Returns (h_p, h_t, h_st, h_q): angular-momentum flux torques on pump, turbine and
+    stator (N m) and the torus pressure balance (Pa).  The loss term carries the sign
+    of Q so that Q * loss is always dissipated.
+    """
+    rho = p[RHO]
+    v = q / p[AREA]
+    sp = n_p * p[R_P] * p[R_P] + p[R_P] * v * p[TA_P]  # swirl leaving the pump
+    st = n_t * p[R_T] * p[R_T] + p[R_T] * v * p[TA_T]  # swirl leaving the turbine
+    ss = n_st * p[R_ST] * p[R_ST] + p[R_ST] * v * p[TA_ST]  # swirl leaving the stator
+    h_p = -rho * (sp - ss) * q
+    h_t = -rho * (st - sp) * q
+    h_st = -rho * (ss - st) * q
+    rp2 = p[R_P] * p[R_P]
+    rt2 = p[R_T] * p[R_T]
+    rs2 = p[R_ST] * p[R_ST]
+    head = rho * (
+        rp2 * n_p * n_p
+        + rt2 * n_t * n_t
+        + rs2 * n_st * n_st
+        - rs2 * n_p * n_st
+        - rp2 * n_t * n_p
+        - rt2 * n_st * n_t
+    )
+    head += (
+        rho
+        * v
+        * (
+            n_p * (p[R_P] * p[TA_P] - p[R_ST] * p[TA_ST])
+            + n_t * (p[R_T] * p[TA_T] - p[R_P] * p[TA_P])
+            + n_st * (p[R_ST] * p[TA_ST] - p[R_T] * p[TA_T])
+        )
+    )
+    h_q = head - math.copysign(1.0, q) * loss_pressure(n_p, n_t, n_st, q, p)
+    return h_p, h_t, h_st, h_q
+
+
+@kernel
+def shaft_torques(y, omega_pump, omega_turbine, p):
+    """Torques (N m) that the pump shaft and the turbine shaft apply to pump and turbine.
+
+    ``omega_pump`` is the speed of the gear-train end of the pump shaft (the sun),
+    ``omega_turbine`` that of the turbine shaft (the carrier / input shaft).
+    """
+    t_p = p[K_PS] * y[PHI_P] + p[C_PS] * (omega_pump - y[N_P])
+    t_t = p[K_TS] * y[PHI_T] + p[C_TS] * (omega_turbine - y[N_T])
+    return t_p, t_t
+
+
+@kernel
+def accelerations(n_p, n_t, n_st, q, t_p, t_t, p):
+    """Solve the coupled inertia system of eq. 4-7 for (dn_p, dn_t, dn_st, dQ, T_st).
+
+    The mass matrix is an arrowhead: impeller inertias on the diagonal, the fluid
+    coupling rho*S_i in the last row and column.  The stator sits on a one-way clutch:
+    it is held (dn_st = 0, reaction torque T_st >= 0 from the housing) whenever it is
+    at rest and the fluid would drive it backwards; otherwise it spins freely.
+    """
+    rho = p[RHO]
+    m_p = rho * p[S_P]
+    m_t = rho * p[S_T]
+    m_s = rho * p[S_ST]
+    m_q = rho * p[L_F] / p[AREA]
+    h_p, h_t, h_st, h_q = hydraulic_terms(n_p, n_t, n_st, q, p)
+    r_p = h_p + t_p
+    r_t = h_t + t_t
+    # free stator first
+    num = h_q - m_p * r_p / p[J_P] - m_t * r_t / p[J_T] - m_s * h_st / p[J_ST]
+    den = m_q - m_p * m_p / p[J_P] - m_t * m_t / p[J_T] - m_s * m_s / p[J_ST]
+    dq = num / den
+    dn_st = (h_st - m_s * dq) / p[J_ST]
+    t_st = 0.0
+    if n_st <= 0.0 and dn_st < 0.0:  # clutch engages
+        num = h_q - m_p * r_p / p[J_P] - m_t * r_t / p[J_T]
+        den = m_q - m_p * m_p / p[J_P] - m_t * m_t / p[J_T]
+        dq = num / den
+        dn_st = 0.0
+        t_st = m_s * dq - h_st
+    dn_p = (r_p - m_p * dq) / p[J_P]
+    dn_t = (r_t - m_t * dq) / p[J_T]
+    return dn_p, dn_t, dn_st, dq, t_st
+
+
+@kernel
+def rhs(y, omega_pump, omega_turbine, p, dy):
+    """Time derivative of the torque-converter state; returns the stator torque (N m)."""
+    t_p, t_t = shaft_torques(y, omega_pump, omega_turbine, p)
+    dn_p, dn_t, dn_st, dq, t_st = accelerations(y[N_P], y[N_T], y[N_ST], y[Q], t_p, t_t, p)
+    dy[N_P] = dn_p
+    dy[N_T] = dn_t
+    dy[N_ST] = dn_st
+    dy[Q] = dq
+    dy[PHI_P] = omega_pump - y[N_P]
+    dy[PHI_T] = omega_turbine - y[N_T]
+    return t_st
+
+
+@kernel
+def dissipation(y, omega_pump, omega_turbine, p):
+    """Power (W, >= 0) dissipated by the torus-flow losses and the two shaft dampers."""
+    hydraulic = abs(y[Q]) * loss_pressure(y[N_P], y[N_T], y[N_ST], y[Q], p)
+    wp = omega_pump - y[N_P]
+    wt = omega_turbine - y[N_T]
+    return hydraulic + p[C_PS] * wp * wp + p[C_TS] * wt * wt
+
+
+@kernel
+def stored_energy(y, p):
+    """Kinetic energy of impellers and torus fluid plus shaft strain energy, J."""
+    rho = p[RHO]
+    n_p = y[N_P]
+    n_t = y[N_T]
+    n_st = y[N_ST]
+    q = y[Q]
+    kinetic = 0.5 * (p[J_P] * n_p * n_p + p[J_T] * n_t * n_t + p[J_ST] * n_st * n_st)
+    kinetic += rho * q * (p[S_P] * n_p + p[S_T] * n_t + p[S_ST] * n_st)
+    kinetic += 0.5 * rho * p[L_F] / p[AREA] * q * q
+    strain = 0.5 * (p[K_PS] * y[PHI_P] * y[PHI_P] + p[K_TS] * y[PHI_T] * y[PHI_T])
+    return kinetic + strain
+
+
+def steady_flow(n_p: float, n_t: float, p) -> float:
+    """Torus flow Q (m^3/s) in steady state at pump / turbine speeds, stator held.
+
+    Solves h_q(Q) = 0 by bisection on Q in (0, Q_max]: the head is positive at Q -> 0+
+    while the pump runs faster than the turbine, and the quadratic losses win at large Q.
+    """
+    if not n_p > n_t >= 0.0:
+        raise ValueError(f"steady flow needs pump speed > turbine speed >= 0 (got {n_p}, {n_t})")
+
+    def head(q):
+        return hydraulic_terms(n_p, n_t, 0.0, q, p)[3]
+
+    lo = 1e-12
+    hi = p[AREA] * p[R_P] * n_p  # flow velocity of the pump tip speed: far beyond
+    while head(hi) > 0.0:
+        hi *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if head(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-15 * hi:
+            break
+    return 0.5 * (lo + hi)
+
+
+def static_characteristic(n_p: float, n_t: float, p):
+    """Steady torques at pump / turbine speeds: (T_p, T_t, T_st, Q).
+
+    T_p > 0 is absorbed by the pump, T_t < 0 is delivered by the turbine, T_st is the
+    stator reaction; T_p + T_t + T_st = 0.  Valid in the converter range (stator held).
+    """
+    q = steady_flow(n_p, n_t, p)
+    h_p, h_t, h_st, _ = hydraulic_terms(n_p, n_t, 0.0, q, p)
+    return -h_p, -h_t, -h_st, q
