@@ -196,8 +196,8 @@ def stored_energy(y, p):
     return kinetic + strain
 
 
-def steady_flow(n_p: float, n_t: float, p) -> float:
-    """Torus flow Q (m^3/s) in steady state at pump / turbine speeds, stator held.
+def steady_flow(n_p: float, n_t: float, p, n_st: float = 0.0) -> float:
+    """Torus flow Q (m^3/s) in steady state at pump, turbine and stator speeds.
 
     Solves h_q(Q) = 0 by bisection on Q in (0, Q_max]: the head is positive at Q -> 0+
     while the pump runs faster than the turbine, and the quadratic losses win at large Q.
@@ -206,7 +206,7 @@ def steady_flow(n_p: float, n_t: float, p) -> float:
         raise ValueError(f"steady flow needs pump speed > turbine speed >= 0 (got {n_p}, {n_t})")
 
     def head(q):
-        return hydraulic_terms(n_p, n_t, 0.0, q, p)[3]
+        return hydraulic_terms(n_p, n_t, n_st, q, p)[3]
 
     lo = 1e-12
     hi = p[AREA] * p[R_P] * n_p  # flow velocity of the pump tip speed: far beyond
@@ -226,9 +226,25 @@ def steady_flow(n_p: float, n_t: float, p) -> float:
 def static_characteristic(n_p: float, n_t: float, p):
     """Steady torques at pump / turbine speeds: (T_p, T_t, T_st, Q).
 
-    T_p > 0 is absorbed by the pump, T_t < 0 is delivered by the turbine, T_st is the
-    stator reaction; T_p + T_t + T_st = 0.  Valid in the converter range (stator held).
+    T_p > 0 is absorbed by the pump, T_t < 0 is delivered by the turbine, T_st >= 0 is
+    the stator reaction; T_p + T_t + T_st = 0.  In the converter range the one-way
+    clutch holds the stator; beyond the coupling point the held stator would need a
+    negative reaction, so it freewheels at the speed where the fluid exerts no torque
+    on it (T_st = 0, torque ratio 1).
     """
     q = steady_flow(n_p, n_t, p)
     h_p, h_t, h_st, _ = hydraulic_terms(n_p, n_t, 0.0, q, p)
+    if -h_st < 0.0:  # clutch releases: find the stator speed with zero fluid torque
+        lo, hi = 0.0, n_p
+        for _ in range(200):
+            n_st = 0.5 * (lo + hi)
+            q = steady_flow(n_p, n_t, p, n_st)
+            h_p, h_t, h_st, _ = hydraulic_terms(n_p, n_t, n_st, q, p)
+            if h_st > 0.0:  # fluid still drives the stator forward
+                lo = n_st
+            else:
+                hi = n_st
+            if hi - lo <= 1e-13 * n_p:
+                break
+        return -h_p, -h_t, 0.0, q
     return -h_p, -h_t, -h_st, q

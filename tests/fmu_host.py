@@ -1,0 +1,72 @@
+"""A minimal FMPy host for tests: instantiate an FMU with a log recorder."""
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+
+_cache = {}
+
+
+def _unpacked(path):
+    key = str(path)
+    if key not in _cache:
+        _cache[key] = (read_model_description(key), extract(key))
+    return _cache[key]
+
+
+class Host:
+    """One FMU instance whose log messages land in ``self.log`` as (status, text)."""
+
+    def __init__(self, path, name="instance"):
+        self.md, directory = _unpacked(path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.log = []
+
+        def logger(component, instance, status, category, message):
+            self.log.append((status, message.decode("utf-8", "replace")))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._logger = fmi2CallbackLoggerTYPE(logger)  # keep a reference alive
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=directory,
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+
+    def init(self, **values):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**values)
+        self.fmu.exitInitializationMode()
+
+    def set(self, **values):
+        for name, value in values.items():
+            if isinstance(value, int) and not isinstance(value, bool):
+                self.fmu.setInteger([self.vr[name]], [value])
+            else:
+                self.fmu.setReal([self.vr[name]], [float(value)])
+
+    def get(self, *names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def messages(self):
+        return " | ".join(text for _, text in self.log)
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        self.fmu.freeInstance()

@@ -1,0 +1,77 @@
+"""Bad parameters and inputs: a clear error naming the variable, and the host survives.
+
+PythonFMU 0.7 turns every Python exception into fmi2Fatal (it has no path to return
+fmi2Error), so the status seen is >= fmi2Error; the FMU logs the reason at error level
+first.  The Python API raises ValueError with the same text.
+"""
+
+import math
+
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from prhts import GearTrainParams, TorqueConverterParams
+from tests.fmu_host import Host
+
+PARAMETER_CASES = [
+    ("PlanetaryGearTrain", GearTrainParams, "J_sun", -1.0),
+    ("PlanetaryGearTrain", GearTrainParams, "zeta", -0.01),
+    ("PlanetaryGearTrain", GearTrainParams, "backlash", 0.0),
+    ("PlanetaryGearTrain", GearTrainParams, "n_planets", 0),
+    ("PlanetaryGearTrain", GearTrainParams, "k_sp", math.nan),
+    ("TorqueConverter", TorqueConverterParams, "J_pump", -0.08),
+    ("TorqueConverter", TorqueConverterParams, "rho", math.inf),
+]
+
+
+@pytest.mark.parametrize("model,cls,name,value", PARAMETER_CASES)
+def test_bad_parameter(fmu_paths, model, cls, name, value):
+    with pytest.raises(ValueError) as api_error:
+        cls(**{name: value})
+    assert name in str(api_error.value)
+
+    host = Host(fmu_paths[model])
+    with pytest.raises(FMICallException) as fmi_error:
+        host.init(**{name: value})
+    assert fmi_error.value.status >= 3  # fmi2Error or fmi2Fatal
+    assert any(status == 3 and str(api_error.value) in text for status, text in host.log), host.log
+    host.close()
+    _still_works(fmu_paths[model])
+
+
+INPUT_CASES = [
+    ("PlanetaryGearTrain", "tau_sun", math.nan),
+    ("PlanetaryGearTrain", "tau_input", math.inf),
+    ("TorqueConverter", "omega_pump", math.nan),
+    ("TorqueConverter", "omega_turbine", -math.inf),
+]
+
+
+@pytest.mark.parametrize("model,name,value", INPUT_CASES)
+def test_non_finite_input_during_run(fmu_paths, model, name, value):
+    host = Host(fmu_paths[model])
+    host.init()
+    host.fmu.doStep(0.0, 1e-5)
+    host.set(**{name: value})
+    with pytest.raises(FMICallException) as fmi_error:
+        host.fmu.doStep(1e-5, 1e-5)
+    assert fmi_error.value.status >= 3
+    assert any(status == 3 and f"input {name} must be finite" in text for status, text in host.log)
+    host.close()
+    _still_works(fmu_paths[model])
+
+
+def test_converter_rejects_start_speeds_outside_the_converter_range(fmu_paths):
+    host = Host(fmu_paths["TorqueConverter"])
+    with pytest.raises(FMICallException):
+        host.init(omega_pump=100.0, omega_turbine=200.0)
+    assert "omega_pump" in host.messages()
+    host.close()
+
+
+def _still_works(path):
+    """The host process survives: a fresh instance of the same FMU steps normally."""
+    host = Host(path, name="after-error")
+    host.init()
+    host.fmu.doStep(0.0, 1e-5)
+    host.close()

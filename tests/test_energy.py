@@ -1,0 +1,33 @@
+"""Energy balance of the monolithic model: stored-energy change = integrated net power.
+
+Net power = engine - vehicle load - dissipation (mesh damping, engine damper, shaft
+dampers, torus-flow losses) + work of the mesh excitation (time-varying stiffness and
+transmission error).  The residual is trapezoid-rule error, O(h^2).
+"""
+
+import numpy as np
+import pytest
+
+from prhts import SystemParams
+from prhts.energy import energy_audit
+
+
+@pytest.mark.parametrize("omega", [1.1, 1.5], ids=["period-1", "chaotic"])
+def test_energy_balance_closes(omega):
+    params = SystemParams().replace(Omega=omega)
+    coarse = energy_audit(params, periods=50, steps_per_period=64)
+    fine = energy_audit(params, periods=50, steps_per_period=128)
+    assert abs(fine.residual()) < 1e-6 * fine.throughput()
+    if omega == 1.1:  # smooth enough for the residual to shrink with the step
+        assert abs(fine.residual()) < 0.5 * abs(coarse.residual())
+    assert np.all(fine.dissipated >= 0.0)
+
+
+def test_every_power_term_matters():
+    audit = energy_audit(SystemParams(), periods=50, steps_per_period=128)
+    work = {
+        name: abs(np.trapezoid(getattr(audit, name), audit.t))
+        for name in ("engine", "load", "dissipated", "excitation")
+    }
+    # leaving any one term out would break the balance by far more than its residual
+    assert min(work.values()) > 1e3 * abs(audit.residual()), work

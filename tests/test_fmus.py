@@ -1,0 +1,167 @@
+"""The two FMUs: validation, units, standalone runs in FMPy, self-containment, and the
+same equations as the monolithic reference when coupled."""
+
+import os
+import subprocess
+import sys
+import textwrap
+import venv
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from prhts import SystemParams, solve_operating_point
+from prhts import monolithic as mono
+from tests.fmu_host import Host
+
+MODELS = ("PlanetaryGearTrain", "TorqueConverter")
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_validate_finds_no_problems(fmu_paths, model):
+    assert validate_fmu(str(fmu_paths[model])) == []
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_every_variable_has_description_and_unit(fmu_paths, model):
+    md = read_model_description(str(fmu_paths[model]))
+    assert md.coSimulation.needsExecutionTool is False
+    defined = {u.name for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        assert v.description, v.name
+        if v.type == "Real":
+            assert v.unit in defined, v.name
+    names = {v.name for v in md.modelVariables}
+    assert {"Omega", "zeta", "substeps"} <= names or model == "TorqueConverter"
+
+
+def test_direct_feedthrough_is_declared(fmu_paths):
+    md = read_model_description(str(fmu_paths["TorqueConverter"]))
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    assert deps["tau_pump"] == {"omega_pump"}
+    assert deps["tau_turbine"] == {"omega_turbine"}
+    assert deps["Q"] == set()
+    gt = read_model_description(str(fmu_paths["PlanetaryGearTrain"]))
+    assert all(not u.dependencies for u in gt.outputs)
+    assert {u.variable.name for u in gt.initialUnknowns} >= {"x", "omega_sun", "mesh_period"}
+
+
+def test_converter_standalone_holds_its_operating_point(fmu_paths):
+    op = solve_operating_point(SystemParams())
+    res = simulate_fmu(str(fmu_paths["TorqueConverter"]))
+    assert res["tau_pump"][-1] == pytest.approx(-op.torque_pump, rel=1e-9)
+    assert res["tau_turbine"][-1] == pytest.approx(-op.torque_turbine, rel=1e-9)
+    assert res["speed_ratio"][-1] == pytest.approx(op.speed_ratio, rel=1e-12)
+    assert res["torque_ratio"][-1] == pytest.approx(op.torque_ratio, rel=1e-9)
+    assert res["Q"][-1] == pytest.approx(op.flow, rel=1e-9)
+
+
+def test_gear_train_standalone_vibrates_about_its_operating_point(fmu_paths):
+    op = solve_operating_point(SystemParams())
+    res = simulate_fmu(
+        str(fmu_paths["PlanetaryGearTrain"]), stop_time=0.012, output_interval=1.5e-5
+    )
+    assert np.all(np.isfinite(res["x"]))
+    assert np.mean(res["omega_carrier"]) == pytest.approx(op.omega_carrier, rel=1e-3)
+    assert np.mean(res["omega_ring"]) == pytest.approx(op.omega_ring, rel=1e-4)
+    assert -2.5 < res["x"].min() < res["x"].max() < 0.5  # mesh-scale vibration
+    np.testing.assert_allclose(res["load_sharing"], 1.0, atol=1e-9)
+
+
+def _jacobi_x(fmu_paths, period, spp, substeps, periods):
+    """x at each mesh period from a fixed-step Jacobi coupling of the two FMUs."""
+    gear = Host(fmu_paths["PlanetaryGearTrain"], "gt")
+    conv = Host(fmu_paths["TorqueConverter"], "tc")
+    gear.init(substeps=substeps)
+    conv.init(substeps=substeps)
+    h = period / spp
+    xs = []
+    for k in range(periods * spp):
+        w_s, w_c = gear.get("omega_sun", "omega_carrier")
+        tau_p, tau_t = conv.get("tau_pump", "tau_turbine")
+        gear.set(tau_sun=tau_p, tau_input=tau_t)
+        conv.set(omega_pump=w_s, omega_turbine=w_c)
+        gear.fmu.doStep(k * h, h)
+        conv.fmu.doStep(k * h, h)
+        if (k + 1) % spp == 0:
+            xs.append(gear.get("x")[0])
+    gear.close()
+    conv.close()
+    return np.array(xs)
+
+
+def test_both_fmus_coupled_converge_to_the_monolithic_model(fmu_paths):
+    """Same equations: the Jacobi coupling error vanishes at first order in the macro
+    step (RK4 sub-step fixed at T_m / 128, as in the reference)."""
+    params = SystemParams()
+    period = params.gear.mesh_period
+    ref = mono.simulate(params, periods=10, steps_per_period=128, record_every=128)["x"][1:]
+    coarse = np.max(np.abs(_jacobi_x(fmu_paths, period, 32, 4, 10) - ref))
+    fine = np.max(np.abs(_jacobi_x(fmu_paths, period, 128, 1, 10) - ref))
+    assert fine < 0.35 * coarse, (coarse, fine)
+    assert fine < 0.01, fine
+
+
+def _resources(path, dest):
+    with zipfile.ZipFile(path) as z:
+        z.extractall(dest)
+    return dest / "resources"
+
+
+SLAVE_SCRIPT = """
+import sys
+sys.path[:] = [p for p in sys.path if "site-packages" not in p] + [{resources!r}]
+import importlib
+model = importlib.import_module({model!r})
+slave = getattr(model, {model!r})(instance_name="bare", resources={resources!r})
+slave.enter_initialization_mode()
+slave.exit_initialization_mode()
+for k in range(20):
+    slave.do_step(k * 1e-5, 1e-5)
+assert all(v == v for v in slave.y)
+banned = [m for m in ("numpy", "numba", "scipy", "prhts") if m in sys.modules]
+assert not banned, banned
+print("ok", len(slave.y))
+"""
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmu_code_needs_only_the_standard_library(fmu_paths, tmp_path, model):
+    """Run the bundled slave on an interpreter with no site-packages at all."""
+    resources = _resources(fmu_paths[model], tmp_path)
+    script = SLAVE_SCRIPT.format(resources=str(resources), model=model)
+    out = subprocess.run([sys.executable, "-S", "-c", script], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("ok")
+
+
+def test_fmus_run_in_a_venv_with_only_fmpy(fmu_paths, tmp_path):
+    """Both FMUs in one process of a fresh venv with FMPy and nothing of this project."""
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, with_pip=True)
+    py = env_dir / "bin" / "python"
+    pip = subprocess.run(
+        [py, "-m", "pip", "install", "--quiet", "fmpy"], capture_output=True, text=True
+    )
+    assert pip.returncode == 0, pip.stderr
+    script = textwrap.dedent(
+        f"""
+        import importlib.util, sys
+        from fmpy import simulate_fmu
+        assert importlib.util.find_spec("prhts") is None
+        assert importlib.util.find_spec("numba") is None
+        for path in {[str(p) for p in fmu_paths.values()]!r}:
+            res = simulate_fmu(path, stop_time=0.001)
+            print(path, len(res))
+        assert "numba" not in sys.modules
+        """
+    )
+    clean_env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    out = subprocess.run(
+        [py, "-c", script], capture_output=True, text=True, cwd=tmp_path, env=clean_env
+    )
+    assert out.returncode == 0, out.stderr + out.stdout
+    assert out.stdout.count(".fmu") == 2

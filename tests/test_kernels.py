@@ -1,0 +1,63 @@
+"""The plain-Python equations (what the FMUs run) and their numba compilation agree."""
+
+import numba
+import numpy as np
+import pytest
+
+from prhts import gear_train as gt
+from prhts import system
+from prhts import torque_converter as tc
+from prhts.monolithic import prepare, rhs_compiled
+
+
+@numba.njit
+def _gear_rhs(t, y, tau_sun, tau_input, p):
+    dy = np.empty_like(y)
+    gt.rhs(t, y, tau_sun, tau_input, p, dy)
+    return dy
+
+
+@numba.njit
+def _converter_rhs(y, w_p, w_t, p):
+    dy = np.empty_like(y)
+    t_st = tc.rhs(y, w_p, w_t, p, dy)
+    return dy, t_st
+
+
+def _random_states(seed, count=20):
+    rng = np.random.default_rng(seed)
+    pg, pc, y0 = prepare()
+    ng = system.n_gear_states(pg)
+    for _ in range(count):
+        y = y0 * (1 + 0.05 * rng.standard_normal(y0.size))
+        y[:6] = y0[:6] + 3e-5 * rng.standard_normal(6)  # cross the dead zone either way
+        y[ng + tc.N_ST] = rng.choice([0.0, 5.0 * rng.random()])  # locked and free stator
+        yield rng.random() * 1e-3, y, pg, pc, ng
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_gear_train_pure_equals_compiled(seed):
+    for t, y, pg, _pc, ng in _random_states(seed):
+        yg = y[:ng]
+        tau_s, tau_i = -250 * (1 + np.random.default_rng(seed).random()), 400.0
+        pure = [0.0] * ng
+        gt.rhs(t, list(yg), tau_s, tau_i, list(pg), pure)
+        np.testing.assert_allclose(pure, _gear_rhs(t, yg, tau_s, tau_i, pg), rtol=1e-13, atol=0)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_converter_pure_equals_compiled(seed):
+    for _t, y, _pg, pc, ng in _random_states(seed):
+        yc = y[ng:]
+        pure = [0.0] * tc.N_STATES
+        t_st = tc.rhs(list(yc), 430.0, 215.0, list(pc), pure)
+        dy, t_st_c = _converter_rhs(yc, 430.0, 215.0, pc)
+        np.testing.assert_allclose(pure, dy, rtol=1e-13, atol=1e-300)
+        assert t_st == pytest.approx(t_st_c, rel=1e-13, abs=1e-300)
+
+
+def test_system_pure_equals_compiled():
+    for t, y, pg, pc, _ng in _random_states(5):
+        pure = np.empty_like(y)
+        system.rhs(t, y, pg, pc, pure)  # plain Python on NumPy views
+        np.testing.assert_allclose(pure, rhs_compiled(t, y, pg, pc), rtol=1e-13, atol=0)

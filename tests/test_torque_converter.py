@@ -1,0 +1,70 @@
+"""Torque-converter physics: static characteristic, clutch, capacity scaling."""
+
+import numpy as np
+import pytest
+
+from prhts import TorqueConverterParams
+from prhts import torque_converter as tc
+from prhts.characteristic import static_characteristic
+from prhts.plots import plot_converter_characteristic
+
+
+def test_static_characteristic_of_a_loader_converter():
+    c = static_characteristic()
+    assert 2.3 < c.stall_torque_ratio < 2.8
+    assert 0.80 < c.coupling_point < 0.87
+    eta, at = c.peak_efficiency
+    assert 0.80 < eta < 0.90 and 0.6 < at < 0.8
+    held = c.speed_ratio < c.coupling_point - 1e-3
+    assert np.all(np.diff(c.torque_ratio[held]) < 0), "torque ratio falls with speed ratio"
+    # the stator carries the torque difference; beyond the coupling point it freewheels
+    np.testing.assert_allclose(
+        c.pump_torque * (c.torque_ratio - 1.0), c.stator_torque, rtol=1e-9, atol=1e-6
+    )
+    assert np.all(c.stator_torque[held] > 0)
+    np.testing.assert_allclose(c.torque_ratio[~held], 1.0, atol=1e-9)
+    assert np.all(np.diff(c.efficiency[~held]) > 0)  # fluid coupling: eta = speed ratio
+
+
+def test_capacity_scales_with_speed_squared():
+    p = TorqueConverterParams().pack()
+    t1 = tc.static_characteristic(300.0, 150.0, p)
+    t2 = tc.static_characteristic(600.0, 300.0, p)
+    np.testing.assert_allclose(np.array(t2[:3]) / np.array(t1[:3]), 4.0, rtol=1e-9)
+    assert t2[3] / t1[3] == pytest.approx(2.0, rel=1e-9)  # flow ~ speed
+
+
+def _settle(omega_pump, omega_turbine, seconds=0.6, h=2e-4, y=None):
+    p = TorqueConverterParams().pack()
+    y = np.array(y if y is not None else [omega_pump, omega_turbine, 0.0, 0.05, 0.0, 0.0])
+    dy = np.empty(tc.N_STATES)
+    f = lambda y: (tc.rhs(y, omega_pump, omega_turbine, p, dy), dy.copy())[1]  # noqa: E731
+    for _ in range(int(seconds / h)):
+        k1 = f(y)
+        k2 = f(y + 0.5 * h * k1)
+        k3 = f(y + 0.5 * h * k2)
+        k4 = f(y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y, p
+
+
+def test_dynamic_model_settles_on_the_static_characteristic():
+    y, p = _settle(420.0, 0.5 * 420.0)
+    t_p, t_t, t_st, q = tc.static_characteristic(y[tc.N_P], y[tc.N_T], p)
+    assert y[tc.N_ST] == 0.0  # clutch holds in the converter range
+    assert y[tc.Q] == pytest.approx(q, rel=1e-6)
+    assert p[tc.K_PS] * y[tc.PHI_P] == pytest.approx(t_p, rel=1e-5)
+
+
+def test_stator_freewheels_beyond_the_coupling_point():
+    y, p = _settle(420.0, 0.95 * 420.0, seconds=1.5)
+    assert y[tc.N_ST] > 1.0  # the clutch released and the stator spins forward
+    t_p, t_t, t_st, q = tc.static_characteristic(420.0, 0.95 * 420.0, p)
+    assert t_st == 0.0 and y[tc.Q] == pytest.approx(q, rel=1e-5)
+    h = tc.hydraulic_terms(y[tc.N_P], y[tc.N_T], y[tc.N_ST], y[tc.Q], p)
+    assert -h[1] / h[0] == pytest.approx(1.0, abs=0.02)  # fluid coupling: TR -> 1
+
+
+def test_characteristic_plot(tmp_path):
+    path = plot_converter_characteristic(tmp_path / "tc.png")
+    assert path.stat().st_size > 10_000
