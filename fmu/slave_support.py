@@ -11,6 +11,10 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 
+# references handed over to PythonFMU's exception path (see ModelSlave.fail)
+_REFERENCES_FOR_PYTHONFMU = []
+
+
 def rk4(f, t, y, h, n):
     """Advance list ``y`` by n classical RK4 steps of size h; f(t, y, dy) fills dy."""
     m = len(y)
@@ -130,8 +134,15 @@ class ModelSlave(Fmi2Slave):
 
     # --- life cycle --------------------------------------------------------------------
     def fail(self, message):
-        """Log the reason at error level, then raise so that the call returns an error."""
+        """Log the reason at error level, then raise so that the call returns an error.
+
+        PythonFMU 0.7's exception handler releases its reference to the instance's log
+        queue, and its destructor releases it again at fmi2FreeInstance: a double release
+        that crashes the host later, in garbage collection.  Handing it one extra
+        reference before raising keeps the count balanced (tests/test_bad_input.py).
+        """
         self.log(message, Fmi2Status.error)
+        _REFERENCES_FOR_PYTHONFMU.append(self.log_queue)
         raise ValueError(message)
 
     def parameters(self):

@@ -75,3 +75,48 @@ def _still_works(path):
     host.init()
     host.fmu.doStep(0.0, 1e-5)
     host.close()
+
+
+STRESS = """
+import gc, math, sys
+sys.path.insert(0, {root!r})
+from fmpy.fmi1 import FMICallException
+from tests.fmu_host import Host
+for model, param, inp in (("PlanetaryGearTrain", "J_sun", "tau_sun"), ("TorqueConverter", "J_pump", "omega_pump")):
+    path = {paths!r}[model]
+    for i in range(40):
+        host = Host(path)
+        try:
+            if i % 2:
+                host.init(**{{param: -1.0}})
+            else:
+                host.init()
+                host.fmu.doStep(0.0, 1e-5)
+                host.set(**{{inp: math.nan}})
+                host.fmu.doStep(1e-5, 1e-5)
+        except FMICallException:
+            pass
+        host.close()
+        gc.collect()
+        garbage = [dict(a=k) for k in range(5000)]
+print("survived")
+"""
+
+
+def test_many_failures_do_not_corrupt_the_host(fmu_paths):
+    """Regression: PythonFMU's exception path double-released an object, which crashed
+    the host at a later garbage collection.  Run in a child so a crash is a failure."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parent.parent)
+    paths = {k: str(v) for k, v in fmu_paths.items()}
+    out = subprocess.run(
+        [sys.executable, "-c", STRESS.format(root=root, paths=paths)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().endswith("survived")
