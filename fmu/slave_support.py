@@ -10,9 +10,28 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-
 # references handed over to PythonFMU's exception path (see ModelSlave.fail)
 _REFERENCES_FOR_PYTHONFMU = []
+
+
+class FmuError(ValueError):
+    """Raised by ModelSlave.fail; PythonFMU turns it into an error status."""
+
+
+def guarded(method):
+    """Route any exception of an FMI call through ModelSlave.fail (logged, balanced)."""
+
+    def call(self, *args):
+        try:
+            return method(self, *args)
+        except FmuError:
+            raise
+        except Exception as err:  # noqa: BLE001 - every error must reach the host as a status
+            self.fail(f"{method.__name__}: {type(err).__name__}: {err}")
+
+    call.__name__ = method.__name__
+    call.__doc__ = method.__doc__
+    return call
 
 
 def rk4(f, t, y, h, n):
@@ -104,7 +123,8 @@ class ModelSlave(Fmi2Slave):
     def add_output(self, name, getter, unit, description):
         """An output computed from the current state (and inputs) whenever it is read."""
 
-        def read():
+        @guarded
+        def read(self):
             return getter() if self.y is not None else 0.0
 
         self.add(
@@ -114,12 +134,16 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.continuous,
                 initial=Fmi2Initial.calculated,
                 description=description,
-                getter=read,
+                getter=lambda: read(self),
             ),
             unit,
         )
 
     def add_calculated(self, name, getter, unit, description):
+        @guarded
+        def read(self):
+            return getter() if self.y is not None else 0.0
+
         self.add(
             Real(
                 name,
@@ -127,7 +151,7 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.fixed,
                 initial=Fmi2Initial.calculated,
                 description=description,
-                getter=lambda: getter() if self.y is not None else 0.0,
+                getter=lambda: read(self),
             ),
             unit,
         )
@@ -143,7 +167,7 @@ class ModelSlave(Fmi2Slave):
         """
         self.log(message, Fmi2Status.error)
         _REFERENCES_FOR_PYTHONFMU.append(self.log_queue)
-        raise ValueError(message)
+        raise FmuError(message)
 
     def parameters(self):
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self.params_class)}
@@ -158,12 +182,14 @@ class ModelSlave(Fmi2Slave):
             if not math.isfinite(value):
                 self.fail(f"input {name} must be finite (got {value})")
 
+    @guarded
     def exit_initialization_mode(self):
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             self.fail(f"substeps must be an integer >= 1 (got {self.substeps})")
         self.check_inputs(self.input_names)
         self.initialize(self.parameters())
 
+    @guarded
     def do_step(self, current_time, step_size):
         if not step_size > 0:
             self.fail(f"communication step size must be > 0 (got {step_size})")
