@@ -19,9 +19,9 @@ from .model_description import complete
 FEEDTHROUGH = {
     "PlanetaryGearTrain": {},
     "TorqueConverter": {
-        "tau_pump": ("omega_pump",),
-        "tau_turbine": ("omega_turbine",),
-        "torque_stator": ("omega_pump", "omega_turbine"),
+        "tau_pump": ("omega_pump", "omega_pump_rate"),
+        "tau_turbine": ("omega_turbine", "omega_turbine_rate"),
+        "torque_stator": ("omega_pump", "omega_pump_rate", "omega_turbine", "omega_turbine_rate"),
     },
 }
 
@@ -49,7 +49,12 @@ def build(model: str, dest: Path) -> Path:
         units = _units(script, model)
         package = script.parent / bundle.MODELS[model]
         fmu = FmuBuilder.build_FMU(
-            script, dest=dest, project_files=[package], needsExecutionTool=False
+            script,
+            dest=dest,
+            project_files=[package],
+            needsExecutionTool=False,
+            canGetAndSetFMUstate=True,
+            canSerializeFMUstate=True,
         )
         sys.modules.pop(model, None)
         patched = Path(tmp) / "patched.fmu"

@@ -14,6 +14,9 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 _REFERENCES_FOR_PYTHONFMU = []
 
 
+RATE_UNITS = {"N.m": "N.m/s", "rad/s": "rad/s2"}
+
+
 class FmuError(ValueError):
     """Raised by ModelSlave.fail; PythonFMU turns it into an error status."""
 
@@ -63,8 +66,11 @@ class ModelSlave(Fmi2Slave):
         self.license = "MIT"
         self.version = "0.1.0"
         self.units = {}  # variable name -> unit, written into the XML by model_description.py
-        self.y = None
+        self.start_time = 0.0
+        self.p = None
+        self.y = None  # physical states followed by the port-work quadratures
         self.time = 0.0
+        self.inputs = {}
         self.substeps = 8
         defaults = self.params_class()
         for f in dataclasses.fields(self.params_class):
@@ -97,16 +103,49 @@ class ModelSlave(Fmi2Slave):
         self.register_variable(var)
 
     def add_input(self, name, start, unit, description):
-        setattr(self, name, start)
+        """A continuous input ``name`` plus its slope ``name_rate``.
+
+        Within a communication step the model sees u(t) = u + rate (t - t_set), t_set
+        being when u was last set: a first-order hold, the job of FMI's
+        fmi2SetRealInputDerivatives, which PythonFMU does not implement.  With the rate
+        left at 0 the input is held constant over the step, as usual.
+        """
+        self.inputs[name] = [start, 0.0, 0.0]  # value, rate, time it was set
+
+        def set_value(v):
+            self.inputs[name][0] = v
+            self.inputs[name][2] = self.time
+
+        def set_rate(v):
+            self.inputs[name][1] = v
+
         self.add(
             Real(
                 name,
                 causality=Fmi2Causality.input,
                 variability=Fmi2Variability.continuous,
                 description=description,
+                getter=lambda: self.inputs[name][0],
+                setter=set_value,
             ),
             unit,
         )
+        self.add(
+            Real(
+                name + "_rate",
+                causality=Fmi2Causality.input,
+                variability=Fmi2Variability.continuous,
+                description=f"slope of {name} within a communication step (0: held constant)",
+                getter=lambda: self.inputs[name][1],
+                setter=set_rate,
+            ),
+            RATE_UNITS[unit],
+        )
+
+    def u(self, name, t):
+        """Value of input ``name`` at time t (first-order hold)."""
+        value, rate, t_set = self.inputs[name]
+        return value + rate * (t - t_set)
 
     def add_start(self, name, start, unit, description):
         setattr(self, name, start)
@@ -176,25 +215,64 @@ class ModelSlave(Fmi2Slave):
         except ValueError as err:
             self.fail(str(err))
 
-    def check_inputs(self, names):
-        for name in names:
-            value = getattr(self, name)
+    def check_inputs(self):
+        for name, (value, rate, _) in self.inputs.items():
             if not math.isfinite(value):
                 self.fail(f"input {name} must be finite (got {value})")
+            if not math.isfinite(rate):
+                self.fail(f"input {name}_rate must be finite (got {rate})")
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.start_time = start_time
+
+    def _augmented(self, t, y, dy):
+        """Physical derivatives plus the port powers, whose integrals are the port work."""
+        self.derivatives(t, y, dy)
+        n = len(y) - len(self.port_names)
+        for i, power in enumerate(self.port_powers(t, y)):
+            dy[n + i] = power
+
+    def port_work(self, i):
+        """Work (J) done on this FMU through port i since the start."""
+        return self.y[len(self.y) - len(self.port_names) + i]
+
+    # --- state save / restore (rollback): the internal states are part of the state -
+    def _get_fmu_state(self):
+        return {
+            "y": None if self.y is None else list(self.y),
+            "time": self.time,
+            "inputs": {k: list(v) for k, v in self.inputs.items()},
+            "p": None if self.p is None else list(self.p),
+            "parameters": {
+                f.name: getattr(self, f.name) for f in dataclasses.fields(self.params_class)
+            },
+        }
+
+    def _set_fmu_state(self, state):
+        self.y = None if state["y"] is None else list(state["y"])
+        self.time = state["time"]
+        self.inputs = {k: list(v) for k, v in state["inputs"].items()}
+        self.p = None if state["p"] is None else list(state["p"])
+        for name, value in state["parameters"].items():
+            setattr(self, name, value)
 
     @guarded
     def exit_initialization_mode(self):
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             self.fail(f"substeps must be an integer >= 1 (got {self.substeps})")
-        self.check_inputs(self.input_names)
+        self.check_inputs()
+        self.time = self.start_time
+        for entry in self.inputs.values():
+            entry[2] = self.time
         self.initialize(self.parameters())
+        self.y = list(self.y) + [0.0] * len(self.port_names)
 
     @guarded
     def do_step(self, current_time, step_size):
         if not step_size > 0:
             self.fail(f"communication step size must be > 0 (got {step_size})")
-        self.check_inputs(self.input_names)
-        y = rk4(self.derivatives, current_time, self.y, step_size / self.substeps, self.substeps)
+        self.check_inputs()
+        y = rk4(self._augmented, current_time, self.y, step_size / self.substeps, self.substeps)
         if not all(math.isfinite(v) for v in y):
             self.fail(f"state became non-finite at t = {current_time + step_size} s")
         self.y = y

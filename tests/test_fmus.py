@@ -41,8 +41,8 @@ def test_every_variable_has_description_and_unit(fmu_paths, model):
 def test_direct_feedthrough_is_declared(fmu_paths):
     md = read_model_description(str(fmu_paths["TorqueConverter"]))
     deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
-    assert deps["tau_pump"] == {"omega_pump"}
-    assert deps["tau_turbine"] == {"omega_turbine"}
+    assert deps["tau_pump"] == {"omega_pump", "omega_pump_rate"}
+    assert deps["tau_turbine"] == {"omega_turbine", "omega_turbine_rate"}
     assert deps["Q"] == set()
     gt = read_model_description(str(fmu_paths["PlanetaryGearTrain"]))
     assert all(not u.dependencies for u in gt.outputs)
@@ -165,3 +165,56 @@ def test_fmus_run_in_a_venv_with_only_fmpy(fmu_paths, tmp_path):
     )
     assert out.returncode == 0, out.stderr + out.stdout
     assert out.stdout.count(".fmu") == 2
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_state_save_restore_rolls_back_exactly(fmu_paths, model):
+    """getFMUstate/setFMUstate carry the internal states: a rolled-back step repeats."""
+    host = Host(fmu_paths[model], "rollback")
+    host.init()
+    outputs = [v.name for v in host.md.modelVariables if v.causality == "output"]
+    h = 1e-5
+    for k in range(5):
+        host.fmu.doStep(k * h, h)
+    state = host.fmu.getFMUstate()
+    for k in range(5, 10):
+        host.fmu.doStep(k * h, h)
+    first = host.get(*outputs)
+    host.fmu.setFMUstate(state)
+    for k in range(5, 10):
+        host.fmu.doStep(k * h, h)
+    assert host.get(*outputs) == first
+    blob = host.fmu.serializeFMUstate(state)
+    host.fmu.setFMUstate(host.fmu.deSerializeFMUstate(blob))
+    for k in range(5, 10):
+        host.fmu.doStep(k * h, h)
+    assert host.get(*outputs) == first
+    host.fmu.freeFMUstate(state)
+    host.close()
+
+
+def test_input_rate_is_a_first_order_hold(fmu_paths):
+    """A ramp given as value + rate equals the same ramp sampled finely and held."""
+    h = 2e-5
+    ramp = Host(fmu_paths["TorqueConverter"], "ramp")
+    ramp.init()
+    w0 = ramp.get("omega_pump")[0]
+    rate = 2.0e6  # 40 rad/s over the step: a tenth of the speed
+    ramp.set(omega_pump=w0, omega_pump_rate=rate)
+    ramp.fmu.doStep(0.0, h)
+    held = Host(fmu_paths["TorqueConverter"], "held")
+    held.init(substeps=1)
+    n = 64
+    for k in range(n):  # midpoint-sampled zero-order hold, 64 times finer
+        held.set(omega_pump=w0 + rate * (k + 0.5) * h / n)
+        held.fmu.doStep(k * h / n, h / n)
+    held.set(omega_pump=w0 + rate * h)  # the ramp's end value, for the feedthrough output
+    const = Host(fmu_paths["TorqueConverter"], "const")
+    const.init()
+    const.fmu.doStep(0.0, h)
+    a, b, c = (x.get("work_pump", "tau_pump") for x in (ramp, held, const))
+    assert a[0] == pytest.approx(b[0], rel=1e-4)
+    assert abs(a[0] - c[0]) > 1e-2 * abs(c[0])  # the ramp matters at this rate
+    assert a[1] == pytest.approx(b[1], rel=1e-4)
+    for x in (ramp, held, const):
+        x.close()

@@ -17,7 +17,7 @@ from pythonfmu import DefaultExperiment
 
 class PlanetaryGearTrain(ModelSlave):
     params_class = GearTrainParams
-    input_names = ("tau_sun", "tau_input")
+    port_names = ("sun", "input")
     description = (
         "PRHTS planetary gear train (purely torsional, Lin & Parker) with engine and vehicle load"
     )
@@ -106,6 +106,18 @@ class PlanetaryGearTrain(ModelSlave):
             "J",
             "kinetic and strain energy stored in the gear train and engine",
         )
+        self.add_output(
+            "work_sun",
+            lambda: self.port_work(0),
+            "J",
+            "work done on the gear train by the pump shaft since the start (sun/pump bond)",
+        )
+        self.add_output(
+            "work_input",
+            lambda: self.port_work(1),
+            "J",
+            "work done on the gear train by the turbine shaft since the start (input-shaft/turbine bond)",
+        )
         self.add_calculated(
             "omega_n",
             lambda: self.p[gt.OMEGA_N],
@@ -126,10 +138,14 @@ class PlanetaryGearTrain(ModelSlave):
                 f"(got {self.omega_carrier_start}, {self.omega_ring_start})"
             )
         self.p = params.pack(self.omega_carrier_start, self.omega_ring_start)
-        self.y = gt.static_state(self.p, self.tau_sun)
+        self.y = gt.static_state(self.p, self.u("tau_sun", self.time))
 
     def derivatives(self, t, y, dy):
-        gt.rhs(t, y, self.tau_sun, self.tau_input, self.p, dy)
+        gt.rhs(t, y, self.u("tau_sun", t), self.u("tau_input", t), self.p, dy)
+
+    def port_powers(self, t, y):
+        w_c, w_r, w_s, w_p, w_e = gt.speeds(y, self.p)
+        return self.u("tau_sun", t) * w_s, self.u("tau_input", t) * w_c
 
     def displacement(self):
         return gt.dimensionless_displacement(self.time, self.y, self.p)

@@ -15,7 +15,7 @@ from pythonfmu import DefaultExperiment
 
 class TorqueConverter(ModelSlave):
     params_class = TorqueConverterParams
-    input_names = ("omega_pump", "omega_turbine")
+    port_names = ("pump", "turbine")
     description = "PRHTS torque converter (Hrovat & Tobler) with compliant pump and turbine shafts"
 
     def __init__(self, **kwargs):
@@ -78,6 +78,18 @@ class TorqueConverter(ModelSlave):
             "torque from the housing on the stator (one-way clutch reaction)",
         )
         self.add_output(
+            "work_pump",
+            lambda: self.port_work(0),
+            "J",
+            "work done on the converter through the pump shaft since the start (sun/pump bond)",
+        )
+        self.add_output(
+            "work_turbine",
+            lambda: self.port_work(1),
+            "J",
+            "work done on the converter through the turbine shaft since the start (input-shaft/turbine bond)",
+        )
+        self.add_output(
             "energy",
             lambda: tc.stored_energy(self.y, self.p),
             "J",
@@ -87,15 +99,24 @@ class TorqueConverter(ModelSlave):
     def initialize(self, params):
         self.p = params.pack()
         try:
-            self.y = converter_static_state(self.p, self.omega_pump, self.omega_turbine)
+            self.y = converter_static_state(
+                self.p, self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
+            )
         except ValueError as err:
             self.fail(f"start inputs omega_pump / omega_turbine: {err}")
 
     def derivatives(self, t, y, dy):
-        tc.rhs(y, self.omega_pump, self.omega_turbine, self.p, dy)
+        tc.rhs(y, self.u("omega_pump", t), self.u("omega_turbine", t), self.p, dy)
+
+    def port_powers(self, t, y):
+        w_p, w_t = self.u("omega_pump", t), self.u("omega_turbine", t)
+        t_p, t_t = tc.shaft_torques(y, w_p, w_t, self.p)
+        return t_p * w_p, t_t * w_t
 
     def shafts(self):
-        return tc.shaft_torques(self.y, self.omega_pump, self.omega_turbine, self.p)
+        return tc.shaft_torques(
+            self.y, self.u("omega_pump", self.time), self.u("omega_turbine", self.time), self.p
+        )
 
     def torque_ratio(self):
         h_p, h_t, h_st, h_q = tc.hydraulic_terms(
@@ -105,4 +126,5 @@ class TorqueConverter(ModelSlave):
 
     def stator_torque(self):
         dy = [0.0] * tc.N_STATES
-        return tc.rhs(self.y, self.omega_pump, self.omega_turbine, self.p, dy)
+        w_p, w_t = self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
+        return tc.rhs(self.y, w_p, w_t, self.p, dy)
