@@ -1,0 +1,155 @@
+"""One FMU instance driven through FMPy's low-level FMU2Slave API.
+
+The FMU is extracted and its model description read once; ``reset`` prepares it for the
+next run.  Variable names resolve to value references once, and every FMI error turns
+into a CoSimulationError that names the FMU, the call and the FMU's last log message.
+"""
+
+import shutil
+from collections import deque
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+
+from .errors import CoSimulationError
+
+STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+class FmuUnit:
+    """A named FMU instance: load once, (re)initialise, set, step, get, save/restore."""
+
+    def __init__(self, name: str, path: str | Path):
+        path = Path(path)
+        if not path.is_file():
+            raise CoSimulationError(f"{name}: FMU file not found: {path}")
+        self.name = name
+        self.path = path
+        try:
+            self.md = read_model_description(str(path))
+        except Exception as err:  # a broken zip or XML: one clear line
+            raise CoSimulationError(f"{name}: cannot read {path}: {err}") from err
+        if self.md.coSimulation is None:
+            raise CoSimulationError(f"{name}: {path} is not a co-simulation FMU")
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.log = deque(maxlen=20)
+        self._dir = extract(str(path))
+
+        def logger(component, instance, status, category, message):
+            self.log.append((status, message.decode("utf-8", "replace")))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._logger = fmi2CallbackLoggerTYPE(logger)  # referenced for the FMU's lifetime
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=self._dir,
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._call(
+            "fmi2Instantiate", self.fmu.instantiate, callbacks=self._callbacks, loggingOn=True
+        )
+        self._fresh = True
+        self.time = 0.0
+
+    # --- names ------------------------------------------------------------------------
+    def variable(self, name: str):
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise CoSimulationError(f"{self.name}: no variable named {name!r}") from None
+
+    def vr(self, name: str) -> int:
+        return self.variable(name).valueReference
+
+    def has(self, name: str) -> bool:
+        return name in self.variables
+
+    @property
+    def guid(self) -> str:
+        return self.md.guid
+
+    # --- calls ------------------------------------------------------------------------
+    def _call(self, what, fn, *args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except FMICallException as err:
+            errors = [m for s, m in self.log if s >= 3] or [m for _, m in self.log]
+            reason = errors[-1].splitlines()[-1] if errors else "no log message"
+            status = STATUS[err.status] if 0 <= err.status < len(STATUS) else err.status
+            raise CoSimulationError(
+                f"{self.name}: {what} returned {status} at t = {self.time:.9g} s: {reason}"
+            ) from err
+
+    def initialize(self, start_time: float, values: dict) -> None:
+        """(Re)start the instance: reset if used, set ``values`` by name, initialise."""
+        if not self._fresh:
+            self._call("fmi2Reset", self.fmu.reset)
+        self._fresh = False
+        self.time = start_time
+        self._call("fmi2SetupExperiment", self.fmu.setupExperiment, startTime=start_time)
+        self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        for name, value in values.items():
+            self.set_value(name, value)
+        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    def set_value(self, name: str, value) -> None:
+        v = self.variable(name)
+        if v.type == "Real":
+            self._call(f"fmi2SetReal({name})", self.fmu.setReal, [v.valueReference], [float(value)])
+        elif v.type in ("Integer", "Enumeration"):
+            if float(value) != int(value):
+                raise CoSimulationError(f"{self.name}: {name} must be an integer (got {value})")
+            self._call(
+                f"fmi2SetInteger({name})", self.fmu.setInteger, [v.valueReference], [int(value)]
+            )
+        elif v.type == "Boolean":
+            self._call(
+                f"fmi2SetBoolean({name})", self.fmu.setBoolean, [v.valueReference], [bool(value)]
+            )
+        else:
+            raise CoSimulationError(f"{self.name}: cannot set {name} of type {v.type}")
+
+    def set_real(self, vrs: list, values: list) -> None:
+        self._call("fmi2SetReal", self.fmu.setReal, vrs, values)
+
+    def get_real(self, vrs: list) -> list:
+        return self._call("fmi2GetReal", self.fmu.getReal, vrs)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.time = t
+        self._call("fmi2DoStep", self.fmu.doStep, t, h)
+        self.time = t + h
+
+    def get_state(self):
+        return self._call("fmi2GetFMUstate", self.fmu.getFMUstate)
+
+    def set_state(self, state, time: float) -> None:
+        self._call("fmi2SetFMUstate", self.fmu.setFMUstate, state)
+        self.time = time
+
+    def free_state(self, state) -> None:
+        self._call("fmi2FreeFMUstate", self.fmu.freeFMUstate, state)
+
+    def close(self) -> None:
+        try:
+            self.fmu.terminate()
+        except Exception:  # noqa: BLE001 - closing after an error: free what we can
+            pass
+        try:
+            self.fmu.freeInstance()
+        finally:
+            shutil.rmtree(self._dir, ignore_errors=True)

@@ -1,0 +1,302 @@
+"""Fixed-step co-simulation master on FMPy's FMU2Slave API.
+
+Algorithms (``ALGORITHMS``), all at macro step H:
+
+* ``jacobi``: every FMU steps from the outputs of the others at t, held over the step.
+* ``gauss-seidel`` / ``gauss-seidel-reverse``: the FMUs step one after the other, each
+  from the newest outputs (order of the components in the system, or reversed).
+* ``extrapolation``: Jacobi, plus each input ramps over the step with the slope of its
+  last two exchanged values (first-order hold through the FMUs' ``<input>_rate``
+  inputs): second order instead of first.
+* ``iterative``: predictor-corrector waveform relaxation with rollback: the extrapolated
+  step is taken, the outputs at t + H give each input's slope over the step, every FMU
+  is restored (fmi2SetFMUstate) and steps again; ``iterations`` corrector passes.
+
+Outputs that depend directly on inputs (declared in the model structure) are read after
+those inputs are set, so direct feedthrough is resolved at every exchange.
+"""
+
+import time as wallclock
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import CoSimulationError
+from .fmu_unit import FmuUnit
+from .recorder import Recorder
+from .ssp import SystemDescription, read_ssp
+
+ALGORITHMS = ("jacobi", "gauss-seidel", "gauss-seidel-reverse", "extrapolation", "iterative")
+
+
+@dataclass
+class BondReport:
+    """Energy that each side of a power bond received, and what the coupling created."""
+
+    name: str
+    work_a: float  # J, received by side a through the bond
+    work_b: float  # J, received by side b
+    residual: float  # J, work_a + work_b: zero for an exact coupling
+
+    @property
+    def relative_residual(self) -> float:
+        scale = max(abs(self.work_a), abs(self.work_b))
+        return abs(self.residual) / scale if scale > 0 else 0.0
+
+
+@dataclass
+class RunResult:
+    time: np.ndarray
+    values: dict
+    bonds: list
+    algorithm: str
+    step_size: float
+    steps: int
+    wall_time: float
+    error: str | None = None
+    guids: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.values[name]
+
+
+@dataclass
+class _Transfer:
+    source: FmuUnit
+    source_vr: int
+    target: FmuUnit
+    target_vr: int
+    rate_vr: int | None
+    feedthrough: bool  # the source output depends directly on an input
+    last: float | None = None  # value exchanged at the previous macro step
+    current: float | None = None  # value exchanged at this macro step
+
+
+class CoSimulation:
+    """Load the FMUs of a system once; run it as often as wanted."""
+
+    def __init__(self, system: SystemDescription):
+        self.system = system
+        self.units = {}
+        try:
+            for name, comp in system.components.items():
+                self.units[name] = FmuUnit(name, comp.source)
+            self.transfers = [self._transfer(c) for c in system.connections]
+            for bond in system.bonds:
+                for element, var in (bond.side_a, bond.side_b):
+                    self._unit(element, f"bond {bond.name}").vr(var)
+        except CoSimulationError:
+            self.close()
+            raise
+
+    @classmethod
+    def from_ssp(cls, path) -> "CoSimulation":
+        return cls(read_ssp(path))
+
+    def _unit(self, name: str, where: str) -> FmuUnit:
+        if name not in self.units:
+            raise CoSimulationError(f"{where}: no component named {name!r}")
+        return self.units[name]
+
+    def _transfer(self, conn) -> _Transfer:
+        src = self._unit(conn.start_element, f"connection {conn}")
+        dst = self._unit(conn.end_element, f"connection {conn}")
+        out, inp = src.variable(conn.start_connector), dst.variable(conn.end_connector)
+        if out.causality != "output":
+            raise CoSimulationError(f"connection {conn}: {src.name}.{out.name} is not an output")
+        if inp.causality != "input":
+            raise CoSimulationError(f"connection {conn}: {dst.name}.{inp.name} is not an input")
+        deps = {u.variable.name: u.dependencies for u in src.md.outputs}
+        feedthrough = bool(deps.get(out.name)) if out.name in deps else True
+        rate = inp.name + "_rate"
+        return _Transfer(
+            src,
+            out.valueReference,
+            dst,
+            inp.valueReference,
+            dst.vr(rate) if dst.has(rate) else None,
+            feedthrough,
+        )
+
+    # --- exchange ------------------------------------------------------------------------
+    def _exchange(self, transfers, rate_mode: str, h: float, stepped=()):
+        """Move output values to inputs; feedthrough sources after their own inputs.
+
+        rate_mode: "hold" (rates 0 if present), "extrapolate" (slope from the last
+        exchanged value), or "keep" (do not touch rates).
+        """
+        pending = list(transfers)
+        for group in (
+            [t for t in pending if not t.feedthrough],
+            [t for t in pending if t.feedthrough],
+        ):
+            by_source = {}
+            for t in group:
+                by_source.setdefault(id(t.source), []).append(t)
+            for ts in by_source.values():
+                values = ts[0].source.get_real([t.source_vr for t in ts])
+                for t, v in zip(ts, values):
+                    t.target.set_real([t.target_vr], [v])
+                    if t.rate_vr is not None and rate_mode != "keep":
+                        slope = 0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h
+                        t.target.set_real([t.rate_vr], [slope])
+                    t.current = v
+
+    def _read_bonds(self):
+        reports = []
+        for bond in self.system.bonds:
+            (ea, va), (eb, vb) = bond.side_a, bond.side_b
+            wa = self.units[ea].get_real([self.units[ea].vr(va)])[0]
+            wb = self.units[eb].get_real([self.units[eb].vr(vb)])[0]
+            reports.append(BondReport(bond.name, wa, wb, wa + wb))
+        return reports
+
+    # --- run -----------------------------------------------------------------------------
+    def run(
+        self,
+        stop_time: float,
+        step_size: float,
+        *,
+        algorithm: str = "jacobi",
+        values: dict | None = None,
+        recorder: Recorder | None = None,
+        start_time: float = 0.0,
+        iterations: int = 1,
+    ) -> RunResult:
+        """Run from ``start_time`` to ``stop_time`` at macro step ``step_size``.
+
+        ``values`` maps component -> {variable: value}, applied over the system's
+        parameter bindings.  Raises CoSimulationError (with ``partial`` results) if an
+        FMU fails.
+        """
+        if algorithm not in ALGORITHMS:
+            raise CoSimulationError(
+                f"unknown algorithm {algorithm!r} (choose from {', '.join(ALGORITHMS)})"
+            )
+        if not step_size > 0:
+            raise CoSimulationError(f"step size must be > 0 (got {step_size})")
+        n_steps = round((stop_time - start_time) / step_size)
+        if (
+            n_steps < 1
+            or abs(n_steps * step_size - (stop_time - start_time)) > 1e-9 * step_size * n_steps
+        ):
+            raise CoSimulationError(
+                f"stop_time - start_time = {stop_time - start_time} must be a positive multiple of the step {step_size}"
+            )
+        if algorithm in ("extrapolation", "iterative"):
+            missing = [t for t in self.transfers if t.rate_vr is None]
+            if missing:
+                raise CoSimulationError(
+                    f"{algorithm}: input {missing[0].target.name} has no <input>_rate slope input"
+                )
+        values = values or {}
+        for name in values:
+            self._unit(name, "values")
+        recorder = recorder or Recorder([])
+        recorder.reset()
+        rec_units = []
+        for var in recorder.variables:
+            comp, name = var.split(".", 1)
+            unit = self._unit(comp, f"recorded variable {var}")
+            rec_units.append((unit, unit.vr(name)))
+
+        def sample(t):
+            recorder.record(t, [u.get_real([vr])[0] for u, vr in rec_units])
+
+        order = list(self.units.values())
+        if algorithm == "gauss-seidel-reverse":
+            order.reverse()
+        h = step_size
+        began = wallclock.perf_counter()
+        k = 0
+        try:
+            for name, unit in self.units.items():
+                comp = self.system.components[name]
+                unit.initialize(start_time, {**comp.parameters, **values.get(name, {})})
+            for t in self.transfers:
+                t.last = None
+            self._exchange(self.transfers, "hold", h)
+            sample(start_time)
+            for k in range(n_steps):
+                t0 = start_time + k * h
+                if algorithm == "jacobi":
+                    self._exchange(self.transfers, "hold", h)
+                    for unit in order:
+                        unit.do_step(t0, h)
+                elif algorithm.startswith("gauss-seidel"):
+                    self._exchange(self.transfers, "hold", h)
+                    for i, unit in enumerate(order):
+                        unit.do_step(t0, h)
+                        later = {id(u) for u in order[i + 1 :]}
+                        self._exchange(
+                            [
+                                t
+                                for t in self.transfers
+                                if t.source is unit and id(t.target) in later
+                            ],
+                            "hold",
+                            h,
+                        )
+                else:
+                    self._exchange(self.transfers, "extrapolate", h)
+                    if algorithm == "iterative":
+                        states = [(u, u.get_state()) for u in order]
+                        starts = [t.current for t in self.transfers]
+                    for unit in order:
+                        unit.do_step(t0, h)
+                    if algorithm == "iterative":
+                        for _ in range(iterations):
+                            self._correct(states, starts, t0, h)
+                        for u, s in states:
+                            u.free_state(s)
+                for t in self.transfers:
+                    t.last = t.current
+                if (k + 1) % recorder.every == 0:
+                    sample(t0 + h)
+        except CoSimulationError as err:
+            t_rec, rec = recorder.arrays() if recorder.keep else (np.array([]), {})
+            err.partial = RunResult(
+                t_rec, rec, [], algorithm, h, k, wallclock.perf_counter() - began, str(err)
+            )
+            raise
+        t_rec, rec = recorder.arrays() if recorder.keep else (np.array([]), {})
+        return RunResult(
+            t_rec,
+            rec,
+            self._read_bonds(),
+            algorithm,
+            h,
+            n_steps,
+            wallclock.perf_counter() - began,
+            guids={name: u.guid for name, u in self.units.items()},
+        )
+
+    def _correct(self, states, starts, t0, h):
+        """One corrector pass: slopes from the predicted end values, roll back, re-step."""
+        ends = []
+        by_source = {}
+        for t in self.transfers:
+            by_source.setdefault(id(t.source), []).append(t)
+        end_of = {}
+        for ts in by_source.values():
+            for t, v in zip(ts, ts[0].source.get_real([t.source_vr for t in ts])):
+                end_of[id(t)] = v
+        ends = [end_of[id(t)] for t in self.transfers]
+        for u, s in states:
+            u.set_state(s, t0)
+        for t, v0, v1 in zip(self.transfers, starts, ends):
+            t.target.set_real([t.target_vr, t.rate_vr], [v0, (v1 - v0) / h])
+            t.current = v0
+        for u, _ in states:
+            u.do_step(t0, h)
+
+    def close(self) -> None:
+        for unit in self.units.values():
+            unit.close()
+        self.units = {}
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,75 @@
+"""The PRHTS as a co-simulation system: two FMUs, four connections, two power bonds."""
+
+import dataclasses
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from prhts import SystemParams, solve_operating_point
+
+from .ssp import Bond, Component, Connection, SystemDescription, read_ssp, write_ssp
+
+GEAR = "gear"
+CONVERTER = "converter"
+FMU_FILES = {GEAR: "PlanetaryGearTrain.fmu", CONVERTER: "TorqueConverter.fmu"}
+CONNECTIONS = [
+    Connection(GEAR, "omega_sun", CONVERTER, "omega_pump"),
+    Connection(GEAR, "omega_carrier", CONVERTER, "omega_turbine"),
+    Connection(CONVERTER, "tau_pump", GEAR, "tau_sun"),
+    Connection(CONVERTER, "tau_turbine", GEAR, "tau_input"),
+]
+BONDS = [
+    Bond("sun/pump", (GEAR, "work_sun"), (CONVERTER, "work_pump")),
+    Bond("input-shaft/turbine", (GEAR, "work_input"), (CONVERTER, "work_turbine")),
+]
+
+
+def component_values(params: SystemParams | None = None) -> dict:
+    """Every FMU parameter plus the operating-point start values, per component."""
+    params = params or SystemParams()
+    op = solve_operating_point(params)
+    gear = {f.name: getattr(params.gear, f.name) for f in dataclasses.fields(params.gear)}
+    gear.update(
+        omega_carrier_start=op.omega_carrier,
+        omega_ring_start=op.omega_ring,
+        tau_sun=op.tau_sun,
+        tau_input=op.tau_input,
+    )
+    conv = {f.name: getattr(params.converter, f.name) for f in dataclasses.fields(params.converter)}
+    conv.update(omega_pump=op.omega_sun, omega_turbine=op.omega_carrier)
+    return {GEAR: gear, CONVERTER: conv}
+
+
+def prhts_system(
+    fmu_dir: str | Path, params: SystemParams | None = None, periods: int = 50
+) -> SystemDescription:
+    """The coupled system with parameter bindings for ``params`` (FMUs from ``fmu_dir``)."""
+    params = params or SystemParams()
+    fmu_dir = Path(fmu_dir)
+    values = component_values(params)
+    components = {}
+    for name, fmu in FMU_FILES.items():
+        md = read_model_description(str(fmu_dir / fmu))
+        units = {v.name: (v.causality, v.unit) for v in md.modelVariables}
+        used = {c.start_connector for c in CONNECTIONS if c.start_element == name}
+        used |= {c.end_connector for c in CONNECTIONS if c.end_element == name}
+        components[name] = Component(
+            name,
+            f"resources/{fmu}",
+            values[name],
+            {v: units[v] for v in sorted(used)},
+        )
+    return SystemDescription(
+        "PRHTS", components, list(CONNECTIONS), list(BONDS), 0.0, periods * params.gear.mesh_period
+    )
+
+
+def write_prhts_ssp(
+    path: str | Path, fmu_dir: str | Path, params: SystemParams | None = None
+) -> Path:
+    system = prhts_system(fmu_dir, params)
+    return write_ssp(path, system, {name: Path(fmu_dir) / f for name, f in FMU_FILES.items()})
+
+
+def load(path: str | Path) -> SystemDescription:
+    return read_ssp(path)
