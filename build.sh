@@ -6,6 +6,14 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 PY=${PYTHON:-python3}
+# the ecos co-simulation host (ecospy, used by the interop tests) needs Intel TBB
+if ! ldconfig -p | grep -q 'libtbb.so.12'; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null
+    else
+        echo "warning: libtbb12 is missing (the ecos interop test needs it): apt-get install libtbb12" >&2
+    fi
+fi
 if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi

@@ -107,7 +107,7 @@ class CoSimulation:
         if inp.causality != "input":
             raise CoSimulationError(f"connection {conn}: {dst.name}.{inp.name} is not an input")
         deps = {u.variable.name: u.dependencies for u in src.md.outputs}
-        feedthrough = bool(deps.get(out.name)) if out.name in deps else True
+        feedthrough = bool(deps[out.name]) if out.name in deps else True
         rate = inp.name + "_rate"
         return _Transfer(
             src,
@@ -119,28 +119,36 @@ class CoSimulation:
         )
 
     # --- exchange ------------------------------------------------------------------------
-    def _exchange(self, transfers, rate_mode: str, h: float, stepped=()):
+    @staticmethod
+    def _read(transfers) -> dict:
+        """Current source values of ``transfers``, one fmi2GetReal per source FMU."""
+        by_source = {}
+        for t in transfers:
+            by_source.setdefault(id(t.source), []).append(t)
+        values = {}
+        for ts in by_source.values():
+            got = ts[0].source.get_real([t.source_vr for t in ts])
+            values.update({id(t): v for t, v in zip(ts, got, strict=True)})
+        return values
+
+    def _exchange(self, transfers, rate_mode: str, h: float):
         """Move output values to inputs; feedthrough sources after their own inputs.
 
-        rate_mode: "hold" (rates 0 if present), "extrapolate" (slope from the last
-        exchanged value), or "keep" (do not touch rates).
+        rate_mode "hold" sets the input slopes to 0, "extrapolate" to the slope from the
+        value exchanged one macro step earlier.
         """
-        pending = list(transfers)
         for group in (
-            [t for t in pending if not t.feedthrough],
-            [t for t in pending if t.feedthrough],
+            [t for t in transfers if not t.feedthrough],
+            [t for t in transfers if t.feedthrough],
         ):
-            by_source = {}
+            values = self._read(group)
             for t in group:
-                by_source.setdefault(id(t.source), []).append(t)
-            for ts in by_source.values():
-                values = ts[0].source.get_real([t.source_vr for t in ts])
-                for t, v in zip(ts, values):
-                    t.target.set_real([t.target_vr], [v])
-                    if t.rate_vr is not None and rate_mode != "keep":
-                        slope = 0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h
-                        t.target.set_real([t.rate_vr], [slope])
-                    t.current = v
+                v = values[id(t)]
+                t.target.set_real([t.target_vr], [v])
+                if t.rate_vr is not None:
+                    slope = 0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h
+                    t.target.set_real([t.rate_vr], [slope])
+                t.current = v
 
     def _read_bonds(self):
         reports = []
@@ -273,19 +281,11 @@ class CoSimulation:
 
     def _correct(self, states, starts, t0, h):
         """One corrector pass: slopes from the predicted end values, roll back, re-step."""
-        ends = []
-        by_source = {}
-        for t in self.transfers:
-            by_source.setdefault(id(t.source), []).append(t)
-        end_of = {}
-        for ts in by_source.values():
-            for t, v in zip(ts, ts[0].source.get_real([t.source_vr for t in ts])):
-                end_of[id(t)] = v
-        ends = [end_of[id(t)] for t in self.transfers]
+        ends = self._read(self.transfers)
         for u, s in states:
             u.set_state(s, t0)
-        for t, v0, v1 in zip(self.transfers, starts, ends):
-            t.target.set_real([t.target_vr, t.rate_vr], [v0, (v1 - v0) / h])
+        for t, v0 in zip(self.transfers, starts, strict=True):
+            t.target.set_real([t.target_vr, t.rate_vr], [v0, (ends[id(t)] - v0) / h])
             t.current = v0
         for u, _ in states:
             u.do_step(t0, h)

@@ -1,0 +1,161 @@
+"""Run one co-simulation of the PRHTS and write its time series and a figure.
+
+    python -m orchestration.run --param Omega=1.2 --periods 200 --out results/run
+
+Writes <out>.csv (streamed as the run goes, so a failed run keeps what it computed) and
+<out>.png (time history and phase plane of x).  Errors print one line and exit 1.
+"""
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+from prhts import SystemParams
+
+from .errors import CoSimulationError
+from .master import ALGORITHMS, CoSimulation
+from .recorder import Recorder
+from .study import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS, run_values
+
+DEFAULT_RECORD = (
+    "gear.x",
+    "gear.x_dot",
+    "gear.omega_sun",
+    "gear.omega_carrier",
+    "gear.omega_ring",
+    "converter.Q",
+    "converter.tau_pump",
+    "converter.tau_turbine",
+)
+
+
+def parse_params(items) -> SystemParams:
+    params = SystemParams()
+    changes = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise CoSimulationError(f"--param {item!r}: expected NAME=VALUE")
+        try:
+            number = float(value)
+        except ValueError:
+            raise CoSimulationError(f"--param {name}: {value!r} is not a number") from None
+        changes[name] = (
+            int(number)
+            if number.is_integer() and name in ("n_planets", "z_sun", "z_planet")
+            else number
+        )
+    try:
+        return params.replace(**changes)
+    except ValueError as err:
+        raise CoSimulationError(str(err)) from None
+
+
+def plot(csv_path: Path, png_path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    data = np.genfromtxt(csv_path, delimiter=",", names=True)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    a.plot(data["time"] * 1e3, data["gearx"], lw=0.6)
+    a.set_xlabel("t (ms)")
+    a.set_ylabel("x = delta_s1 / b")
+    a.set_title("time history")
+    tail = data[len(data) // 2 :]
+    b.plot(tail["gearx"], tail["gearx_dot"], lw=0.4)
+    b.set_xlabel("x")
+    b.set_ylabel("dx/dtau")
+    b.set_title("phase plane (second half)")
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return png_path
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--ssp", default="build/PRHTS.ssp", help="system file (default build/PRHTS.ssp)"
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a PRHTS parameter, e.g. Omega=1.2",
+    )
+    parser.add_argument("--periods", type=int, default=100, help="mesh periods to simulate")
+    parser.add_argument(
+        "--steps-per-period",
+        type=int,
+        default=DEFAULT_STEPS_PER_PERIOD,
+        help="macro steps per mesh period",
+    )
+    parser.add_argument("--algorithm", choices=ALGORITHMS, default=DEFAULT_ALGORITHM)
+    parser.add_argument(
+        "--record", default=",".join(DEFAULT_RECORD), help="comma-separated component.variable list"
+    )
+    parser.add_argument("--every", type=int, default=1, help="record every n macro steps")
+    parser.add_argument(
+        "--out", type=Path, default=Path("results/run"), help="output path without extension"
+    )
+    args = parser.parse_args(argv)
+    try:
+        if args.periods < 1:
+            raise CoSimulationError(f"--periods must be >= 1 (got {args.periods})")
+        if args.steps_per_period < 1 or REFERENCE_STEPS % args.steps_per_period:
+            raise CoSimulationError(
+                f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
+            )
+        params = parse_params(args.param)
+        variables = [v.strip() for v in args.record.split(",") if v.strip()]
+        for needed in ("gear.x", "gear.x_dot"):
+            if needed not in variables:
+                variables.append(needed)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        csv_path, png_path = args.out.with_suffix(".csv"), args.out.with_suffix(".png")
+        period = params.gear.mesh_period
+        with open(csv_path, "w", newline="") as fh, CoSimulation.from_ssp(args.ssp) as sim:
+            writer = csv.writer(fh)
+            writer.writerow(["time", *variables])
+            rec = Recorder(
+                variables,
+                every=args.every,
+                sink=lambda t, v: writer.writerow([repr(t), *map(repr, v)]),
+                keep=False,
+            )
+            try:
+                result = sim.run(
+                    args.periods * period,
+                    period / args.steps_per_period,
+                    algorithm=args.algorithm,
+                    values=run_values(params, args.steps_per_period),
+                    recorder=rec,
+                )
+            finally:
+                fh.flush()
+        plot(csv_path, png_path)
+        print(
+            f"wrote {csv_path} and {png_path}: {result.steps} macro steps in {result.wall_time:.1f} s"
+        )
+        for bond in result.bonds:
+            print(
+                f"bond {bond.name}: work {bond.work_a:.6g} J / {bond.work_b:.6g} J, "
+                f"residual {bond.residual:.3g} J ({bond.relative_residual:.2e})"
+            )
+        return 0
+    except CoSimulationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        if err.partial is not None:
+            print(
+                f"partial results up to the failure are in {args.out.with_suffix('.csv')}",
+                file=sys.stderr,
+            )
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,113 @@
+"""Co-simulation of the two FMUs against the monolithic reference.
+
+Period-1 regime (default point, Omega = 1.1, zeta = 0.035), 50 mesh periods, the FMU
+RK4 sub-step equal to the reference step, so what remains is the coupling error.
+"""
+
+import numpy as np
+import pytest
+
+from orchestration.master import CoSimulation
+from orchestration.prhts_system import write_prhts_ssp
+from orchestration.recorder import Recorder
+from orchestration.study import (
+    DEFAULT_ALGORITHM,
+    DEFAULT_STEPS_PER_PERIOD,
+    attractor_statistics,
+    convergence,
+    observed_orders,
+    run_values,
+)
+from prhts import SystemParams
+
+
+@pytest.fixture(scope="module")
+def ssp(fmu_paths, tmp_path_factory):
+    return write_prhts_ssp(
+        tmp_path_factory.mktemp("ssp") / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent
+    )
+
+
+@pytest.fixture(scope="module")
+def sim(ssp):
+    with CoSimulation.from_ssp(ssp) as s:
+        yield s
+
+
+@pytest.fixture(scope="module")
+def study(sim):
+    return convergence(
+        sim, SystemParams(), ("jacobi", "gauss-seidel", "extrapolation", "iterative"), (8, 16, 32)
+    )
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_first_order_algorithms(study, algorithm):
+    orders = observed_orders(study, algorithm)
+    assert all(0.85 < o < 1.2 for o in orders), orders
+
+
+@pytest.mark.parametrize("algorithm", ["extrapolation", "iterative"])
+def test_second_order_algorithms(study, algorithm):
+    orders = observed_orders(study, algorithm)
+    assert orders[-1] > 1.8, orders
+    first = {r.macro_per_period: r.error for r in study if r.algorithm == "jacobi"}
+    mine = {r.macro_per_period: r.error for r in study if r.algorithm == algorithm}
+    assert mine[32] < 0.15 * first[32]  # what the first-order hold buys at T_m/32
+
+
+def test_default_step_amplitude_within_one_percent(study):
+    row = next(
+        r
+        for r in study
+        if r.algorithm == DEFAULT_ALGORITHM and r.macro_per_period == DEFAULT_STEPS_PER_PERIOD
+    )
+    assert abs(row.amplitude_error) < 0.01
+    assert row.error < 0.01
+    assert row.energy_residual < 1e-3
+
+
+def test_energy_residual_vanishes_with_the_step(study):
+    for algorithm in ("jacobi", "extrapolation"):
+        res = {r.macro_per_period: r.energy_residual for r in study if r.algorithm == algorithm}
+        assert res[32] < 0.6 * res[8], (algorithm, res)
+
+
+def test_chaotic_attractor_statistics_agree(sim):
+    """Omega = 1.5 is chaotic: compare the distributions, never the points."""
+    a = attractor_statistics(sim, SystemParams().replace(Omega=1.5), transient=300, points=800)
+    spread = a.std[0]
+    assert spread > 0.1  # a spread-out attractor, not a periodic orbit
+    assert abs(a.mean[1] - a.mean[0]) < 0.05 * spread
+    assert abs(a.std[1] - a.std[0]) < 0.1 * spread
+    assert a.ks_statistic < 0.1
+    assert a.wasserstein < 0.05 * spread
+
+
+def test_recorder_samples_exactly_at_section_times(sim):
+    params = SystemParams()
+    period = params.gear.mesh_period
+    rows = []
+    rec = Recorder(["gear.x"], every=16, sink=lambda t, v: rows.append((t, v[0])), keep=False)
+    sim.run(
+        5 * period,
+        period / 16,
+        values=run_values(params, 16),
+        recorder=rec,
+        algorithm=DEFAULT_ALGORITHM,
+    )
+    times = np.array([t for t, _ in rows])
+    np.testing.assert_allclose(times, np.arange(6) * period, rtol=1e-12, atol=1e-15)
+    assert rec.arrays()[0].size == 0  # streamed, not kept
+
+
+def test_runs_are_repeatable_after_reset(sim):
+    params = SystemParams()
+    period = params.gear.mesh_period
+    runs = [
+        sim.run(
+            3 * period, period / 16, values=run_values(params, 16), recorder=Recorder(["gear.x"])
+        )["gear.x"]
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(runs[0], runs[1])
