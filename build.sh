@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # prhts main entry point.
-#   ./build.sh        install everything into .venv, build the FMUs into build/fmu/
+#   ./build.sh        install everything into .venv, build the FMUs into build/fmu/ and
+#                     the coupled system into build/PRHTS.ssp
 #   ./build.sh test   install everything, lint, build the FMUs and run the test suite
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -23,11 +24,13 @@ fi
 case "${1:-main}" in
     main)
         .venv/bin/python -m fmu.build --dest build/fmu
+        .venv/bin/python -m orchestration.prhts_system --fmu-dir build/fmu --out build/PRHTS.ssp
         ;;
     test)
         .venv/bin/ruff check .
         .venv/bin/ruff format --check .
         .venv/bin/python -m fmu.build --dest build/fmu
+        .venv/bin/python -m orchestration.prhts_system --fmu-dir build/fmu --out build/PRHTS.ssp
         .venv/bin/python -m pytest "${@:2}"
         ;;
     *)

@@ -87,7 +87,8 @@ class FmuUnit:
         try:
             return fn(*args, **kwargs)
         except FMICallException as err:
-            errors = [m for s, m in self.log if s >= 3] or [m for _, m in self.log]
+            # the FMU's own error-level message says why; the fatal one only that it failed
+            errors = [m for s, m in self.log if s == 3] or [m for s, m in self.log if s > 3]
             reason = errors[-1].splitlines()[-1] if errors else "no log message"
             status = STATUS[err.status] if 0 <= err.status < len(STATUS) else err.status
             raise CoSimulationError(
@@ -99,6 +100,7 @@ class FmuUnit:
         if not self._fresh:
             self._call("fmi2Reset", self.fmu.reset)
         self._fresh = False
+        self.log.clear()
         self.time = start_time
         self._call("fmi2SetupExperiment", self.fmu.setupExperiment, startTime=start_time)
         self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)

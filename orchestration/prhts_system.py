@@ -73,3 +73,18 @@ def write_prhts_ssp(
 
 def load(path: str | Path) -> SystemDescription:
     return read_ssp(path)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Write the PRHTS SSP file from the built FMUs.")
+    parser.add_argument("--fmu-dir", default="build/fmu")
+    parser.add_argument("--out", default="build/PRHTS.ssp")
+    args = parser.parse_args(argv)
+    print(write_prhts_ssp(args.out, args.fmu_dir))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -128,7 +128,7 @@ def plot_convergence(rows, path: Path) -> Path:
     ax.loglog(h, 0.8 * h**2, "k--", lw=0.8, label="order 2")
     ax.set_xlabel("macro step  H / T_m")
     ax.set_ylabel("max |x - x_ref| over 50 mesh periods")
-    ax.set_title("Co-simulation vs monolithic RK4 (period-1, Omega = 1.1, zeta = 0.035)")
+    ax.set_title("Co-simulation vs monolithic RK4 (period-1: Omega 1.1, zeta 0.035)", fontsize=10)
     ax.legend()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -1,0 +1,179 @@
+"""The SSP system file, FMPy's SSP simulator, and the orchestrator's error handling."""
+
+import math
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import read_ssd
+
+from orchestration.errors import CoSimulationError
+from orchestration.fmu_unit import FmuUnit
+from orchestration.master import CoSimulation
+from orchestration.prhts_system import BONDS, CONNECTIONS, write_prhts_ssp
+from orchestration.recorder import Recorder
+from orchestration.ssp import Connection, read_ssp, write_ssp
+from orchestration.study import run_values
+from prhts import SystemParams, solve_operating_point
+
+
+@pytest.fixture(scope="module")
+def ssp(fmu_paths, tmp_path_factory):
+    return write_prhts_ssp(
+        tmp_path_factory.mktemp("ssp") / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent
+    )
+
+
+def test_ssd_is_valid_ssp_1_0(ssp):
+    ssd = read_ssd(str(ssp), validate=True)  # FMPy validates against the SSP 1.0 schema
+    assert {c.name for c in ssd.system.elements} == {"gear", "converter"}
+    assert len(ssd.system.connections) == 4
+
+
+def test_roundtrip_keeps_connections_parameters_and_bonds(ssp):
+    system = read_ssp(ssp)
+    assert system.connections == CONNECTIONS
+    assert system.bonds == BONDS
+    gear = system.components["gear"].parameters
+    op = solve_operating_point(SystemParams())
+    assert gear["Omega"] == SystemParams().gear.Omega
+    assert gear["n_planets"] == 3 and isinstance(gear["n_planets"], int)
+    assert gear["omega_carrier_start"] == pytest.approx(op.omega_carrier, rel=1e-15)
+    assert system.components["converter"].connectors["tau_pump"] == ("output", "N.m")
+
+
+def test_fmpy_simulate_ssp_runs_our_system(ssp):
+    """FMPy's SSP simulator runs the file. It starts every connector at 0 (not at the
+    start values), so its first step kicks the drive train; the speeds settle back."""
+    params = SystemParams()
+    period = params.gear.mesh_period
+    res = simulate_ssp(str(ssp), stop_time=60 * period, step_size=period / 16)
+    tail = res[-16 * 10 :]
+    op = solve_operating_point(params)
+    assert np.mean(tail["gear.omega_carrier"]) == pytest.approx(op.omega_carrier, rel=1e-3)
+    assert np.mean(tail["gear.omega_sun"]) == pytest.approx(op.omega_sun, rel=1e-2)
+    assert res["converter.omega_pump"][0] == res["gear.omega_sun"][0]
+
+
+def test_unknown_variable_in_ssp_names_it(ssp, tmp_path):
+    system = read_ssp(ssp)
+    system.connections[0] = Connection("gear", "omega_sunn", "converter", "omega_pump")
+    fmus = {n: c.source for n, c in system.components.items()}
+    for comp in system.components.values():
+        comp.source = f"resources/{comp.source.rsplit('/', 1)[-1]}"
+    bad = write_ssp(tmp_path / "bad.ssp", system, fmus)
+    with pytest.raises(CoSimulationError, match="gear: no variable named 'omega_sunn'"):
+        CoSimulation.from_ssp(bad)
+
+
+def test_unknown_parameter_value_names_it(ssp):
+    with (
+        CoSimulation.from_ssp(ssp) as sim,
+        pytest.raises(CoSimulationError, match="converter: no variable named 'J_pumpp'"),
+    ):
+        sim.run(1e-4, 1e-5, values={"converter": {"J_pumpp": 1.0}})
+
+
+def test_missing_and_corrupt_files(ssp, tmp_path):
+    with pytest.raises(CoSimulationError, match="FMU file not found"):
+        FmuUnit("gear", tmp_path / "none.fmu")
+    with pytest.raises(CoSimulationError, match="SSP file not found"):
+        read_ssp(tmp_path / "none.ssp")
+    broken = tmp_path / "broken.ssp"
+    broken.write_bytes(b"not a zip")
+    with pytest.raises(CoSimulationError, match="not a readable SSP"):
+        read_ssp(broken)
+    no_fmu = tmp_path / "nofmu.ssp"
+    with zipfile.ZipFile(ssp) as src, zipfile.ZipFile(no_fmu, "w") as dst:
+        dst.writestr("SystemStructure.ssd", src.read("SystemStructure.ssd"))
+    with pytest.raises(CoSimulationError, match="FMU resources/PlanetaryGearTrain.fmu is missing"):
+        read_ssp(no_fmu)
+
+
+def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
+    """A non-finite sun speed at step 40 reaches the converter and, through its
+    feedthrough torque, the gear train, which returns an error status: the run stops
+    with one line naming the FMU, the call, the time and the reason, and keeps the 40
+    steps already computed."""
+    params = SystemParams()
+    period = params.gear.mesh_period
+    with CoSimulation.from_ssp(ssp) as sim:
+        gear = sim.units["gear"]
+        real_get = gear.get_real
+        calls = {"n": 0}
+        sun_vr = gear.vr("omega_sun")
+
+        def poisoned(vrs):
+            values = real_get(vrs)
+            if sun_vr in vrs and gear.time >= 40 * period / 16 - 1e-12:
+                values = [
+                    math.nan if vr == sun_vr else v for vr, v in zip(vrs, values, strict=True)
+                ]
+            calls["n"] += 1
+            return values
+
+        monkeypatch.setattr(gear, "get_real", poisoned)
+        with pytest.raises(CoSimulationError) as err:
+            sim.run(
+                10 * period,
+                period / 16,
+                values=run_values(params, 16),
+                recorder=Recorder(["gear.x"]),
+            )
+    message = str(err.value)
+    assert message.startswith("gear: fmi2DoStep returned FATAL at t = 0.000298976853 s")
+    assert message.endswith("input tau_sun must be finite (got nan)")
+    partial = err.value.partial
+    assert partial is not None and partial.steps == 40
+    assert len(partial["gear.x"]) == 41 and np.all(np.isfinite(partial["gear.x"]))
+
+
+@pytest.mark.parametrize(
+    "args,expected",
+    [
+        (["--param", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'"),
+        (["--param", "zeta=-0.1"], "error: GearTrainParams.zeta must be >= 0 (got -0.1)"),
+        (["--steps-per-period", "7"], "error: --steps-per-period must divide 128 (got 7)"),
+        (["--record", "gear.nothing"], "error: gear: no variable named 'nothing'"),
+        (["--ssp", "missing.ssp"], "error: SSP file not found: missing.ssp"),
+    ],
+)
+def test_cli_rejects_bad_arguments_with_one_line(ssp, tmp_path, args, expected):
+    cmd = [
+        sys.executable,
+        "-m",
+        "orchestration.run",
+        "--ssp",
+        str(ssp),
+        "--periods",
+        "2",
+        "--out",
+        str(tmp_path / "r"),
+        *args,
+    ]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    assert out.returncode == 1
+    assert out.stderr.strip().splitlines()[0] == expected
+
+
+def test_cli_writes_time_series_and_figure(ssp, tmp_path):
+    cmd = [
+        sys.executable,
+        "-m",
+        "orchestration.run",
+        "--ssp",
+        str(ssp),
+        "--periods",
+        "5",
+        "--out",
+        str(tmp_path / "r"),
+    ]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    data = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True)
+    assert len(data) == 5 * 16 + 1 and "gearx" in data.dtype.names
+    assert (tmp_path / "r.png").stat().st_size > 10_000
+    assert "bond sun/pump" in out.stdout
