@@ -21,6 +21,8 @@ from .recorder import Recorder
 REFERENCE_STEPS = 128  # RK4 steps per mesh period of the reference and of every FMU
 DEFAULT_STEPS_PER_PERIOD = 16  # macro steps per mesh period chosen from this study
 DEFAULT_ALGORITHM = "extrapolation"
+# a chaotic point of the default model: largest Lyapunov exponent +0.011 per tau, K = 0.87
+CHAOTIC = SystemParams().replace(Omega=1.5, zeta=0.025)
 
 
 def run_values(params: SystemParams, macro_per_period: int) -> dict:
@@ -161,10 +163,9 @@ def main(argv=None) -> int:
                 ", ".join(f"{o:.2f}" for o in observed_orders(rows, algorithm)),
             )
         print(plot_convergence(rows, args.out / "cosimulation_convergence.png"))
-        chaotic = params.replace(Omega=1.5)
         for algorithm in ("jacobi", "extrapolation"):
-            a = attractor_statistics(sim, chaotic, algorithm=algorithm)
-            print(f"chaotic Omega = 1.5, {algorithm}, H = T_m/16:", a)
+            a = attractor_statistics(sim, CHAOTIC, algorithm=algorithm)
+            print(f"chaotic Omega = 1.5, zeta = 0.025, {algorithm}, H = T_m/16:", a)
     return 0
 
 

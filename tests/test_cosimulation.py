@@ -11,6 +11,7 @@ from orchestration.master import CoSimulation
 from orchestration.prhts_system import write_prhts_ssp
 from orchestration.recorder import Recorder
 from orchestration.study import (
+    CHAOTIC,
     DEFAULT_ALGORITHM,
     DEFAULT_STEPS_PER_PERIOD,
     attractor_statistics,
@@ -19,6 +20,9 @@ from orchestration.study import (
     run_values,
 )
 from prhts import SystemParams
+from prhts import monolithic as mono
+from prhts.analysis import classify
+from prhts.analysis.lyapunov import largest_lyapunov
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +77,16 @@ def test_energy_residual_vanishes_with_the_step(study):
         assert res[32] < 0.6 * res[8], (algorithm, res)
 
 
+def test_the_chaotic_point_is_chaotic():
+    section = mono.poincare_section(CHAOTIC, transient_periods=800, periods=400)
+    lle = largest_lyapunov(CHAOTIC, y0=section.y_final, periods=1000)
+    c = classify(section["x"][1:], section["x_dot"][1:], lle.exponent)
+    assert c.label == "chaos", c
+
+
 def test_chaotic_attractor_statistics_agree(sim):
-    """Omega = 1.5 is chaotic: compare the distributions, never the points."""
-    a = attractor_statistics(sim, SystemParams().replace(Omega=1.5), transient=300, points=800)
+    """At the chaotic point compare the distributions, never the points."""
+    a = attractor_statistics(sim, CHAOTIC, transient=300, points=800)
     spread = a.std[0]
     assert spread > 0.1  # a spread-out attractor, not a periodic orbit
     assert abs(a.mean[1] - a.mean[0]) < 0.05 * spread
