@@ -236,25 +236,24 @@ class ModelSlave(Fmi2Slave):
         """Work (J) done on this FMU through port i since the start."""
         return self.y[len(self.y) - len(self.port_names) + i]
 
-    # --- state save / restore (rollback): the internal states are part of the state -
+    # --- state save / restore (rollback, continuation) -----------------------------
+    # The FMU state is the dynamic state: the integrated states with the port work, the
+    # time and the input holds.  Parameters are configuration, fixed at initialisation:
+    # restoring a state into an instance initialised with other parameter values (a
+    # continuation sweep does this) keeps that instance's parameters.
     def _get_fmu_state(self):
         return {
             "y": None if self.y is None else list(self.y),
             "time": self.time,
             "inputs": {k: list(v) for k, v in self.inputs.items()},
-            "p": None if self.p is None else list(self.p),
-            "parameters": {
-                f.name: getattr(self, f.name) for f in dataclasses.fields(self.params_class)
-            },
         }
 
     def _set_fmu_state(self, state):
+        if state["y"] is not None and self.y is not None and len(state["y"]) != len(self.y):
+            self.fail(f"FMU state has {len(state['y'])} states, this instance {len(self.y)}")
         self.y = None if state["y"] is None else list(state["y"])
         self.time = state["time"]
         self.inputs = {k: list(v) for k, v in state["inputs"].items()}
-        self.p = None if state["p"] is None else list(state["p"])
-        for name, value in state["parameters"].items():
-            setattr(self, name, value)
 
     @guarded
     def exit_initialization_mode(self):
@@ -272,6 +271,10 @@ class ModelSlave(Fmi2Slave):
         if not step_size > 0:
             self.fail(f"communication step size must be > 0 (got {step_size})")
         self.check_inputs()
+        if current_time != self.time:  # the master restarted time (e.g. after a restore):
+            for entry in self.inputs.values():  # keep each input hold where it was
+                entry[2] += current_time - self.time
+            self.time = current_time
         y = rk4(self._augmented, current_time, self.y, step_size / self.substeps, self.substeps)
         if not all(math.isfinite(v) for v in y):
             self.fail(f"state became non-finite at t = {current_time + step_size} s")

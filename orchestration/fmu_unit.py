@@ -143,6 +143,22 @@ class FmuUnit:
         self._call("fmi2SetFMUstate", self.fmu.setFMUstate, state)
         self.time = time
 
+    def snapshot(self) -> bytes:
+        """The current FMU state, serialized (to continue another run from it)."""
+        state = self.get_state()
+        try:
+            return bytes(self._call("fmi2SerializeFMUstate", self.fmu.serializeFMUstate, state))
+        finally:
+            self.free_state(state)
+
+    def restore(self, blob: bytes, time: float) -> None:
+        """Set a serialized FMU state (from ``snapshot``)."""
+        state = self._call("fmi2DeSerializeFMUstate", self.fmu.deSerializeFMUstate, blob)
+        try:
+            self.set_state(state, time)
+        finally:
+            self.free_state(state)
+
     def free_state(self, state) -> None:
         self._call("fmi2FreeFMUstate", self.fmu.freeFMUstate, state)
 

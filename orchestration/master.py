@@ -55,6 +55,7 @@ class RunResult:
     wall_time: float
     error: str | None = None
     guids: dict = field(default_factory=dict)
+    states: dict = field(default_factory=dict)  # component -> serialized FMU state
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.values[name]
@@ -170,12 +171,16 @@ class CoSimulation:
         recorder: Recorder | None = None,
         start_time: float = 0.0,
         iterations: int = 1,
+        initial_states: dict | None = None,
+        final_states: bool = False,
     ) -> RunResult:
         """Run from ``start_time`` to ``stop_time`` at macro step ``step_size``.
 
         ``values`` maps component -> {variable: value}, applied over the system's
-        parameter bindings.  Raises CoSimulationError (with ``partial`` results) if an
-        FMU fails.
+        parameter bindings.  ``initial_states`` maps component -> serialized FMU state
+        (from a previous run's ``states``) to continue from; ``final_states`` asks for
+        them at the end.  Raises CoSimulationError (with ``partial`` results) if an FMU
+        fails.
         """
         if algorithm not in ALGORITHMS:
             raise CoSimulationError(
@@ -221,6 +226,8 @@ class CoSimulation:
             for name, unit in self.units.items():
                 comp = self.system.components[name]
                 unit.initialize(start_time, {**comp.parameters, **values.get(name, {})})
+                if initial_states and name in initial_states:
+                    unit.restore(initial_states[name], start_time)
             for t in self.transfers:
                 t.last = None
             self._exchange(self.transfers, "hold", h)
@@ -277,6 +284,7 @@ class CoSimulation:
             n_steps,
             wallclock.perf_counter() - began,
             guids={name: u.guid for name, u in self.units.items()},
+            states={name: u.snapshot() for name, u in self.units.items()} if final_states else {},
         )
 
     def _correct(self, states, starts, t0, h):
