@@ -1,0 +1,71 @@
+"""Figures of sweep results: bifurcation diagrams with the motion labels shaded."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+LABEL_COLOURS = {
+    "P1": "#d8ecd8",
+    "P2": "#d8e4f4",
+    "QP": "#f6ecd0",
+    "chaos": "#f4d8d8",
+    "failed": "#bbbbbb",
+}
+SYMBOLS = {"Omega": "Ω", "zeta": "ζ"}
+
+
+def _colour(label: str) -> str:
+    return LABEL_COLOURS.get(label, "#e6dcf0")  # higher periods
+
+
+def bifurcation_diagram(results: str | Path, path: str | Path, branch: str | None = None) -> Path:
+    """x at the Poincaré section against the swept parameter, regimes shaded."""
+    import xarray as xr
+
+    with xr.open_dataset(results) as ds:
+        ds = ds.load()
+    param = ds.attrs["parameter"]
+    branches = [branch] if branch else list(dict.fromkeys(ds["branch"].values.tolist()))
+    fig, axes = plt.subplots(
+        len(branches), 1, figsize=(8, 3.6 * len(branches)), squeeze=False, constrained_layout=True
+    )
+    for ax, b in zip(axes[:, 0], branches, strict=True):
+        sel = ds.where(ds["branch"] == b, drop=True).sortby("value")
+        values = sel["value"].values
+        labels = sel["label"].values
+        edges = np.concatenate([[values[0]], 0.5 * (values[1:] + values[:-1]), [values[-1]]])
+        start = 0
+        for i in range(1, len(values) + 1):
+            if i == len(values) or labels[i] != labels[start]:
+                ax.axvspan(edges[start], edges[i], color=_colour(str(labels[start])), lw=0)
+                mid = 0.5 * (edges[start] + edges[i])
+                if i - start >= 2 or len(values) < 30:
+                    ax.text(
+                        mid,
+                        1.0,
+                        str(labels[start]),
+                        transform=ax.get_xaxis_transform(),
+                        ha="center",
+                        va="bottom",
+                        fontsize=7,
+                    )
+                start = i
+        x = sel["x"].values
+        ax.plot(np.repeat(values, x.shape[1]), x.ravel(), ".", ms=1.2, color="k", alpha=0.7, mew=0)
+        ax.set_xlim(values[0], values[-1])
+        ax.set_xlabel(SYMBOLS.get(param, param))
+        ax.set_ylabel("x at the Poincaré section")
+        ax.set_title(
+            f"{ds.attrs.get('title', '')}, engine {ds.attrs.get('engine')}, branch {b}",
+            fontsize=9,
+            pad=14,
+        )
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
