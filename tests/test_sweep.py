@@ -1,0 +1,209 @@
+"""orchestration/sweep.py: results, resume, failures, engines, bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from orchestration.errors import CoSimulationError
+from orchestration.prhts_system import write_prhts_ssp
+from orchestration.sweep import SweepConfig, main, run_sweep
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """An existing Dask cluster, reached by address like a user's --scheduler."""
+    from dask.distributed import LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+    yield cluster.scheduler_address
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def ssp(fmu_paths, tmp_path_factory):
+    return write_prhts_ssp(
+        tmp_path_factory.mktemp("ssp") / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent
+    )
+
+
+def small(**kw):
+    cfg = dict(
+        parameter="Omega",
+        start=1.05,
+        stop=1.25,
+        points=3,
+        engine="monolithic",
+        transient=400,
+        record=60,
+    )
+    cfg.update(kw)
+    return SweepConfig(**cfg)
+
+
+def test_monolithic_sweep_writes_a_self_describing_file(tmp_path, scheduler):
+    out = run_sweep(small(), tmp_path / "s.nc", scheduler=scheduler, progress=False)
+    with xr.open_dataset(out) as ds:
+        assert ds.sizes["point"] == 3 and ds.sizes["section"] == 60
+        np.testing.assert_allclose(ds["value"], [1.05, 1.15, 1.25])
+        assert list(ds["label"].values) == ["P1", "P1", "P2"]
+        assert ds.attrs["engine"] == "monolithic" and ds.attrs["parameter"] == "Omega"
+        assert ds.attrs["steps_per_period"] == 128
+        versions = json.loads(ds.attrs["package_versions"])
+        assert versions["numpy"] == np.__version__
+        assert np.all(ds["period_residual"].values[:2] < 1e-3)
+
+
+def test_cosim_engine_gives_the_same_record(tmp_path, scheduler, ssp):
+    cfg = small(engine="cosim", ssp=str(ssp), points=2, stop=1.25, start=1.05)
+    out = run_sweep(cfg, tmp_path / "c.nc", scheduler=scheduler, progress=False)
+    mono = run_sweep(small(points=2), tmp_path / "m.nc", scheduler=scheduler, progress=False)
+    with xr.open_dataset(out) as c, xr.open_dataset(mono) as m:
+        assert list(c["label"].values) == list(m["label"].values) == ["P1", "P2"]
+        # period-1 point: the section points agree (co-simulation error at H = T_m/16)
+        assert np.max(np.abs(c["x"].values[0] - m["x"].values[0])) < 1e-2
+        guids = json.loads(c.attrs["fmu_guids"])
+        assert set(guids) == {"gear", "converter"}
+        assert c.attrs["algorithm"] == "extrapolation" and c.attrs["steps_per_period"] == 16
+
+
+def test_continuation_both_ways(tmp_path, scheduler):
+    out = run_sweep(
+        small(continuation="both"), tmp_path / "b.nc", scheduler=scheduler, progress=False
+    )
+    with xr.open_dataset(out) as ds:
+        assert sorted(set(ds["branch"].values)) == ["down", "up"]
+        up = ds.where(ds["branch"] == "up", drop=True)
+        down = ds.where(ds["branch"] == "down", drop=True)
+        np.testing.assert_allclose(up["value"], [1.05, 1.15, 1.25])
+        np.testing.assert_allclose(down["value"], [1.25, 1.15, 1.05])
+
+
+def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, scheduler):
+    """A load far beyond what the engine can drive has no operating point."""
+    cfg = small(parameter="load_torque", start=500.0, stop=2.0e5, points=3)
+    out = run_sweep(cfg, tmp_path / "f.nc", scheduler=scheduler, progress=False)
+    with xr.open_dataset(out) as ds:
+        labels = list(ds["label"].values)
+        assert labels[0] == "P1" and labels[-1] == "failed"
+        assert "operating point" in str(ds["error"].values[-1])
+
+
+def test_resume_skips_finished_points_and_redoes_corrupt_ones(tmp_path, scheduler):
+    out = tmp_path / "r.nc"
+    run_sweep(small(), out, scheduler=scheduler, progress=False)
+    parts = sorted((tmp_path / "r.nc.parts").glob("fresh-*.npz"))
+    stamps = {p: p.stat().st_mtime_ns for p in parts}
+    parts[1].write_bytes(b"damaged")
+    run_sweep(small(), out, scheduler=scheduler, progress=False)
+    assert parts[0].stat().st_mtime_ns == stamps[parts[0]]  # skipped
+    assert parts[2].stat().st_mtime_ns == stamps[parts[2]]
+    assert (tmp_path / "r.nc.parts" / "fresh-00001.corrupt").exists()  # kept for inspection
+    with xr.open_dataset(out) as ds:
+        assert list(ds["label"].values) == ["P1", "P1", "P2"]
+
+
+def test_resume_refuses_a_different_sweep(tmp_path, scheduler):
+    out = tmp_path / "x.nc"
+    run_sweep(small(points=2), out, scheduler=scheduler, progress=False)
+    with pytest.raises(
+        CoSimulationError, match="belongs to a different sweep \\(differs in points\\)"
+    ):
+        run_sweep(small(points=3), out, scheduler=scheduler, progress=False)
+
+
+def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
+    out = tmp_path / "k.nc"
+    cmd = [
+        sys.executable,
+        "-m",
+        "orchestration.sweep",
+        "--engine",
+        "monolithic",
+        "--range",
+        "1.0",
+        "1.3",
+        "--points",
+        "12",
+        "--transient",
+        "1500",
+        "--record",
+        "60",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+    )
+    parts = tmp_path / "k.nc.parts"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(parts.glob("fresh-*.npz"))) < 3:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = {p.name: p.stat().st_mtime_ns for p in parts.glob("fresh-*.npz")}
+    assert 3 <= len(done) < 12 and not out.exists()
+    finished = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert finished.returncode == 0, finished.stderr
+    assert all((parts / name).stat().st_mtime_ns == t for name, t in done.items())
+    with xr.open_dataset(out) as ds:
+        assert ds.sizes["point"] == 12 and "pending" not in set(ds["label"].values)
+
+
+@pytest.mark.parametrize(
+    "args,expected",
+    [
+        (["--range", "1.6", "1.0"], "error: --range: start must be below stop (got 1.6 .. 1.0)"),
+        (["--points", "1"], "error: --points must be >= 2 (got 1)"),
+        (["--param", "Omegaa"], "error: unknown parameter 'Omegaa'"),
+        (
+            ["--param", "zeta", "--range", "-0.01", "0.05"],
+            "error: GearTrainParams.zeta must be >= 0 (got -0.01)",
+        ),
+        (["--set", "backlash=0"], "error: GearTrainParams.backlash must be > 0 (got 0.0)"),
+        (["--lle", "100", "--engine", "cosim"], "error: --lle needs --engine monolithic"),
+        (
+            ["--engine", "cosim", "--ssp", "nowhere.ssp"],
+            "error: SSP file not found: nowhere.ssp (run ./build.sh)",
+        ),
+    ],
+)
+def test_bad_arguments_give_one_line(capsys, tmp_path, args, expected):
+    assert (
+        main(["--engine", "monolithic", *args, "--out", str(tmp_path / "o.nc"), "--no-progress"])
+        == 1
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [expected]
+
+
+def test_unreachable_scheduler(capsys, tmp_path):
+    code = main(
+        [
+            "--engine",
+            "monolithic",
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--out",
+            str(tmp_path / "o.nc"),
+            "--no-progress",
+        ]
+    )
+    assert code == 1
+    assert capsys.readouterr().err.startswith(
+        "error: cannot reach the Dask scheduler at tcp://127.0.0.1:9"
+    )
