@@ -1,0 +1,239 @@
+"""Every figure of the paper's section 4, plus overlays, spectra and a regime map.
+
+    python -m orchestration.paper_figures [--out results] [--quick]
+
+Writes PNG and PDF into ``--out``: bifurcation diagrams against Omega (paper Fig. 4) and
+zeta (Fig. 10), time histories and phase planes at the paper's sample points
+(Fig. 5-8, 11-15), Poincaré maps (Fig. 9, 13), co-simulation-over-monolithic overlays,
+amplitude spectra, the Omega x zeta regime map, and ``sample_points.json`` with the
+label of each sample point and the numbers behind it.  ``--quick`` uses coarse grids.
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from prhts import SystemParams  # noqa: E402
+from prhts import monolithic as mono  # noqa: E402
+from prhts.analysis import amplitude_spectrum, classify  # noqa: E402
+from prhts.analysis.lyapunov import largest_lyapunov  # noqa: E402
+
+from .figures import LABEL_COLOURS, bifurcation_diagram  # noqa: E402
+from .sweep import SweepConfig, run_sweep  # noqa: E402
+
+OMEGA_POINTS = (1.1, 1.2, 1.3, 1.5)  # paper Fig. 5-8, zeta = 0.035
+ZETA_POINTS = (0.03, 0.035, 0.05, 0.07)  # paper Fig. 11-15
+ZETA_SWEEP_OMEGA = 1.3  # the paper does not say; PHYSICS-NOTES used 1.3
+TRANSIENT = 1500
+
+
+def save(fig, out: Path, name: str) -> list:
+    paths = []
+    for ext in ("png", "pdf"):
+        path = out / f"{name}.{ext}"
+        fig.savefig(path, dpi=130)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def sample_point(params: SystemParams, lle_periods: int, record: int):
+    sec = mono.poincare_section(params, transient_periods=TRANSIENT, periods=record)
+    lle = largest_lyapunov(params, y0=sec.y_final, periods=lle_periods)
+    c = classify(sec["x"][1:], sec["x_dot"][1:], lle.exponent)
+    run = mono.simulate(params, periods=60, steps_per_period=128, y0=sec.y_final, t0=0.0)
+    return sec, run, c, lle
+
+
+def dynamics_figure(params, title, sec, run, c, out, name):
+    tau = run.t * params.gear.omega_n
+    fig, (a, b, p) = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    a.plot(tau[-30 * 128 :], run["x"][-30 * 128 :], lw=0.7)
+    a.set_xlabel("τ")
+    a.set_ylabel("x")
+    a.set_title("(a) dynamic trajectory")
+    b.plot(run["x"], run["x_dot"], lw=0.5)
+    b.set_xlabel("x")
+    b.set_ylabel("dx/dτ")
+    b.set_title("(b) phase plane")
+    p.plot(sec["x"][1:], sec["x_dot"][1:], ".", ms=2)
+    p.set_xlabel("x")
+    p.set_ylabel("dx/dτ")
+    p.set_title("(c) Poincaré map")
+    fig.suptitle(f"{title}: {c.label}  (K = {c.k01:.2f}, λ = {c.lle:.2e} / τ)")
+    return save(fig, out, name)
+
+
+def overlay_figure(params, title, sec, out, name, ssp):
+    """Co-simulation (default algorithm and step) over the monolithic reference."""
+    from .master import CoSimulation
+    from .recorder import Recorder
+    from .study import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, run_values
+
+    period = params.gear.mesh_period
+    m = DEFAULT_STEPS_PER_PERIOD
+    n = 40
+    ref = mono.simulate(params, periods=n, steps_per_period=128, record_every=128 // m)
+    with CoSimulation.from_ssp(ssp) as sim:
+        run = sim.run(
+            n * period,
+            period / m,
+            algorithm=DEFAULT_ALGORITHM,
+            values=run_values(params, m),
+            recorder=Recorder(["gear.x"]),
+        )
+    fig, ax = plt.subplots(figsize=(9, 3.4), constrained_layout=True)
+    tau = ref.t * params.gear.omega_n
+    ax.plot(tau, ref["x"], lw=1.6, color="0.7", label="monolithic RK4 (T_m/128)")
+    ax.plot(
+        run.time * params.gear.omega_n,
+        run["gear.x"],
+        lw=0.7,
+        color="C3",
+        label=f"co-simulation, {DEFAULT_ALGORITHM}, H = T_m/{m}",
+    )
+    ax.set_xlabel("τ")
+    ax.set_ylabel("x")
+    ax.set_title(f"{title}: co-simulation over the monolithic reference, from the operating point")
+    ax.legend(loc="lower right", fontsize=8)
+    return save(fig, out, name)
+
+
+def spectra_figure(runs, out, name):
+    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    for i, (title, params, run) in enumerate(runs):
+        f_m = params.gear.omega_m / (2 * np.pi)
+        freq, amp = amplitude_spectrum(run["x"], run.t[1] - run.t[0], f_m)
+        ax.semilogy(freq, amp * 10.0 ** (-2 * i), lw=0.7, label=title)
+    ax.set_xlim(0, 3)
+    ax.set_xlabel("frequency / mesh frequency")
+    ax.set_ylabel("amplitude of x (curves offset by 10^-2)")
+    ax.legend(fontsize=8)
+    ax.set_title("Amplitude spectra at the sample points")
+    return save(fig, out, name)
+
+
+def regime_map(out: Path, omegas, zetas, transient, record, workers):
+    """Motion label over an Omega x zeta grid (monolithic engine), one sweep per zeta."""
+    import xarray as xr
+
+    labels = np.empty((len(zetas), len(omegas)), dtype=object)
+    for i, z in enumerate(zetas):
+        cfg = SweepConfig(
+            "Omega",
+            omegas[0],
+            omegas[-1],
+            len(omegas),
+            "monolithic",
+            {"zeta": float(z)},
+            transient,
+            record,
+        )
+        path = run_sweep(
+            cfg, out / "regime_map" / f"zeta_{z:.4f}.nc", workers=workers, progress=False
+        )
+        with xr.open_dataset(path) as ds:
+            labels[i] = ds["label"].values
+    names = ["P1", "P2", "P3", "P4", "Pn", "QP", "chaos", "failed"]
+    code = {n: k for k, n in enumerate(names)}
+    grid = np.vectorize(lambda s: code.get(s, code["Pn"]))(labels)
+    from matplotlib.colors import ListedColormap
+
+    colours = [LABEL_COLOURS.get(n, "#c9b6e4") for n in names]
+    colours[2], colours[3] = "#a9c6ea", "#7fa8dc"
+    fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
+    ax.pcolormesh(
+        omegas,
+        zetas,
+        grid,
+        cmap=ListedColormap(colours),
+        vmin=-0.5,
+        vmax=len(names) - 0.5,
+        shading="nearest",
+    )
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours]
+    ax.legend(handles, names, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8)
+    ax.set_xlabel("Ω")
+    ax.set_ylabel("ζ")
+    ax.set_title("Regime map (monolithic engine, fresh starts from the operating point)")
+    np.save(out / "regime_map" / "labels.npy", labels.astype(str))
+    return save(fig, out, "regime_map")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("results"))
+    parser.add_argument("--ssp", default="build/PRHTS.ssp")
+    parser.add_argument("--quick", action="store_true", help="coarse grids and short runs")
+    parser.add_argument("--workers", type=int)
+    args = parser.parse_args(argv)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    q = args.quick
+    record, lle_periods = (200, 600) if q else (1000, 3000)
+    written = []
+    base = SystemParams()
+    # bifurcation diagrams (Fig. 4, 10): continuation up, monolithic engine
+    sweeps = {
+        "fig04_bifurcation_Omega": SweepConfig(
+            "Omega", 1.0, 1.6, 31 if q else 241, "monolithic", {"zeta": 0.035}, 800, 200, "up"
+        ),
+        "fig10_bifurcation_zeta": SweepConfig(
+            "zeta",
+            0.02,
+            0.08,
+            31 if q else 241,
+            "monolithic",
+            {"Omega": ZETA_SWEEP_OMEGA},
+            800,
+            200,
+            "down",
+        ),
+    }
+    for name, cfg in sweeps.items():
+        nc = run_sweep(cfg, out / f"{name}.nc", workers=args.workers, progress=not q)
+        for ext in ("png", "pdf"):
+            written.append(bifurcation_diagram(nc, out / f"{name}.{ext}"))
+    # sample points (Fig. 5-9, 11-15)
+    table = {}
+    spectra = []
+    cases = [(f"Ω = {w}", base.replace(Omega=w, zeta=0.035), f"Omega_{w}") for w in OMEGA_POINTS]
+    cases += [
+        (f"ζ = {z}", base.replace(Omega=ZETA_SWEEP_OMEGA, zeta=z), f"zeta_{z}") for z in ZETA_POINTS
+    ]
+    for title, params, tag in cases:
+        sec, run, c, lle = sample_point(params, lle_periods, record)
+        written += dynamics_figure(params, title, sec, run, c, out, f"dynamics_{tag}")
+        table[title] = {
+            **c.as_dict(),
+            "lle_first_half": lle.exponent_first_half,
+            "record": record,
+            "lle_periods": lle_periods,
+        }
+        spectra.append((f"{title} ({c.label})", params, run))
+    written += spectra_figure(spectra[:4], out, "spectra_Omega")
+    written += spectra_figure(spectra[4:], out, "spectra_zeta")
+    if Path(args.ssp).is_file():
+        for title, params, tag in (cases[0], cases[1]):
+            written += overlay_figure(params, title, None, out, f"overlay_{tag}", args.ssp)
+    omegas = np.linspace(1.0, 1.6, 13 if q else 61)
+    zetas = np.linspace(0.02, 0.08, 7 if q else 25)
+    written += regime_map(out, omegas, zetas, 600 if q else 800, 120 if q else 200, args.workers)
+    (out / "sample_points.json").write_text(json.dumps(table, indent=1))
+    for title, row in table.items():
+        print(
+            f"{title:10s} {row['label']:6s} period {row['period']} residual {row['period_residual']:.1e} K {row['k01']:.2f} LLE {row['lle']:+.2e}/tau"
+        )
+    print(f"wrote {len(written)} figures into {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
