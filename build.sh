@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # prhts main entry point.
-#   ./build.sh        install everything into .venv, build the FMUs into build/fmu/ and
-#                     the coupled system into build/PRHTS.ssp
+#   ./build.sh        install everything into .venv, build the FMUs into build/fmu/, the
+#                     coupled system into build/PRHTS.ssp, and run the default sweep:
+#                     results/bifurcation_Omega.png (co-simulation engine, 41 points)
 #   ./build.sh test   install everything, lint, build the FMUs and run the test suite
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -25,6 +26,9 @@ case "${1:-main}" in
     main)
         .venv/bin/python -m fmu.build --dest build/fmu
         .venv/bin/python -m orchestration.prhts_system --fmu-dir build/fmu --out build/PRHTS.ssp
+        .venv/bin/python -m orchestration.sweep --param Omega --range 1.0 1.6 --points 41 \
+            --transient 400 --record 100 --out results/Omega_sweep_cosim.nc \
+            --figure results/bifurcation_Omega.png
         ;;
     test)
         .venv/bin/ruff check .

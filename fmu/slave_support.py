@@ -68,6 +68,7 @@ class ModelSlave(Fmi2Slave):
         self.units = {}  # variable name -> unit, written into the XML by model_description.py
         self.start_time = 0.0
         self.p = None
+        self.initialized = False  # True after fmi2ExitInitializationMode
         self.y = None  # physical states followed by the port-work quadratures
         self.time = 0.0
         self.inputs = {}
@@ -164,7 +165,7 @@ class ModelSlave(Fmi2Slave):
 
         @guarded
         def read(self):
-            return getter() if self.y is not None else 0.0
+            return getter() if self.evaluable() else 0.0
 
         self.add(
             Real(
@@ -181,7 +182,7 @@ class ModelSlave(Fmi2Slave):
     def add_calculated(self, name, getter, unit, description):
         @guarded
         def read(self):
-            return getter() if self.y is not None else 0.0
+            return getter() if self.evaluable() else 0.0
 
         self.add(
             Real(
@@ -209,11 +210,9 @@ class ModelSlave(Fmi2Slave):
         raise FmuError(message)
 
     def parameters(self):
+        """The validated parameter set from the current parameter values."""
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self.params_class)}
-        try:
-            return self.params_class(**values)
-        except ValueError as err:
-            self.fail(str(err))
+        return self.params_class(**values)
 
     def check_inputs(self):
         for name, (value, rate, _) in self.inputs.items():
@@ -255,16 +254,42 @@ class ModelSlave(Fmi2Slave):
         self.time = state["time"]
         self.inputs = {k: list(v) for k, v in state["inputs"].items()}
 
+    def start(self, params):
+        """Put the instance on its start state for ``params`` and the current inputs."""
+        self.time = self.start_time
+        for entry in self.inputs.values():
+            entry[2] = self.time
+        self.initialize(params)
+        self.y = list(self.y) + [0.0] * len(self.port_names)
+
+    def evaluable(self) -> bool:
+        """Whether outputs can be computed now.
+
+        Before fmi2ExitInitializationMode there is no integrated state yet, but hosts
+        such as libcosim and ecos read outputs in Initialization Mode to pass them on as
+        start inputs.  They get the start state implied by the parameters and inputs as
+        set so far (recomputed at each read, as both may still change); 0.0 if those do
+        not define one yet.
+        """
+        if self.initialized:
+            return True
+        try:
+            self.start(self.parameters())
+        except (ValueError, ArithmeticError):
+            self.y = None
+            return False
+        return True
+
     @guarded
     def exit_initialization_mode(self):
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             self.fail(f"substeps must be an integer >= 1 (got {self.substeps})")
         self.check_inputs()
-        self.time = self.start_time
-        for entry in self.inputs.values():
-            entry[2] = self.time
-        self.initialize(self.parameters())
-        self.y = list(self.y) + [0.0] * len(self.port_names)
+        try:
+            self.start(self.parameters())
+        except ValueError as err:
+            self.fail(str(err))
+        self.initialized = True
 
     @guarded
     def do_step(self, current_time, step_size):

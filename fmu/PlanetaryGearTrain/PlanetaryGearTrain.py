@@ -133,7 +133,7 @@ class PlanetaryGearTrain(ModelSlave):
 
     def initialize(self, params):
         if not (self.omega_carrier_start >= 0 and self.omega_ring_start >= 0):
-            self.fail(
+            raise ValueError(
                 "omega_carrier_start and omega_ring_start must be finite and >= 0 "
                 f"(got {self.omega_carrier_start}, {self.omega_ring_start})"
             )

@@ -103,7 +103,7 @@ class TorqueConverter(ModelSlave):
                 self.p, self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
             )
         except ValueError as err:
-            self.fail(f"start inputs omega_pump / omega_turbine: {err}")
+            raise ValueError(f"start inputs omega_pump / omega_turbine: {err}") from None
 
     def derivatives(self, t, y, dy):
         tc.rhs(y, self.u("omega_pump", t), self.u("omega_turbine", t), self.p, dy)

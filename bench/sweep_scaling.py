@@ -1,0 +1,121 @@
+"""Sweep wall time on 1 and 2 Dask workers, both engines, and a sweep point's memory.
+
+    python bench/sweep_scaling.py [--points 200] [--cosim-points 200]
+                                  [--transient 800] [--record 200] [--cosim-transient 100]
+
+Prints wall times measured side by side in one run, the 2-worker speed-up, a SciPy
+solve_ivp baseline of one sweep point, and the peak resident memory of one point with a
+short and a long record (it must grow only by the stored Poincaré points).
+"""
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from orchestration.sweep import SweepConfig, run_sweep  # noqa: E402
+
+MEMORY = """
+import resource, sys
+sys.path.insert(0, {root!r})
+from orchestration.points import PointSpec, compute_point
+spec = PointSpec("Omega", 1.5, (("zeta", 0.025),), {engine!r}, 50, {record}, 0, 16, "extrapolation", {ssp!r})
+r = compute_point(spec)
+assert r.label != "failed", r.error
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def timed_sweep(cfg, workers, tmp):
+    t0 = time.perf_counter()
+    run_sweep(
+        cfg,
+        Path(tmp) / f"{cfg.engine}_{workers}_{time.time_ns()}.nc",
+        workers=workers,
+        progress=False,
+    )
+    return time.perf_counter() - t0
+
+
+def peak_rss_kb(engine, record, ssp):
+    code = MEMORY.format(root=str(ROOT), engine=engine, record=record, ssp=ssp)
+    return int(
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.split()[-1]
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=200)
+    parser.add_argument("--cosim-points", type=int, default=200)
+    parser.add_argument("--transient", type=int, default=800)
+    parser.add_argument("--record", type=int, default=200)
+    parser.add_argument("--cosim-transient", type=int, default=100)
+    args = parser.parse_args()
+    ssp = str(ROOT / "build" / "PRHTS.ssp")
+    with tempfile.TemporaryDirectory() as tmp:
+        mono = SweepConfig(
+            "Omega", 1.0, 1.6, args.points, "monolithic", {}, args.transient, args.record
+        )
+        cosim = SweepConfig(
+            "Omega", 1.0, 1.6, args.cosim_points, "cosim", {}, args.cosim_transient, 60, ssp=ssp
+        )
+        rows = []
+        for label, cfg in (("monolithic", mono), ("cosim", cosim)):
+            w1 = timed_sweep(cfg, 1, tmp)
+            w2 = timed_sweep(cfg, 2, tmp)
+            periods = cfg.transient + cfg.record
+            rows.append((label, cfg.points, periods, w1, w2))
+    print(
+        "sweep of Omega over [1.0, 1.6], fresh starts (wall time includes starting the local cluster)"
+    )
+    for label, n, periods, w1, w2 in rows:
+        print(
+            f"  {label:10s} {n:4d} points x {periods} mesh periods: 1 worker {w1:7.1f} s, 2 workers {w2:7.1f} s, speed-up {w1 / w2:4.2f}"
+        )
+
+    from scipy.integrate import solve_ivp
+
+    from prhts import SystemParams
+    from prhts import monolithic as m
+
+    params = SystemParams().replace(Omega=1.3)
+    pg, pc, y0 = m.prepare(params)
+    n_periods = args.transient + args.record
+    m.simulate(params, periods=1)
+    t0 = time.perf_counter()
+    m.poincare_section(params, transient_periods=args.transient, periods=args.record)
+    t_rk4 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sol = solve_ivp(
+        m.rhs_compiled,
+        (0, n_periods * params.gear.mesh_period),
+        y0,
+        method="RK45",
+        rtol=1e-8,
+        atol=1e-11,
+        args=(pg, pc),
+    )
+    t_ivp = time.perf_counter() - t0
+    steps = n_periods * 128
+    print(
+        f"one sweep point ({n_periods} periods, Omega 1.3): numba RK4 {t_rk4:.2f} s ({steps / t_rk4:.0f} steps/s); "
+        f"solve_ivp RK45 rtol 1e-8 with the compiled rhs {t_ivp:.2f} s ({sol.nfev} rhs calls): ratio {t_ivp / t_rk4:.1f}"
+    )
+    for engine in ("monolithic", "cosim"):
+        short, long = peak_rss_kb(engine, 200, ssp), peak_rss_kb(engine, 4000, ssp)
+        print(
+            f"peak RSS of one {engine} point: record 200 -> {short / 1024:.1f} MiB, record 4000 -> {long / 1024:.1f} MiB "
+            f"(4000 Poincare points of x and dx/dtau = {2 * 8 * 4000 / 1024:.0f} KiB)"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,331 @@
+"""Run the PRHTS FMUs under libcosim (libcosimpy): fixed-step or ECCO.
+
+    python -m orchestration.libcosim_run --fmu-dir build/fmu --out run.npz \
+        [--algorithm fixed-step|ecco] [--macro-per-period 16] [--periods 20]
+
+libcosim cannot initialise the two FMUs with their connections in place: during
+Initialization Mode it copies every connected output to its input (``do_iteration``), and
+the PythonFMU slaves report 0.0 for all outputs until fmi2ExitInitializationMode, so the
+converter starts from omega_pump = omega_turbine = 0 and fails ("steady flow needs pump
+speed > turbine speed >= 0"); libcosim then calls std::terminate from its worker thread.
+``connect_after_first_step`` (the default) therefore runs the first macro step on the FMU
+start values (the operating point) and connects (and declares the ECCO power bonds) after
+it.  A connection made then is first transferred at the end of step 2, so steps 1 and 2
+both see the start values.  Run it in a subprocess (``run_in_subprocess``) where a crash
+must not take the caller down.
+
+libcosim counts time in integer nanoseconds: the step is ``round(step_size * 1e9)`` ns,
+reported back in the result.  ``master_with_libcosim_transfers`` drives our own FMU units
+with libcosim's data flow (the converter's feedthrough torque one step late), which
+reproduces its fixed-step results to round-off (docs/interop.md).
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .master import CoSimulation
+from .prhts_system import CONNECTIONS, CONVERTER, FMU_FILES, GEAR
+
+# ECCO power bonds: (element a, output a, input a, element b, output b, input b)
+POWER_BONDS = [
+    (GEAR, "omega_sun", "tau_sun", CONVERTER, "tau_pump", "omega_pump"),
+    (GEAR, "omega_carrier", "tau_input", CONVERTER, "tau_turbine", "omega_turbine"),
+]
+DEFAULT_RECORD = [
+    "gear.x",
+    "gear.work_sun",
+    "gear.work_input",
+    "converter.work_pump",
+    "converter.work_turbine",
+]
+
+
+@dataclass
+class EccoSettings:
+    """libcosimpy's EccoParams in seconds; ``None`` step sizes are set from the macro step."""
+
+    safety_factor: float = 0.8
+    step_size: float | None = None  # initial step; default: the macro step
+    min_step_size: float | None = None  # default: macro step / 8
+    max_step_size: float | None = None  # default: 8 x macro step
+    min_change_rate: float = 0.2
+    max_change_rate: float = 1.5
+    abs_tolerance: float = 1e-4  # J
+    rel_tolerance: float = 1e-4
+    p_gain: float = 0.2
+    i_gain: float = 0.15
+
+
+@dataclass
+class LibcosimResult:
+    time: np.ndarray  # s, after every macro step, starting with the first
+    values: dict  # "component.variable" -> array like ``time``
+    step_ns: int  # fixed step (ns); ECCO: the initial step
+    algorithm: str
+    wall_time: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.values[name]
+
+    @property
+    def step_sizes(self) -> np.ndarray:
+        """Macro step sizes (s) libcosim took (the first from t = 0)."""
+        return np.diff(np.concatenate(([0.0], self.time)))
+
+    def save(self, path: str | Path) -> None:
+        np.savez(
+            path,
+            time=self.time,
+            step_ns=self.step_ns,
+            algorithm=self.algorithm,
+            wall_time=self.wall_time,
+            meta=json.dumps(self.meta),
+            **{"v:" + k: v for k, v in self.values.items()},
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> "LibcosimResult":
+        with np.load(path) as f:
+            values = {k[2:]: f[k] for k in f.files if k.startswith("v:")}
+            return cls(
+                f["time"],
+                values,
+                int(f["step_ns"]),
+                str(f["algorithm"]),
+                float(f["wall_time"]),
+                json.loads(str(f["meta"])),
+            )
+
+
+def run_libcosim(
+    fmu_dir: str | Path,
+    values: dict,
+    stop_time: float,
+    step_size: float,
+    *,
+    algorithm: str = "fixed-step",
+    ecco: EccoSettings | None = None,
+    record: list | None = None,
+    connect_after_first_step: bool = True,
+    ssp: str | Path | None = None,
+) -> LibcosimResult:
+    """Run the two PRHTS FMUs of ``fmu_dir`` under libcosim until ``stop_time`` (s).
+
+    ``values``: component -> {variable: value}, set as libcosim initial values (before
+    initialisation).  ``algorithm`` "fixed-step" or "ecco" (with the power bonds of
+    POWER_BONDS).  With ``ssp`` libcosim's own SSP loader builds the fixed-step system
+    (components, connections, parameter bindings) instead, connected from the start.
+    Samples ``record`` after every macro step with a last-value observer.
+    """
+    import time as wallclock
+
+    from libcosimpy.CosimAlgorithm import CosimAlgorithm, EccoParams
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.WARNING)
+    record = list(record or DEFAULT_RECORD)
+    step_ns = round(step_size * 1e9)
+    h = step_ns * 1e-9
+    algo = None
+    slaves = {}  # keep the CosimLocalSlave objects alive with the execution
+    index = {}
+    if ssp is not None:
+        if algorithm != "fixed-step":
+            raise ValueError("libcosim's SSP loader is used here with the fixed-step algorithm")
+        execution = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
+        index = {s.name.decode(): s.index for s in execution.slave_infos()}
+        connect_after_first_step = False
+    elif algorithm == "fixed-step":
+        execution = CosimExecution.from_step_size(step_ns)
+    elif algorithm == "ecco":
+        e = ecco or EccoSettings()
+        params = EccoParams(
+            safety_factor=e.safety_factor,
+            step_size=e.step_size or h,
+            min_step_size=e.min_step_size or h / 8,
+            max_step_size=e.max_step_size or 8 * h,
+            min_change_rate=e.min_change_rate,
+            max_change_rate=e.max_change_rate,
+            abs_tolerance=e.abs_tolerance,
+            rel_tolerance=e.rel_tolerance,
+            p_gain=e.p_gain,
+            i_gain=e.i_gain,
+        )
+        algo = CosimAlgorithm.create_ecco_algorithm(params)
+        execution = CosimExecution.from_algorithm(algo)
+    else:
+        raise ValueError(f"unknown libcosim algorithm {algorithm!r} (fixed-step or ecco)")
+
+    for name, fmu in FMU_FILES.items() if ssp is None else []:
+        slaves[name] = CosimLocalSlave(str(Path(fmu_dir) / fmu), name)
+        index[name] = execution.add_local_slave(slaves[name])
+        if index[name] < 0:
+            raise RuntimeError(f"libcosim cannot load {fmu}")
+    refs = {
+        name: {v.name.decode(): v for v in execution.slave_variables(i)}
+        for name, i in index.items()
+    }
+
+    def ref(component: str, variable: str) -> int:
+        return refs[component][variable].reference
+
+    for comp, vals in values.items():
+        for name, value in vals.items():
+            if isinstance(value, int) and not isinstance(value, bool):
+                ok = execution.integer_initial_value(index[comp], ref(comp, name), value)
+            else:
+                ok = execution.real_initial_value(index[comp], ref(comp, name), float(value))
+            if not ok:
+                raise RuntimeError(f"libcosim refused the initial value {comp}.{name}")
+
+    def connect() -> None:
+        for c in CONNECTIONS:
+            rc = execution.connect_real_variables(
+                index[c.start_element],
+                ref(c.start_element, c.start_connector),
+                index[c.end_element],
+                ref(c.end_element, c.end_connector),
+            )
+            if rc < 0:
+                raise RuntimeError(f"libcosim cannot connect {c}")
+        if algo is not None:
+            for ea, ya, ua, eb, yb, ub in POWER_BONDS:
+                rc = algo.add_power_bond(
+                    index[ea], ref(ea, ya), ref(ea, ua), index[eb], ref(eb, yb), ref(eb, ub)
+                )
+                if rc < 0:
+                    raise RuntimeError(f"libcosim cannot add the power bond {ea}.{ya}")
+
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    rec = [(v, *v.split(".", 1)) for v in record]
+    times, rows = [], []
+    if not connect_after_first_step and ssp is None:
+        connect()
+    stop_ns = round(stop_time * 1e9)
+    began = wallclock.perf_counter()
+    while not times or execution.status().current_time < stop_ns - step_ns // 100:
+        if not execution.step():
+            from libcosimpy._internal import get_last_error_message
+
+            raise RuntimeError(f"libcosim step failed: {get_last_error_message()}")
+        times.append(execution.status().current_time * 1e-9)
+        rows.append([observer.last_real_values(index[c], [ref(c, n)])[0] for _, c, n in rec])
+        if connect_after_first_step and len(times) == 1:
+            connect()
+    wall = wallclock.perf_counter() - began
+    data = np.array(rows, dtype=float)
+    return LibcosimResult(
+        np.array(times),
+        {name: data[:, i] for i, (name, _, _) in enumerate(rec)},
+        step_ns,
+        algorithm,
+        wall,
+        {"connect_after_first_step": connect_after_first_step, "ssp": str(ssp or "")},
+    )
+
+
+def master_with_libcosim_transfers(
+    sim: CoSimulation,
+    stop_time: float,
+    step_size: float,
+    values: dict,
+    *,
+    hold_steps: int = 0,
+    record: list | None = None,
+) -> dict:
+    """Our FMU units stepped the way libcosim's fixed-step algorithm (and ecos) moves data.
+
+    After each step libcosim reads every connected output, the converter's feedthrough
+    torques included, *before* any input is set: tau(t + H) is computed with the speeds of
+    t, and reaches the gear one step late (our master reads it after setting the new
+    speeds).  The first ``hold_steps`` steps run on the inputs the FMUs were initialised
+    with (2 reproduces ``connect_after_first_step``).  Returns "component.variable" ->
+    samples after every step.
+    """
+    n = round(stop_time / step_size)
+    record = list(record or DEFAULT_RECORD)
+    for name, unit in sim.units.items():
+        unit.initialize(0.0, {**sim.system.components[name].parameters, **values.get(name, {})})
+    rec = [(sim.units[c], sim.units[c].vr(v)) for c, v in (r.split(".", 1) for r in record)]
+    rows = []
+    for k in range(n):
+        if k >= hold_steps:
+            got = [t.source.get_real([t.source_vr])[0] for t in sim.transfers]
+            for t, v in zip(sim.transfers, got, strict=True):
+                t.target.set_real([t.target_vr], [v])
+        for unit in sim.units.values():
+            unit.do_step(k * step_size, step_size)
+        rows.append([u.get_real([vr])[0] for u, vr in rec])
+    data = np.array(rows, dtype=float)
+    return {name: data[:, i] for i, name in enumerate(record)}
+
+
+def run_in_subprocess(out: str | Path, args: list, timeout: float = 300) -> LibcosimResult:
+    """``python -m orchestration.libcosim_run --out OUT ARGS`` in a fresh interpreter."""
+    root = Path(__file__).resolve().parent.parent
+    cmd = [sys.executable, "-m", "orchestration.libcosim_run", "--out", str(out), *map(str, args)]
+    proc = subprocess.run(cmd, cwd=root, capture_output=True, text=True, timeout=timeout)
+    if proc.returncode != 0:
+        raise RuntimeError(
+            f"{' '.join(cmd)} exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+        )
+    return LibcosimResult.load(out)
+
+
+def main(argv=None) -> int:
+    from prhts import SystemParams
+
+    from .study import run_values
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fmu-dir", type=Path, default=Path("build/fmu"))
+    parser.add_argument("--ssp", type=Path, help="load this SSP with libcosim's SSP loader")
+    parser.add_argument("--out", type=Path, required=True, help="result file (.npz)")
+    parser.add_argument("--algorithm", choices=("fixed-step", "ecco"), default="fixed-step")
+    parser.add_argument("--macro-per-period", type=int, default=16)
+    parser.add_argument("--periods", type=int, default=20)
+    parser.add_argument("--abs-tolerance", type=float, default=EccoSettings.abs_tolerance)
+    parser.add_argument("--rel-tolerance", type=float, default=EccoSettings.rel_tolerance)
+    parser.add_argument("--min-step", type=float, help="ECCO minimum step, s")
+    parser.add_argument("--max-step", type=float, help="ECCO maximum step, s")
+    parser.add_argument(
+        "--connect-at-start",
+        action="store_true",
+        help="connect before initialisation (needs FMUs with outputs in Initialization Mode)",
+    )
+    args = parser.parse_args(argv)
+    params = SystemParams()
+    m = args.macro_per_period
+    step_ns = round(params.gear.mesh_period / m * 1e9)
+    result = run_libcosim(
+        args.fmu_dir,
+        run_values(params, m),
+        args.periods * m * step_ns * 1e-9,
+        step_ns * 1e-9,
+        algorithm=args.algorithm,
+        ecco=EccoSettings(
+            abs_tolerance=args.abs_tolerance,
+            rel_tolerance=args.rel_tolerance,
+            min_step_size=args.min_step,
+            max_step_size=args.max_step,
+        ),
+        connect_after_first_step=not args.connect_at_start,
+        ssp=args.ssp,
+    )
+    result.save(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
