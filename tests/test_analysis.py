@@ -1,0 +1,73 @@
+"""prhts.analysis against known results, and the two Lyapunov estimates."""
+
+import numpy as np
+import pytest
+
+from orchestration.lyapunov_cosim import cosim_largest_lyapunov
+from orchestration.study import CHAOTIC
+from prhts import SystemParams
+from prhts import monolithic as mono
+from prhts.analysis import amplitude_spectrum, classify, detect_period, zero_one_test
+from prhts.analysis.lyapunov import largest_lyapunov
+
+
+def logistic(n, r=4.0, x0=0.3):
+    x = np.empty(n)
+    x[0] = x0
+    for i in range(1, n):
+        x[i] = r * x[i - 1] * (1 - x[i - 1])
+    return x
+
+
+def test_period_detection():
+    base = np.array([0.1, -0.4, 0.7])
+    assert detect_period(np.tile(base, 40))[0] == 3
+    assert detect_period(np.tile(base, 40) + 1e-5 * np.sin(np.arange(120)))[0] == 3
+    assert detect_period(logistic(200))[0] == 0
+    torus = np.sin(2 * np.pi * 0.5 * (np.sqrt(5) - 1) * np.arange(200))
+    assert detect_period(torus)[0] == 0
+
+
+def test_zero_one_test_known_cases():
+    assert zero_one_test(logistic(2000)) > 0.9  # chaotic logistic map
+    k = np.arange(2000)
+    assert zero_one_test(np.cos(2 * np.pi * k / 7 + 0.3)) < 0.1  # periodic
+    assert zero_one_test(np.cos(2 * np.pi * 0.5 * (np.sqrt(5) - 1) * k)) < 0.15  # quasi-periodic
+
+
+def test_spectrum_recovers_a_sine():
+    dt = 1e-3
+    t = np.arange(8000) * dt  # 50 Hz falls on a bin: no scalloping loss
+    f, a = amplitude_spectrum(0.7 * np.sin(2 * np.pi * 50 * t) + 0.2, dt)
+    i = np.argmax(a)
+    assert f[i] == pytest.approx(50, abs=0.2) and a[i] == pytest.approx(0.7, rel=0.05)
+    f, a = amplitude_spectrum(np.sin(2 * np.pi * 50 * t), dt, mesh_frequency=25.0)
+    assert f[np.argmax(a)] == pytest.approx(2.0, abs=0.01)
+
+
+def test_classification_labels():
+    k = np.arange(300)
+    p2 = np.where(k % 2, -0.4, -0.9)
+    assert classify(p2, 0 * p2).label == "P2"
+    chaos = logistic(600)
+    assert classify(chaos, np.roll(chaos, 1)).label == "chaos"
+    assert classify(chaos, np.roll(chaos, 1), lle=-0.001).label == "QP"  # exponent vetoes
+    torus = np.cos(2 * np.pi * 0.5 * (np.sqrt(5) - 1) * k)
+    assert classify(torus, np.sin(2 * np.pi * 0.5 * (np.sqrt(5) - 1) * k)).label == "QP"
+
+
+@pytest.mark.parametrize(
+    "params,chaotic", [(CHAOTIC, True), (SystemParams(), False)], ids=["chaotic", "period-1"]
+)
+def test_lyapunov_exponents_of_both_engines(fmu_paths, tmp_path, params, chaotic):
+    from orchestration.prhts_system import write_prhts_ssp
+
+    ssp = write_prhts_ssp(tmp_path / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
+    sec = mono.poincare_section(params, transient_periods=300, periods=1)
+    m = largest_lyapunov(params, y0=sec.y_final, periods=300).exponent
+    c = cosim_largest_lyapunov(str(ssp), params, transient=300, periods=300).exponent
+    if chaotic:
+        assert m > 0.004 and c > 0.004
+        assert 0.4 < c / m < 2.5  # finite-time estimates of the same exponent
+    else:
+        assert m < 0.0005 and c < 0.0005
