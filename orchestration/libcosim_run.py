@@ -3,16 +3,12 @@
     python -m orchestration.libcosim_run --fmu-dir build/fmu --out run.npz \
         [--algorithm fixed-step|ecco] [--macro-per-period 16] [--periods 20]
 
-libcosim cannot initialise the two FMUs with their connections in place: during
-Initialization Mode it copies every connected output to its input (``do_iteration``), and
-the PythonFMU slaves report 0.0 for all outputs until fmi2ExitInitializationMode, so the
-converter starts from omega_pump = omega_turbine = 0 and fails ("steady flow needs pump
-speed > turbine speed >= 0"); libcosim then calls std::terminate from its worker thread.
-``connect_after_first_step`` (the default) therefore runs the first macro step on the FMU
-start values (the operating point) and connects (and declares the ECCO power bonds) after
-it.  A connection made then is first transferred at the end of step 2, so steps 1 and 2
-both see the start values.  Run it in a subprocess (``run_in_subprocess``) where a crash
-must not take the caller down.
+The two FMUs are connected (and the ECCO power bonds declared) before the first step, so
+libcosim initialises them connected: in Initialization Mode it copies every connected
+output to its input (``do_iteration``), which needs outputs that are valid there (the
+FMUs compute them from the start state their parameters and inputs imply).  A failing FMU
+makes libcosim call std::terminate from its worker thread: run it in a subprocess
+(``run_in_subprocess``) where a crash must not take the caller down.
 
 libcosim counts time in integer nanoseconds: the step is ``round(step_size * 1e9)`` ns,
 reported back in the result.  ``master_with_libcosim_transfers`` drives our own FMU units
@@ -113,7 +109,6 @@ def run_libcosim(
     algorithm: str = "fixed-step",
     ecco: EccoSettings | None = None,
     record: list | None = None,
-    connect_after_first_step: bool = True,
     ssp: str | Path | None = None,
 ) -> LibcosimResult:
     """Run the two PRHTS FMUs of ``fmu_dir`` under libcosim until ``stop_time`` (s).
@@ -121,8 +116,9 @@ def run_libcosim(
     ``values``: component -> {variable: value}, set as libcosim initial values (before
     initialisation).  ``algorithm`` "fixed-step" or "ecco" (with the power bonds of
     POWER_BONDS).  With ``ssp`` libcosim's own SSP loader builds the fixed-step system
-    (components, connections, parameter bindings) instead, connected from the start.
-    Samples ``record`` after every macro step with a last-value observer.
+    (components, connections, parameter bindings) instead.  Either way the FMUs are
+    connected before initialisation.  Samples ``record`` after every macro step with a
+    last-value observer.
     """
     import time as wallclock
 
@@ -144,7 +140,6 @@ def run_libcosim(
             raise ValueError("libcosim's SSP loader is used here with the fixed-step algorithm")
         execution = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
         index = {s.name.decode(): s.index for s in execution.slave_infos()}
-        connect_after_first_step = False
     elif algorithm == "fixed-step":
         execution = CosimExecution.from_step_size(step_ns)
     elif algorithm == "ecco":
@@ -188,30 +183,26 @@ def run_libcosim(
             if not ok:
                 raise RuntimeError(f"libcosim refused the initial value {comp}.{name}")
 
-    def connect() -> None:
-        for c in CONNECTIONS:
-            rc = execution.connect_real_variables(
-                index[c.start_element],
-                ref(c.start_element, c.start_connector),
-                index[c.end_element],
-                ref(c.end_element, c.end_connector),
-            )
-            if rc < 0:
-                raise RuntimeError(f"libcosim cannot connect {c}")
-        if algo is not None:
-            for ea, ya, ua, eb, yb, ub in POWER_BONDS:
-                rc = algo.add_power_bond(
-                    index[ea], ref(ea, ya), ref(ea, ua), index[eb], ref(eb, yb), ref(eb, ub)
-                )
-                if rc < 0:
-                    raise RuntimeError(f"libcosim cannot add the power bond {ea}.{ya}")
+    for c in CONNECTIONS if ssp is None else []:
+        rc = execution.connect_real_variables(
+            index[c.start_element],
+            ref(c.start_element, c.start_connector),
+            index[c.end_element],
+            ref(c.end_element, c.end_connector),
+        )
+        if rc < 0:
+            raise RuntimeError(f"libcosim cannot connect {c}")
+    for ea, ya, ua, eb, yb, ub in POWER_BONDS if algo is not None else []:
+        rc = algo.add_power_bond(
+            index[ea], ref(ea, ya), ref(ea, ua), index[eb], ref(eb, yb), ref(eb, ub)
+        )
+        if rc < 0:
+            raise RuntimeError(f"libcosim cannot add the power bond {ea}.{ya}")
 
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     rec = [(v, *v.split(".", 1)) for v in record]
     times, rows = [], []
-    if not connect_after_first_step and ssp is None:
-        connect()
     stop_ns = round(stop_time * 1e9)
     began = wallclock.perf_counter()
     while not times or execution.status().current_time < stop_ns - step_ns // 100:
@@ -221,8 +212,6 @@ def run_libcosim(
             raise RuntimeError(f"libcosim step failed: {get_last_error_message()}")
         times.append(execution.status().current_time * 1e-9)
         rows.append([observer.last_real_values(index[c], [ref(c, n)])[0] for _, c, n in rec])
-        if connect_after_first_step and len(times) == 1:
-            connect()
     wall = wallclock.perf_counter() - began
     data = np.array(rows, dtype=float)
     return LibcosimResult(
@@ -231,7 +220,7 @@ def run_libcosim(
         step_ns,
         algorithm,
         wall,
-        {"connect_after_first_step": connect_after_first_step, "ssp": str(ssp or "")},
+        {"ssp": str(ssp or "")},
     )
 
 
@@ -241,7 +230,6 @@ def master_with_libcosim_transfers(
     step_size: float,
     values: dict,
     *,
-    hold_steps: int = 0,
     record: list | None = None,
 ) -> dict:
     """Our FMU units stepped the way libcosim's fixed-step algorithm (and ecos) moves data.
@@ -249,9 +237,8 @@ def master_with_libcosim_transfers(
     After each step libcosim reads every connected output, the converter's feedthrough
     torques included, *before* any input is set: tau(t + H) is computed with the speeds of
     t, and reaches the gear one step late (our master reads it after setting the new
-    speeds).  The first ``hold_steps`` steps run on the inputs the FMUs were initialised
-    with (2 reproduces ``connect_after_first_step``).  Returns "component.variable" ->
-    samples after every step.
+    speeds).  Step 1 takes the outputs after initialisation, as libcosim's transfers in
+    Initialization Mode do.  Returns "component.variable" -> samples after every step.
     """
     n = round(stop_time / step_size)
     record = list(record or DEFAULT_RECORD)
@@ -260,10 +247,9 @@ def master_with_libcosim_transfers(
     rec = [(sim.units[c], sim.units[c].vr(v)) for c, v in (r.split(".", 1) for r in record)]
     rows = []
     for k in range(n):
-        if k >= hold_steps:
-            got = [t.source.get_real([t.source_vr])[0] for t in sim.transfers]
-            for t, v in zip(sim.transfers, got, strict=True):
-                t.target.set_real([t.target_vr], [v])
+        got = [t.source.get_real([t.source_vr])[0] for t in sim.transfers]
+        for t, v in zip(sim.transfers, got, strict=True):
+            t.target.set_real([t.target_vr], [v])
         for unit in sim.units.values():
             unit.do_step(k * step_size, step_size)
         rows.append([u.get_real([vr])[0] for u, vr in rec])
@@ -299,11 +285,6 @@ def main(argv=None) -> int:
     parser.add_argument("--rel-tolerance", type=float, default=EccoSettings.rel_tolerance)
     parser.add_argument("--min-step", type=float, help="ECCO minimum step, s")
     parser.add_argument("--max-step", type=float, help="ECCO maximum step, s")
-    parser.add_argument(
-        "--connect-at-start",
-        action="store_true",
-        help="connect before initialisation (needs FMUs with outputs in Initialization Mode)",
-    )
     args = parser.parse_args(argv)
     params = SystemParams()
     m = args.macro_per_period
@@ -320,7 +301,6 @@ def main(argv=None) -> int:
             min_step_size=args.min_step,
             max_step_size=args.max_step,
         ),
-        connect_after_first_step=not args.connect_at_start,
         ssp=args.ssp,
     )
     result.save(args.out)

@@ -10,16 +10,14 @@ What decides the agreement (docs/interop.md has the numbers and the commands):
   input.  The converter's torques depend directly on its input speeds, so in those hosts
   tau(t + H) is computed with the speeds of t and reaches the gear one step late; our
   master sets the new speeds first and then reads the torques.  That lag alone moves x
-  by up to 0.044 (x spans -1.74 .. -0.38) and triples the error against the monolithic
+  by up to 0.0435 (x spans -1.75 .. -0.39) and triples the error against the monolithic
   reference; ``master_with_libcosim_transfers`` drives our units the lagging way and
   then agrees with libcosim to round-off.
-* Both hosts copy outputs to inputs during Initialization Mode, and the PythonFMU slaves
-  report 0.0 for every output until fmi2ExitInitializationMode.  The converter then
-  initialises at omega_pump = omega_turbine = 0 and fails (fmi2Fatal); libcosim calls
-  std::terminate, ecos ignores the status and segfaults on the next call.  libcosim runs
-  our FMUs when the connections are made after the first step; ecos cannot defer them,
-  so the coupled ecos run (and libcosim's SSP loader) use copies of the FMUs with outputs
-  computed in Initialization Mode (``_with_initialization_mode_outputs``).
+* Both hosts copy every connected output to its input in Initialization Mode, before
+  fmi2ExitInitializationMode, so they need outputs that are valid there.  The FMUs compute
+  them from the start state implied by the parameters and inputs set so far
+  (``ModelSlave.evaluable`` in fmu/slave_support.py), so every run here uses the shipped
+  FMUs and SSP unchanged, connected from the start.
 """
 
 import csv
@@ -30,6 +28,7 @@ import stat
 import subprocess
 import sys
 import sysconfig
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -59,10 +58,23 @@ N = 20 * M  # 20 mesh periods
 VALUES = run_values(PARAMS, M)
 # the ecos command-line host shipped in the ecospy wheel (located, not imported)
 ECOS = Path(importlib.util.find_spec("ecospy").origin).parent / "binaries" / "ecos"
+SHIPPED_SSP = Path(__file__).resolve().parent.parent / "build" / "PRHTS.ssp"
 
 
 def max_diff(a, b) -> float:
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
+
+
+ROUND_OFF = 1e-12  # relative to the signal's largest magnitude
+
+
+def assert_round_off(result, reference, what: str) -> None:
+    """Every recorded signal agrees to round-off: the largest difference is at most
+    ROUND_OFF x the signal's largest magnitude (measured <= 3e-14: x 5e-14 on |x| <= 1.75,
+    the port works 3e-12 on |W| <= 263 J)."""
+    for name in DEFAULT_RECORD:
+        scale = float(np.max(np.abs(reference[name])))
+        assert max_diff(result[name], reference[name]) <= ROUND_OFF * scale, (what, name)
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +82,22 @@ def fmu_dir(fmu_paths) -> Path:
     return fmu_paths["TorqueConverter"].parent
 
 
+def _same_zip_members(a: Path, b: Path) -> bool:
+    with zipfile.ZipFile(a) as za, zipfile.ZipFile(b) as zb:
+        names = sorted(za.namelist())
+        return names == sorted(zb.namelist()) and all(za.read(n) == zb.read(n) for n in names)
+
+
 @pytest.fixture(scope="module")
 def ssp(fmu_dir, tmp_path_factory) -> Path:
-    return write_prhts_ssp(tmp_path_factory.mktemp("interop") / "PRHTS.ssp", fmu_dir)
+    """The shipped build/PRHTS.ssp (``python -m orchestration.prhts_system``), as is.  If it
+    is missing or stale (its SSD or bundled FMUs differ from what build/fmu gives now) an
+    up-to-date one is written to a temporary directory instead: build/ is left alone."""
+    fresh = write_prhts_ssp(tmp_path_factory.mktemp("interop") / "PRHTS.ssp", fmu_dir)
+    if SHIPPED_SSP.is_file() and _same_zip_members(SHIPPED_SSP, fresh):
+        return SHIPPED_SSP
+    warnings.warn(f"{SHIPPED_SSP} is missing or stale: testing a fresh copy", stacklevel=1)
+    return fresh
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +122,7 @@ def master_jacobi(sim):
 
 @pytest.fixture(scope="module")
 def master_lagged(sim):
-    """Our units moved the libcosim / ecos way, connected from the start."""
+    """Our units moved the libcosim / ecos way (the converter's torques one step late)."""
     return master_with_libcosim_transfers(sim, N * H, H, VALUES)
 
 
@@ -109,30 +134,25 @@ def libcosim_fixed(fmu_dir, tmp_path_factory):
 
 # --- a. libcosim fixed-step --------------------------------------------------------------
 def test_libcosim_fixed_step_is_our_units_with_libcosims_transfer_order(
-    sim, libcosim_fixed, master_jacobi, x_ref
+    libcosim_fixed, master_lagged, master_jacobi, x_ref
 ):
-    """libcosim's fixed-step run equals, to round-off, our FMU units driven with its data
-    flow: all outputs read after the step before any input is set (the converter's
-    feedthrough torque lags one step), and, from the start-up workaround (connections
-    made after step 1, first transferred after step 2), two steps on the start values.
-    Against our master's Jacobi the lag is the whole difference (the two held steps add
-    5e-4): 0.044 in x, and the error against the monolithic reference triples."""
+    """libcosim's fixed-step run of the shipped FMUs, connected from the start, equals to
+    round-off (x: 5.3e-14) our FMU units driven with its data flow: all outputs read after
+    the step before any input is set, so the converter's feedthrough torque lags one step.
+    Against our master's Jacobi that lag is the whole difference: 0.0435 in x (x spans
+    -1.75 .. -0.39), and the error against the monolithic reference triples (0.0655
+    against 0.0223).  Bands: +-8 % around the measured figures."""
     lc = libcosim_fixed
     assert lc.step_ns == STEP_NS and len(lc.time) == N
     np.testing.assert_allclose(lc.time, H * np.arange(1, N + 1), rtol=0, atol=1e-15)
-    mimic = master_with_libcosim_transfers(sim, N * H, H, VALUES, hold_steps=2)
-    for name in DEFAULT_RECORD:
-        assert max_diff(lc[name], mimic[name]) < 1e-10, name  # measured 4e-14 for x
+    assert_round_off(lc, master_lagged, "libcosim fixed-step vs lagged units")
 
     x, x_jacobi = lc["gear.x"], master_jacobi["gear.x"]
-    lagged = master_with_libcosim_transfers(sim, N * H, H, VALUES)["gear.x"]
-    assert 0.03 < max_diff(x, x_jacobi) < 0.06  # measured 0.0435
-    assert max_diff(lagged, x_jacobi) > 0.9 * max_diff(x, x_jacobi)  # the lag explains it
-    assert max_diff(x, lagged) < 2e-3  # the held start-up steps: measured 5.4e-4
+    assert 0.040 < max_diff(x, x_jacobi) < 0.047  # measured 0.0435
     err_lc, err_ours = max_diff(x, x_ref(lc.time)), max_diff(x_jacobi, x_ref(lc.time))
-    assert 0.04 < err_lc < 0.09  # measured 0.065
-    assert 0.015 < err_ours < 0.03  # measured 0.022
-    assert err_lc > 2 * err_ours
+    assert 0.060 < err_lc < 0.071  # measured 0.0655
+    assert 0.0205 < err_ours < 0.0241  # measured 0.0223
+    assert err_lc > 2.7 * err_ours  # measured 2.94
 
 
 # --- b. libcosim ECCO --------------------------------------------------------------------
@@ -140,13 +160,13 @@ def test_libcosim_ecco_adapts_the_step_to_the_bond_power_residual(
     fmu_dir, tmp_path, x_ref, libcosim_fixed, master_jacobi
 ):
     """ECCO (abs = rel tolerance 1e-3, steps H/32 .. 8H, power bonds sun/pump and
-    input-shaft/turbine) runs our FMUs with the same start-up workaround as above (the
-    bonds are declared with the connections, after step 1).  Within ~10 steps it shrinks
-    the step from H = 7.47 us to about 1 us and stays there (5-95 %: 0.62 .. 1.41 us,
-    median 0.82 us ~ H/9; 2715 steps instead of 320): the bond power fluctuates at the
-    mesh frequency all the time.  Its x error against the monolithic reference, 0.0079,
-    is what libcosim's lagged Jacobi gives at that mean step (first order: 0.065 x mean
-    step / H = 0.0077), below our Jacobi at H (0.022)."""
+    input-shaft/turbine, declared with the connections before initialisation) keeps
+    H = 7.47 us for the first two steps, then within ~15 steps shrinks it to about 0.82 us
+    and stays near it (5-95 %: 0.62 .. 1.40 us, median H/9.1; 2717 steps instead of 320):
+    the bond power fluctuates at the mesh frequency all the time.  Its x error against the
+    monolithic reference, 0.0078, is what libcosim's lagged Jacobi gives at that mean step
+    (first order: 0.0655 x 0.880 us / H = 0.0077; ratio 1.01), about a third of our Jacobi
+    at H (0.0223).  Bands: about +-10 % around the measured figures."""
     out = tmp_path / "ecco.npz"
     run = run_in_subprocess(
         out,
@@ -154,94 +174,47 @@ def test_libcosim_ecco_adapts_the_step_to_the_bond_power_residual(
         + ["--abs-tolerance", 1e-3, "--rel-tolerance", 1e-3, "--min-step", H / 32],
     )
     h = run.step_sizes
+    p5, p95 = np.percentile(h, [5, 95])
     print(
         f"ECCO: {len(h)} steps, h min/median/max = {h.min() * 1e9:.0f}/"
-        f"{np.median(h) * 1e9:.0f}/{h.max() * 1e9:.0f} ns (H = {STEP_NS} ns)"
+        f"{np.median(h) * 1e9:.0f}/{h.max() * 1e9:.0f} ns, 5-95 % {p5 * 1e9:.0f}.."
+        f"{p95 * 1e9:.0f} ns, mean {np.mean(h) * 1e9:.0f} ns (H = {STEP_NS} ns)"
     )
     assert run.time[-1] >= N * H - 1e-12
-    assert h[0] == pytest.approx(H, abs=1e-12)  # the unconnected first step
+    np.testing.assert_allclose(h[:2], H, rtol=0, atol=1e-12)  # the start: H twice
     assert h.min() >= H / 32 - 1e-9 and h.max() <= 8 * H + 1e-9
     settled = h[20:]  # after the start-up transient
-    assert settled.min() > 1.5 * H / 32 and settled.max() < 8 * H  # at neither bound
-    assert np.ptp(settled) > 0.5 * np.median(h)  # adaptive: measured 0.55 .. 2.8 us
-    assert 1500 < len(h) < 4000  # measured 2715
-    assert H / 16 < np.median(h) < H / 4  # measured H / 9.1
+    assert settled.min() > 2 * H / 32 and settled.max() < H  # measured 0.553 .. 3.72 us
+    assert np.ptp(settled) > 2 * np.median(h)  # adaptive: ptp 3.17 us, median 0.821 us
+    assert 0.56e-6 < p5 < 0.68e-6 and 1.26e-6 < p95 < 1.54e-6  # measured 0.62, 1.40 us
+    assert 2450 < len(h) < 2990  # measured 2717
+    assert H / 10 < np.median(h) < H / 8.2  # measured H / 9.10
 
     err = max_diff(run["gear.x"], x_ref(run.time))
     err_fixed = max_diff(libcosim_fixed["gear.x"], x_ref(libcosim_fixed.time))
     err_ours = max_diff(master_jacobi["gear.x"], x_ref(libcosim_fixed.time))
-    assert err < 0.012  # measured 0.0079
-    assert err < 0.5 * err_ours
-    assert 0.5 < err / (err_fixed * np.mean(h) / H) < 2  # measured 1.03
-    for a, b in (
-        ("gear.work_sun", "converter.work_pump"),
-        ("gear.work_input", "converter.work_turbine"),
+    assert 0.0070 < err < 0.0086  # measured 0.0078
+    assert err < 0.4 * err_ours  # measured 0.35
+    assert 0.9 < err / (err_fixed * np.mean(h) / H) < 1.12  # measured 1.013
+    for (a, b), (low, high) in (
+        (("gear.work_sun", "converter.work_pump"), (-3.3e-4, -2.5e-4)),  # measured -2.9e-4
+        (("gear.work_input", "converter.work_turbine"), (2.9e-6, 3.9e-6)),  # measured 3.4e-6
     ):
         residual = (run[a][-1] + run[b][-1]) / abs(run[a][-1])
-        assert abs(residual) < 1e-3, (a, residual)  # measured -2.9e-4, 3.4e-6
+        assert low < residual < high, (a, residual)
 
 
-# --- FMUs whose outputs are valid in Initialization Mode (test-only copies) ----------------
-_INIT_MODE_OUTPUTS = """
-
-# --- added by tests/test_interop.py: outputs in Initialization Mode --------------------
-# FMI 2.0 lets a host read the InitialUnknowns (all outputs here) after setting inputs
-# and parameters in Initialization Mode; compute them from the start state those imply.
-_get_real_after_init = ModelSlave.get_real
-
-
-def _get_real(self, vrs):
-    if self.y is not None:
-        return _get_real_after_init(self, vrs)
-    p, time = self.p, self.time
-    self.time = self.start_time
-    for entry in self.inputs.values():
-        entry[2] = self.time
-    self.initialize(self.parameters())
-    self.y = list(self.y) + [0.0] * len(self.port_names)
-    try:
-        return _get_real_after_init(self, vrs)
-    finally:
-        self.y, self.p, self.time = None, p, time
-
-
-ModelSlave.get_real = _get_real
-"""
-
-
-def _with_initialization_mode_outputs(src: Path, dst: Path) -> Path:
-    """Copy of FMU ``src`` whose bundled slave base computes outputs in init mode."""
-    patched = 0
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename.startswith("resources/") and item.filename.endswith("/slave.py"):
-                data += _INIT_MODE_OUTPUTS.encode()
-                patched += 1
-            zout.writestr(item, data)
-    assert patched == 1, f"{src.name}: expected one bundled slave.py, found {patched}"
-    return dst
-
-
-@pytest.fixture(scope="module")
-def init_mode_ssp(fmu_paths, tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("init_mode_fmus")
-    for path in fmu_paths.values():
-        _with_initialization_mode_outputs(path, d / path.name)
-    return write_prhts_ssp(d / "PRHTS.ssp", d)
-
-
-def test_libcosim_ssp_loader_runs_our_ssp_once_outputs_exist_in_initialization_mode(
-    init_mode_ssp, tmp_path, master_lagged
-):
-    """libcosim's own SSP loader reads our SSP (components, connections, inline
-    ParameterBindings) and, connected from the start, equals our lagged units to
-    round-off (measured 5e-14).  With the shipped FMUs the same call ends in
-    std::terminate at fmi2ExitInitializationMode of the converter (see module doc)."""
-    run = run_in_subprocess(tmp_path / "ssp.npz", ["--ssp", init_mode_ssp, "--macro-per-period", M])
-    assert len(run.time) == N
-    for name in DEFAULT_RECORD:
-        assert max_diff(run[name], master_lagged[name]) < 1e-10, name
+# --- libcosim's SSP loader ----------------------------------------------------------------
+def test_libcosim_ssp_loader_runs_our_ssp(ssp, tmp_path, master_lagged, libcosim_fixed):
+    """libcosim's own SSP loader reads the shipped SSP (components, connections, inline
+    ParameterBindings), connects from the start, and equals our lagged units to round-off
+    (x: 5.3e-14); it is bit-identical to the fixed-step run that test (a) builds by hand
+    (measured difference 0)."""
+    run = run_in_subprocess(tmp_path / "ssp.npz", ["--ssp", ssp, "--macro-per-period", M])
+    assert run.step_ns == STEP_NS and len(run.time) == N
+    np.testing.assert_allclose(run.time, libcosim_fixed.time, rtol=0, atol=1e-15)
+    assert_round_off(run, master_lagged, "libcosim SSP loader vs lagged units")
+    assert_round_off(run, libcosim_fixed, "libcosim SSP loader vs libcosim fixed-step")
 
 
 # --- c. ecos -----------------------------------------------------------------------------
@@ -315,21 +288,18 @@ def test_ecos_runs_each_fmu_like_our_host(ecos, fmu_paths, tmp_path, model):
     assert np.ptp(out[f"instance::{work}[REAL]"]) > 1  # the run did something: ~10 J
 
 
-def test_ecos_runs_our_ssp_once_outputs_exist_in_initialization_mode(
-    ecos, init_mode_ssp, tmp_path, master_lagged, master_jacobi
-):
-    """ecos reads our SSP and, with outputs valid in Initialization Mode, runs it:
-    ``ecos simulate --path PRHTS.ssp --stepSize 7.474e-06 --stopTime 2.395417e-03`` with
-    LD_PRELOAD=libpython and PYTHONHOME.  Its fixed-step loop moves data like libcosim's
-    (outputs read after the step, transferred, then set), so it equals our lagged units
-    to the CSV's 6 decimals (measured 4.99e-7) and differs from our Jacobi by the
-    feedthrough lag (0.044).  No --parameterSet: ecos groups inline ParameterSets by
-    name and ours are named per component; the FMU defaults equal the bindings to 16
-    digits.  The shipped FMUs fail at the converter's fmi2ExitInitializationMode."""
-    out = run_ecos(ecos, init_mode_ssp, N, tmp_path)
+def test_ecos_runs_our_ssp(ecos, ssp, tmp_path, master_lagged, master_jacobi):
+    """ecos runs the shipped SSP: ``ecos simulate --path PRHTS.ssp --stepSize 7.474e-06
+    --stopTime 2.395417e-03`` with LD_PRELOAD=libpython and PYTHONHOME.  Its fixed-step
+    loop moves data like libcosim's (outputs read after the step, transferred, then set),
+    so it equals our lagged units to the CSV's 6 decimals (measured 4.99e-7, i.e. the
+    rounding) and differs from our Jacobi by the feedthrough lag (0.0435 in x).  No
+    --parameterSet: ecos groups inline ParameterSets by name and ours are named per
+    component; the FMU defaults equal the bindings to 16 digits."""
+    out = run_ecos(ecos, ssp, N, tmp_path)
     np.testing.assert_allclose(out["time"], H * np.arange(N + 1), rtol=1e-5, atol=0)
     for name in DEFAULT_RECORD:
         column = out[name.replace(".", "::") + "[REAL]"][1:]
-        tol = CSV_RESOLUTION * (1 + 1e-9) + 1e-12 * np.abs(master_lagged[name])
+        tol = CSV_RESOLUTION * (1 + 1e-9) + ROUND_OFF * np.abs(master_lagged[name])
         assert np.all(np.abs(column - master_lagged[name]) <= tol), name
-    assert 0.03 < max_diff(out["gear::x[REAL]"][1:], master_jacobi["gear.x"]) < 0.06
+    assert 0.040 < max_diff(out["gear::x[REAL]"][1:], master_jacobi["gear.x"]) < 0.047
