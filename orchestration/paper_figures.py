@@ -30,7 +30,9 @@ from .sweep import SweepConfig, run_sweep  # noqa: E402
 
 OMEGA_POINTS = (1.1, 1.2, 1.3, 1.5)  # paper Fig. 5-8, zeta = 0.035
 ZETA_POINTS = (0.03, 0.035, 0.05, 0.07)  # paper Fig. 11-15
-ZETA_SWEEP_OMEGA = 1.3  # the paper does not say; PHYSICS-NOTES used 1.3
+ZETA_SWEEP_OMEGA = (
+    1.5  # the paper does not say; from the regime map: where zeta crosses chaos, QP and P2
+)
 TRANSIENT = 1500
 
 

@@ -51,7 +51,11 @@ def test_classification_labels():
     assert classify(p2, 0 * p2).label == "P2"
     chaos = logistic(600)
     assert classify(chaos, np.roll(chaos, 1)).label == "chaos"
-    assert classify(chaos, np.roll(chaos, 1), lle=-0.001).label == "QP"  # exponent vetoes
+    vetoed = classify(chaos, np.roll(chaos, 1), lle=-0.001)  # the exponent decides
+    assert vetoed.label == "QP" and not vetoed.criteria_agree
+    assert (
+        classify(0.01 * chaos + np.cos(0.7 * np.arange(600)), 0 * chaos, lle=0.009).label == "chaos"
+    )
     torus = np.cos(2 * np.pi * 0.5 * (np.sqrt(5) - 1) * k)
     assert classify(torus, np.sin(2 * np.pi * 0.5 * (np.sqrt(5) - 1) * k)).label == "QP"
 

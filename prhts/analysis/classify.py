@@ -2,12 +2,15 @@
 
 1. Period-n (``Pn``): the Poincaré points (x, dx/dtau) repeat with period n <= 16 to
    within ``period_tol`` (absolute, x is of order 1).
-2. Otherwise ``chaos`` if the 0-1 test gives K >= ``k_chaos`` and, where a largest
-   Lyapunov exponent was computed, it is >= ``lle_chaos`` (per unit tau).
-3. Otherwise ``QP`` (quasi-periodic: no period, K small or the exponent ~ 0).
+2. Otherwise, where a largest Lyapunov exponent was computed, ``chaos`` if it is
+   >= ``lle_chaos`` (per unit tau), else ``QP``; the 0-1 test is the cross-check
+   (``criteria_agree`` is false when K says otherwise: K >= ``k_chaos`` means chaos).
+3. Without an exponent: ``chaos`` if K >= ``k_chaos``, else ``QP``.
 
-The thresholds follow PHYSICS-NOTES: periodic orbits show exponents of -0.002..-0.005
-per tau, a torus about 0 +- 0.002, weak chaos about +0.004; so ``lle_chaos`` = 0.002.
+The exponent threshold follows PHYSICS-NOTES: periodic orbits show exponents of
+-0.002..-0.005 per tau, a torus about 0 +- 0.002, weak chaos about +0.004; so
+``lle_chaos`` = 0.002.  In this model periodic orbits and tori measure |lambda| < 1e-4
+and chaotic points +0.009..+0.014 (docs/sweep.md), well clear of it.
 """
 
 from dataclasses import asdict, dataclass
@@ -30,6 +33,7 @@ class Classification:
     period_residual: float
     k01: float
     lle: float  # NaN if not computed
+    criteria_agree: bool = True  # exponent and 0-1 test give the same verdict
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -48,10 +52,13 @@ def classify(
     period, residual = detect_period(points, MAX_PERIOD, period_tol)
     k = zero_one_test(x) if len(x) >= 100 else float("nan")
     lam = float("nan") if lle is None else float(lle)
+    k_says_chaos = k >= k_chaos
+    agree = True
     if period:
         label = f"P{period}"
-    elif k >= k_chaos and (lle is None or lam >= lle_chaos):
-        label = "chaos"
+    elif lle is not None:
+        label = "chaos" if lam >= lle_chaos else "QP"
+        agree = (label == "chaos") == k_says_chaos
     else:
-        label = "QP"
-    return Classification(label, period, residual, k, lam)
+        label = "chaos" if k_says_chaos else "QP"
+    return Classification(label, period, residual, k, lam, agree)
