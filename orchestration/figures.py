@@ -69,3 +69,36 @@ def bifurcation_diagram(results: str | Path, path: str | Path, branch: str | Non
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def bifurcation_overlay(reference: str | Path, other: str | Path, path: str | Path) -> Path:
+    """Two sweeps of the same parameter on one diagram (e.g. co-simulation over monolithic)."""
+    import xarray as xr
+
+    fig, ax = plt.subplots(figsize=(8, 3.8), constrained_layout=True)
+    styles = (("0.55", 2.0, "monolithic"), ("C3", 1.0, "co-simulation"))
+    param = None
+    for nc, (colour, size, default) in zip((reference, other), styles, strict=True):
+        with xr.open_dataset(nc) as ds:
+            ds = ds.load()
+        param = ds.attrs["parameter"]
+        x = ds["x"].values
+        label = f"{ds.attrs.get('engine', default)} ({ds.sizes['point']} points)"
+        ax.plot(
+            np.repeat(ds["value"].values, x.shape[1]),
+            x.ravel(),
+            ".",
+            ms=size,
+            color=colour,
+            mew=0,
+            label=label,
+        )
+    ax.set_xlabel(SYMBOLS.get(param, param))
+    ax.set_ylabel("x at the Poincaré section")
+    ax.set_title("Bifurcation diagram: co-simulation over the monolithic reference", fontsize=10)
+    ax.legend(markerscale=6, fontsize=8, loc="lower left")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

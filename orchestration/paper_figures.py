@@ -4,7 +4,8 @@
 
 Writes PNG and PDF into ``--out``: bifurcation diagrams against Omega (paper Fig. 4) and
 zeta (Fig. 10), time histories and phase planes at the paper's sample points
-(Fig. 5-8, 11-15), Poincaré maps (Fig. 9, 13), co-simulation-over-monolithic overlays,
+(Fig. 5-8, 11-15), Poincaré maps (Fig. 9, 13), co-simulation-over-monolithic overlays (time histories, and the main job's co-simulation
+sweep over the monolithic bifurcation diagram),
 amplitude spectra, the Omega x zeta regime map, and ``sample_points.json`` with the
 label of each sample point and the numbers behind it.  ``--quick`` uses coarse grids.
 """
@@ -25,7 +26,7 @@ from prhts import monolithic as mono  # noqa: E402
 from prhts.analysis import amplitude_spectrum, classify  # noqa: E402
 from prhts.analysis.lyapunov import largest_lyapunov  # noqa: E402
 
-from .figures import LABEL_COLOURS, bifurcation_diagram  # noqa: E402
+from .figures import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay  # noqa: E402
 from .sweep import SweepConfig, run_sweep  # noqa: E402
 
 OMEGA_POINTS = (1.1, 1.2, 1.3, 1.5)  # paper Fig. 5-8, zeta = 0.035
@@ -225,6 +226,18 @@ def main(argv=None) -> int:
     if Path(args.ssp).is_file():
         for title, params, tag in (cases[0], cases[1]):
             written += overlay_figure(params, title, None, out, f"overlay_{tag}", args.ssp)
+        # the main job's co-simulation sweep (./build.sh): resumed if it is already there
+        cosim = SweepConfig("Omega", 1.0, 1.6, 11 if q else 41, "cosim", {}, 400, 100, ssp=args.ssp)
+        name = "Omega_sweep_cosim_quick.nc" if q else "Omega_sweep_cosim.nc"
+        cosim_nc = run_sweep(cosim, out / name, workers=args.workers, progress=not q)
+        for ext in ("png", "pdf"):
+            written.append(
+                bifurcation_overlay(
+                    out / "fig04_bifurcation_Omega.nc",
+                    cosim_nc,
+                    out / f"overlay_bifurcation_Omega.{ext}",
+                )
+            )
     omegas = np.linspace(1.0, 1.6, 13 if q else 61)
     zetas = np.linspace(0.02, 0.08, 7 if q else 25)
     written += regime_map(out, omegas, zetas, 600 if q else 800, 120 if q else 200, args.workers)
