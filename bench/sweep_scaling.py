@@ -21,13 +21,17 @@ sys.path.insert(0, str(ROOT))
 from orchestration.sweep import SweepConfig, run_sweep  # noqa: E402
 
 MEMORY = """
-import resource, sys
+import resource, sys, tracemalloc
 sys.path.insert(0, {root!r})
 from orchestration.points import PointSpec, compute_point
-spec = PointSpec("Omega", 1.5, (("zeta", 0.025),), {engine!r}, 50, {record}, 0, 16, "extrapolation", {ssp!r})
-r = compute_point(spec)
+def spec(record):
+    return PointSpec("Omega", 1.5, (("zeta", 0.025),), {engine!r}, 50, record, 0, 16, "extrapolation", {ssp!r})
+compute_point(spec(40))  # warm up: imports, compilation, FMU loading
+tracemalloc.start()
+r = compute_point(spec({record}))
+peak = tracemalloc.get_traced_memory()[1]
 assert r.label != "failed", r.error
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, peak)
 """
 
 
@@ -42,13 +46,12 @@ def timed_sweep(cfg, workers, tmp):
     return time.perf_counter() - t0
 
 
-def peak_rss_kb(engine, record, ssp):
+def peak_memory(engine, record, ssp):
+    """(peak RSS of the process in KiB, peak Python/NumPy allocation of the point in bytes)."""
     code = MEMORY.format(root=str(ROOT), engine=engine, record=record, ssp=ssp)
-    return int(
-        subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True, check=True
-        ).stdout.split()[-1]
-    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    rss, peak = run.stdout.split()[-2:]
+    return int(rss), int(peak)
 
 
 def main() -> None:
@@ -58,7 +61,10 @@ def main() -> None:
     parser.add_argument("--transient", type=int, default=800)
     parser.add_argument("--record", type=int, default=200)
     parser.add_argument("--cosim-transient", type=int, default=100)
+    parser.add_argument("--memory-only", action="store_true", help="only the memory measurement")
     args = parser.parse_args()
+    if args.memory_only:
+        return memory(str(ROOT / "build" / "PRHTS.ssp"))
     ssp = str(ROOT / "build" / "PRHTS.ssp")
     with tempfile.TemporaryDirectory() as tmp:
         mono = SweepConfig(
@@ -109,11 +115,16 @@ def main() -> None:
         f"one sweep point ({n_periods} periods, Omega 1.3): numba RK4 {t_rk4:.2f} s ({steps / t_rk4:.0f} steps/s); "
         f"solve_ivp RK45 rtol 1e-8 with the compiled rhs {t_ivp:.2f} s ({sol.nfev} rhs calls): ratio {t_ivp / t_rk4:.1f}"
     )
+    memory(ssp)
+
+
+def memory(ssp: str) -> None:
     for engine in ("monolithic", "cosim"):
-        short, long = peak_rss_kb(engine, 200, ssp), peak_rss_kb(engine, 4000, ssp)
+        (rss_s, py_s), (rss_l, py_l) = peak_memory(engine, 200, ssp), peak_memory(engine, 4000, ssp)
         print(
-            f"peak RSS of one {engine} point: record 200 -> {short / 1024:.1f} MiB, record 4000 -> {long / 1024:.1f} MiB "
-            f"(4000 Poincare points of x and dx/dtau = {2 * 8 * 4000 / 1024:.0f} KiB)"
+            f"one {engine} point, record 200 -> 4000 Poincare points: peak allocation during the point "
+            f"{py_s / 1024:.0f} KiB -> {py_l / 1024:.0f} KiB, process peak RSS {rss_s / 1024:.0f} -> "
+            f"{rss_l / 1024:.0f} MiB (the 3800 extra points of x and dx/dtau are {2 * 8 * 3800 / 1024:.0f} KiB)"
         )
 
 

@@ -76,7 +76,7 @@ def bifurcation_overlay(reference: str | Path, other: str | Path, path: str | Pa
     import xarray as xr
 
     fig, ax = plt.subplots(figsize=(8, 3.8), constrained_layout=True)
-    styles = (("0.55", 2.0, "monolithic"), ("C3", 1.0, "co-simulation"))
+    styles = (("0.7", 1.5, "monolithic"), ("C3", 3.0, "co-simulation"))
     param = None
     for nc, (colour, size, default) in zip((reference, other), styles, strict=True):
         with xr.open_dataset(nc) as ds:
