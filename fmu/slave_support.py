@@ -200,13 +200,14 @@ class ModelSlave(Fmi2Slave):
     def fail(self, message):
         """Log the reason at error level, then raise so that the call returns an error.
 
-        PythonFMU 0.7's exception handler releases its reference to the instance's log
-        queue, and its destructor releases it again at fmi2FreeInstance: a double release
-        that crashes the host later, in garbage collection.  Handing it one extra
-        reference before raising keeps the count balanced (tests/test_bad_input.py).
+        PythonFMU 0.7's exception handler releases its references to the instance's class
+        and log queue, and its destructor releases them again at fmi2FreeInstance: double
+        releases that crash the host later (at a garbage collection, or at exit when the
+        class is freed while instances remain).  Handing it one extra reference to each
+        before raising keeps the counts balanced (measured: tests/test_bad_input.py).
         """
         self.log(message, Fmi2Status.error)
-        _REFERENCES_FOR_PYTHONFMU.append(self.log_queue)
+        _REFERENCES_FOR_PYTHONFMU.append((type(self), self.log_queue))
         raise FmuError(message)
 
     def parameters(self):

@@ -24,6 +24,9 @@ from fmpy.fmi2 import (
 from .errors import CoSimulationError
 
 STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+# A PythonFMU instance that failed can outlive fmi2FreeInstance and still log at process
+# exit (PythonFMU 0.7), so the logger callbacks handed to FMUs are kept for the process.
+_CALLBACKS = []
 
 
 class FmuUnit:
@@ -53,6 +56,7 @@ class FmuUnit:
         self._callbacks.logger = self._logger
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        _CALLBACKS.append((self._callbacks, self._logger))
         self.fmu = FMU2Slave(
             guid=self.md.guid,
             unzipDirectory=self._dir,

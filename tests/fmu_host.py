@@ -12,6 +12,9 @@ from fmpy.fmi2 import (
 )
 
 _cache = {}
+# FMU instances that failed may outlive fmi2FreeInstance inside PythonFMU and log at
+# process exit: their logger callbacks must stay valid until then.
+_CALLBACKS = []
 
 
 def _unpacked(path):
@@ -43,6 +46,7 @@ class Host:
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName=name,
         )
+        _CALLBACKS.append((self._callbacks, self._logger))
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
     def init(self, **values):
