@@ -71,7 +71,7 @@ def main() -> None:
             "Omega", 1.0, 1.6, args.points, "monolithic", {}, args.transient, args.record
         )
         cosim = SweepConfig(
-            "Omega", 1.0, 1.6, args.cosim_points, "cosim", {}, args.cosim_transient, 60, ssp=ssp
+            "Omega", 1.0, 1.6, args.cosim_points, "cosim", {}, args.cosim_transient, 100, ssp=ssp
         )
         rows = []
         for label, cfg in (("monolithic", mono), ("cosim", cosim)):

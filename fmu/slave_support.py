@@ -113,11 +113,13 @@ class ModelSlave(Fmi2Slave):
         """
         self.inputs[name] = [start, 0.0, 0.0]  # value, rate, time it was set
 
-        def set_value(v):
+        @guarded
+        def set_value(self, v):
             self.inputs[name][0] = v
             self.inputs[name][2] = self.time
 
-        def set_rate(v):
+        @guarded
+        def set_rate(self, v):
             self.inputs[name][1] = v
 
         self.add(
@@ -127,7 +129,7 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.continuous,
                 description=description,
                 getter=lambda: self.inputs[name][0],
-                setter=set_value,
+                setter=lambda v: set_value(self, v),
             ),
             unit,
         )
@@ -138,7 +140,7 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.continuous,
                 description=f"slope of {name} within a communication step (0: held constant)",
                 getter=lambda: self.inputs[name][1],
-                setter=set_rate,
+                setter=lambda v: set_rate(self, v),
             ),
             RATE_UNITS[unit],
         )
@@ -248,6 +250,7 @@ class ModelSlave(Fmi2Slave):
             "inputs": {k: list(v) for k, v in self.inputs.items()},
         }
 
+    @guarded
     def _set_fmu_state(self, state):
         if state["y"] is not None and self.y is not None and len(state["y"]) != len(self.y):
             self.fail(f"FMU state has {len(state['y'])} states, this instance {len(self.y)}")

@@ -257,13 +257,16 @@ class CoSimulation:
                     if algorithm == "iterative":
                         states = [(u, u.get_state()) for u in order]
                         starts = [t.current for t in self.transfers]
-                    for unit in order:
-                        unit.do_step(t0, h)
-                    if algorithm == "iterative":
-                        for _ in range(iterations):
-                            self._correct(states, starts, t0, h)
-                        for u, s in states:
-                            u.free_state(s)
+                    try:
+                        for unit in order:
+                            unit.do_step(t0, h)
+                        if algorithm == "iterative":
+                            for _ in range(iterations):
+                                self._correct(states, starts, t0, h)
+                    finally:
+                        if algorithm == "iterative":
+                            for u, s in states:
+                                u.free_state(s)
                 for t in self.transfers:
                     t.last = t.current
                 if (k + 1) % recorder.every == 0:

@@ -47,6 +47,7 @@ class PointResult:
     wall_time: float = 0.0
     final_state: dict = field(default_factory=dict)  # for continuation: engine-specific
     guids: dict = field(default_factory=dict)
+    criteria_agree: bool = True
 
 
 _SIMULATIONS = {}  # ssp path -> CoSimulation, one per worker process

@@ -7,7 +7,7 @@ from fmpy import read_model_description
 
 from prhts import SystemParams, solve_operating_point
 
-from .ssp import Bond, Component, Connection, SystemDescription, read_ssp, write_ssp
+from .ssp import Bond, Component, Connection, SystemDescription, write_ssp
 
 GEAR = "gear"
 CONVERTER = "converter"
@@ -69,10 +69,6 @@ def write_prhts_ssp(
 ) -> Path:
     system = prhts_system(fmu_dir, params)
     return write_ssp(path, system, {name: Path(fmu_dir) / f for name, f in FMU_FILES.items()})
-
-
-def load(path: str | Path) -> SystemDescription:
-    return read_ssp(path)
 
 
 def main(argv=None) -> int:

@@ -81,11 +81,18 @@ class ResultStore:
                     float(meta["wall_time"]),
                     _decode_state(state),
                     meta["guids"],
+                    bool(meta.get("criteria_agree", True)),
                 )
         except Exception:  # noqa: BLE001 - any damage: keep the file for inspection, redo
             os.replace(path, path.with_suffix(".corrupt"))
             return None
         return None if result.label == "failed" else result
+
+    def discard_after(self, branch: str, index: int) -> None:
+        """Delete the parts of ``branch`` after ``index`` (they continued from it)."""
+        for path in self.parts.glob(f"{branch}-*.npz"):
+            if int(path.stem.split("-")[-1]) > index:
+                path.unlink()
 
     def save(self, branch: str, index: int, r: PointResult) -> None:
         meta = {
@@ -98,6 +105,7 @@ class ResultStore:
             "error": r.error,
             "wall_time": r.wall_time,
             "guids": r.guids,
+            "criteria_agree": bool(r.criteria_agree),
         }
         arrays = {
             "x": np.asarray(r.x, float),
@@ -132,7 +140,16 @@ class ResultStore:
         xd = np.full((len(rows), width), np.nan)
         fields = {
             k: []
-            for k in ("label", "period", "period_residual", "k01", "lle", "error", "wall_time")
+            for k in (
+                "label",
+                "period",
+                "period_residual",
+                "k01",
+                "lle",
+                "criteria_agree",
+                "error",
+                "wall_time",
+            )
         }
         guids = {}
         for i, (_, _, _, r) in enumerate(rows):
@@ -149,6 +166,7 @@ class ResultStore:
             else:
                 x[i, : len(r[0])], xd[i, : len(r[1])], meta = r[0], r[1], r[2]
                 guids.update(meta.get("guids") or {})
+            meta.setdefault("criteria_agree", True)
             for k in fields:
                 fields[k].append(meta[k])
         coords = {
@@ -184,6 +202,11 @@ class ResultStore:
                 "point",
                 np.array(fields["lle"], float),
                 {"long_name": "largest Lyapunov exponent", "units": "1/tau"},
+            ),
+            "criteria_agree": (
+                "point",
+                np.array(fields["criteria_agree"], dtype=np.int8),
+                {"long_name": "1 if the exponent and the 0-1 test agree on chaos"},
             ),
             "error": ("point", np.array(fields["error"], dtype=str)),
             "wall_time": ("point", np.array(fields["wall_time"], float), {"units": "s"}),

@@ -106,6 +106,8 @@ def main(argv=None) -> int:
     try:
         if args.periods < 1:
             raise CoSimulationError(f"--periods must be >= 1 (got {args.periods})")
+        if args.every < 1:
+            raise CoSimulationError(f"--every must be >= 1 (got {args.every})")
         if args.steps_per_period < 1 or REFERENCE_STEPS % args.steps_per_period:
             raise CoSimulationError(
                 f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
@@ -118,6 +120,10 @@ def main(argv=None) -> int:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         csv_path, png_path = args.out.with_suffix(".csv"), args.out.with_suffix(".png")
         period = params.gear.mesh_period
+        try:
+            values = run_values(params, args.steps_per_period)
+        except ValueError as err:  # e.g. no operating point for these parameters
+            raise CoSimulationError(str(err)) from None
         with open(csv_path, "w", newline="") as fh, CoSimulation.from_ssp(args.ssp) as sim:
             writer = csv.writer(fh)
             writer.writerow(["time", *variables])
@@ -132,7 +138,7 @@ def main(argv=None) -> int:
                     args.periods * period,
                     period / args.steps_per_period,
                     algorithm=args.algorithm,
-                    values=run_values(params, args.steps_per_period),
+                    values=values,
                     recorder=rec,
                 )
             finally:

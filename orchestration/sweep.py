@@ -13,6 +13,7 @@ bifurcation diagram.
 
 import argparse
 import dataclasses
+import hashlib
 import os
 import sys
 from pathlib import Path
@@ -24,7 +25,7 @@ import numpy as np  # noqa: E402
 
 from orchestration.errors import CoSimulationError  # noqa: E402
 from orchestration.master import ALGORITHMS  # noqa: E402
-from orchestration.points import ENGINES, PointSpec, compute_point  # noqa: E402
+from orchestration.points import ENGINES, PointResult, PointSpec, compute_point  # noqa: E402
 from orchestration.results import ResultStore  # noqa: E402
 from orchestration.study import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS  # noqa: E402
 from prhts import GearTrainParams, SystemParams, TorqueConverterParams  # noqa: E402
@@ -66,7 +67,9 @@ class SweepConfig:
                 f"--engine must be one of {', '.join(ENGINES)} (got {self.engine!r})"
             )
         if self.continuation not in CONTINUATION:
-            raise CoSimulationError(f"--continuation must be one of {', '.join(CONTINUATION)}")
+            raise CoSimulationError(
+                f"--continuation must be one of {', '.join(CONTINUATION)} (got {self.continuation!r})"
+            )
         if self.transient < 0 or self.record < 40:
             raise CoSimulationError(
                 f"--transient must be >= 0 and --record >= 40 (got {self.transient}, {self.record})"
@@ -82,6 +85,14 @@ class SweepConfig:
         for name in self.base:
             if name not in names:
                 raise CoSimulationError(f"unknown parameter {name!r}")
+        if self.parameter in self.base:
+            raise CoSimulationError(
+                f"--set {self.parameter} conflicts with the swept parameter {self.parameter}"
+            )
+        if self.record < 100 and not self.lle_periods:
+            raise CoSimulationError(
+                f"--record must be >= 100 for the 0-1 test unless --lle is given (got {self.record})"
+            )
         for value in (self.start, self.stop):  # every grid value must give a valid system
             try:
                 SystemParams().replace(**self.base, **{self.parameter: self._cast(value)})
@@ -121,8 +132,13 @@ class SweepConfig:
         )
 
     def manifest(self) -> dict:
+        """What makes two sweeps the same: settings, and the SSP's content (not its path)."""
         d = dataclasses.asdict(self)
-        d["ssp"] = str(Path(self.ssp).resolve()) if self.engine == "cosim" else ""
+        d["ssp"] = (
+            hashlib.sha256(Path(self.ssp).read_bytes()).hexdigest()
+            if self.engine == "cosim"
+            else ""
+        )
         if self.engine == "monolithic":
             d["steps_per_period"], d["algorithm"] = REFERENCE_STEPS, "rk4"
         return d
@@ -173,11 +189,15 @@ def run_sweep(
             futures.add(f)
 
         def advance(branch, index, start):
-            """Skip finished points of a chain; submit its next unfinished one."""
+            """Skip finished points of a chain; submit its next unfinished one.
+
+            The points after it were continued from a state that is about to change
+            (it failed, or was lost), so they are computed again too."""
             values = branches[branch]
             while index < len(values):
                 done = store.load(branch, index)
                 if done is None:
+                    store.discard_after(branch, index)
                     submit(branch, index, start)
                     return
                 if bar:
@@ -197,7 +217,14 @@ def run_sweep(
                 advance(branch, 0, None)
         for future in futures:
             branch, index = meta.pop(future.key)
-            result = future.result()
+            try:
+                result = future.result()
+            except Exception as err:  # noqa: BLE001 - a lost worker fails this point only
+                value = branches[branch][index]
+                empty = np.full(config.record, np.nan)
+                result = PointResult(
+                    value, empty, empty, error=f"{type(err).__name__}: {err}".splitlines()[0]
+                )
             store.save(branch, index, result)
             if bar:
                 bar.update()
@@ -220,16 +247,17 @@ def run_sweep(
     return store.assemble(branches, attrs)
 
 
-def parse_set(items) -> dict:
+def parse_set(items, flag: str = "--set") -> dict:
+    """NAME=VALUE items as parameter changes (integers where the parameter is one)."""
     out = {}
     for item in items:
         name, sep, value = item.partition("=")
         if not sep:
-            raise CoSimulationError(f"--set {item!r}: expected NAME=VALUE")
+            raise CoSimulationError(f"{flag} {item!r}: expected NAME=VALUE")
         try:
             number = float(value)
         except ValueError:
-            raise CoSimulationError(f"--set {name}: {value!r} is not a number") from None
+            raise CoSimulationError(f"{flag} {name}: {value!r} is not a number") from None
         out[name] = int(number) if name in INTEGER_PARAMETERS and number.is_integer() else number
     return out
 

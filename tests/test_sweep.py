@@ -46,7 +46,7 @@ def small(**kw):
         points=3,
         engine="monolithic",
         transient=400,
-        record=60,
+        record=100,
     )
     cfg.update(kw)
     return SweepConfig(**cfg)
@@ -55,7 +55,7 @@ def small(**kw):
 def test_monolithic_sweep_writes_a_self_describing_file(tmp_path, scheduler):
     out = run_sweep(small(), tmp_path / "s.nc", scheduler=scheduler, progress=False)
     with xr.open_dataset(out) as ds:
-        assert ds.sizes["point"] == 3 and ds.sizes["section"] == 60
+        assert ds.sizes["point"] == 3 and ds.sizes["section"] == 100
         np.testing.assert_allclose(ds["value"], [1.05, 1.15, 1.25])
         assert list(ds["label"].values) == ["P1", "P1", "P2"]
         assert ds.attrs["engine"] == "monolithic" and ds.attrs["parameter"] == "Omega"
@@ -114,6 +114,19 @@ def test_resume_skips_finished_points_and_redoes_corrupt_ones(tmp_path, schedule
         assert list(ds["label"].values) == ["P1", "P1", "P2"]
 
 
+def test_resume_of_a_continuation_recomputes_what_followed_a_redone_point(tmp_path, scheduler):
+    out = tmp_path / "c.nc"
+    run_sweep(small(continuation="up"), out, scheduler=scheduler, progress=False)
+    parts = sorted((tmp_path / "c.nc.parts").glob("up-*.npz"))
+    stamps = [p.stat().st_mtime_ns for p in parts]
+    parts[1].write_bytes(b"damaged")
+    run_sweep(small(continuation="up"), out, scheduler=scheduler, progress=False)
+    assert parts[0].stat().st_mtime_ns == stamps[0]  # before the redone point: kept
+    assert parts[2].stat().st_mtime_ns != stamps[2]  # continued from it: recomputed
+    with xr.open_dataset(out) as ds:
+        assert list(ds["label"].values) == ["P1", "P1", "P2"]
+
+
 def test_resume_refuses_a_different_sweep(tmp_path, scheduler):
     out = tmp_path / "x.nc"
     run_sweep(small(points=2), out, scheduler=scheduler, progress=False)
@@ -139,7 +152,7 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
         "--transient",
         "1500",
         "--record",
-        "60",
+        "100",
         "--workers",
         "1",
         "--no-progress",
@@ -175,6 +188,11 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
             "error: GearTrainParams.zeta must be >= 0 (got -0.01)",
         ),
         (["--set", "backlash=0"], "error: GearTrainParams.backlash must be > 0 (got 0.0)"),
+        (["--set", "Omega=1.2"], "error: --set Omega conflicts with the swept parameter Omega"),
+        (
+            ["--record", "50"],
+            "error: --record must be >= 100 for the 0-1 test unless --lle is given (got 50)",
+        ),
         (["--lle", "100", "--engine", "cosim"], "error: --lle needs --engine monolithic"),
         (
             ["--engine", "cosim", "--ssp", "nowhere.ssp"],
