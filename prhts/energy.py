@@ -11,7 +11,7 @@ import numba
 import numpy as np
 
 from . import system
-from .monolithic import prepare
+from .monolithic import prepare, rk4_step
 from .parameters import SystemParams
 
 
@@ -33,18 +33,7 @@ def _audit(y, dt, n_steps, pg, pc, energy, powers):
         powers[i, 3] = p_x
         if i == n_steps:
             break
-        system.rhs(t, y, pg, pc, k1)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * dt * k1[j]
-        system.rhs(t + 0.5 * dt, tmp, pg, pc, k2)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * dt * k2[j]
-        system.rhs(t + 0.5 * dt, tmp, pg, pc, k3)
-        for j in range(n):
-            tmp[j] = y[j] + dt * k3[j]
-        system.rhs(t + dt, tmp, pg, pc, k4)
-        for j in range(n):
-            y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        rk4_step(y, t, dt, pg, pc, k1, k2, k3, k4, tmp)
 
 
 @dataclass

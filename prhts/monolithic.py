@@ -31,6 +31,24 @@ def outputs_compiled(t, y, pg, pc):
 
 
 @numba.njit(cache=True)
+def rk4_step(y, t, dt, pg, pc, k1, k2, k3, k4, tmp):
+    """One classical RK4 step of the monolithic model, in place; k1..k4, tmp: work arrays."""
+    n = y.size
+    system.rhs(t, y, pg, pc, k1)
+    for j in range(n):
+        tmp[j] = y[j] + 0.5 * dt * k1[j]
+    system.rhs(t + 0.5 * dt, tmp, pg, pc, k2)
+    for j in range(n):
+        tmp[j] = y[j] + 0.5 * dt * k2[j]
+    system.rhs(t + 0.5 * dt, tmp, pg, pc, k3)
+    for j in range(n):
+        tmp[j] = y[j] + dt * k3[j]
+    system.rhs(t + dt, tmp, pg, pc, k4)
+    for j in range(n):
+        y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@numba.njit(cache=True)
 def _rk4(y, t0, dt, n_steps, record_every, pg, pc, out):
     """Advance ``y`` in place by n_steps RK4 steps; record outputs every record_every."""
     n = y.size
@@ -47,18 +65,7 @@ def _rk4(y, t0, dt, n_steps, record_every, pg, pc, out):
         rec = 1
     for i in range(n_steps):
         t = t0 + i * dt
-        system.rhs(t, y, pg, pc, k1)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * dt * k1[j]
-        system.rhs(t + 0.5 * dt, tmp, pg, pc, k2)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * dt * k2[j]
-        system.rhs(t + 0.5 * dt, tmp, pg, pc, k3)
-        for j in range(n):
-            tmp[j] = y[j] + dt * k3[j]
-        system.rhs(t + dt, tmp, pg, pc, k4)
-        for j in range(n):
-            y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        rk4_step(y, t, dt, pg, pc, k1, k2, k3, k4, tmp)
         if record_every > 0 and (i + 1) % record_every == 0:
             system.outputs(t0 + (i + 1) * dt, y, pg, pc, row)
             out[rec, :] = row

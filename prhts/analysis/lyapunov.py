@@ -12,28 +12,14 @@ import numba
 import numpy as np
 
 from .. import gear_train as gt
-from .. import system
-from ..monolithic import prepare
+from ..monolithic import prepare, rk4_step
 from ..parameters import SystemParams
 
 
 @numba.njit(cache=True)
 def _advance(y, t0, dt, n, pg, pc, k1, k2, k3, k4, tmp):
-    m = y.size
     for i in range(n):
-        t = t0 + i * dt
-        system.rhs(t, y, pg, pc, k1)
-        for j in range(m):
-            tmp[j] = y[j] + 0.5 * dt * k1[j]
-        system.rhs(t + 0.5 * dt, tmp, pg, pc, k2)
-        for j in range(m):
-            tmp[j] = y[j] + 0.5 * dt * k2[j]
-        system.rhs(t + 0.5 * dt, tmp, pg, pc, k3)
-        for j in range(m):
-            tmp[j] = y[j] + dt * k3[j]
-        system.rhs(t + dt, tmp, pg, pc, k4)
-        for j in range(m):
-            y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        rk4_step(y, t0 + i * dt, dt, pg, pc, k1, k2, k3, k4, tmp)
 
 
 @numba.njit(cache=True)
