@@ -31,23 +31,10 @@ DEFAULT_RECORD = (
 
 
 def parse_params(items) -> SystemParams:
-    params = SystemParams()
-    changes = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise CoSimulationError(f"--param {item!r}: expected NAME=VALUE")
-        try:
-            number = float(value)
-        except ValueError:
-            raise CoSimulationError(f"--param {name}: {value!r} is not a number") from None
-        changes[name] = (
-            int(number)
-            if number.is_integer() and name in ("n_planets", "z_sun", "z_planet")
-            else number
-        )
+    from .sweep import parse_set  # the one NAME=VALUE parser
+
     try:
-        return params.replace(**changes)
+        return SystemParams().replace(**parse_set(items, "--param"))
     except ValueError as err:
         raise CoSimulationError(str(err)) from None
 

@@ -18,11 +18,7 @@ from .parameters import SystemParams
 @numba.njit(cache=True)
 def _audit(y, dt, n_steps, pg, pc, energy, powers):
     n = y.size
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    tmp = np.empty(n)
+    work = np.empty((5, n))
     for i in range(n_steps + 1):
         t = i * dt
         energy[i] = system.energy(t, y, pg, pc)
@@ -33,7 +29,7 @@ def _audit(y, dt, n_steps, pg, pc, energy, powers):
         powers[i, 3] = p_x
         if i == n_steps:
             break
-        rk4_step(y, t, dt, pg, pc, k1, k2, k3, k4, tmp)
+        rk4_step(y, t, dt, pg, pc, work)
 
 
 @dataclass

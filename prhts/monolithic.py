@@ -31,9 +31,10 @@ def outputs_compiled(t, y, pg, pc):
 
 
 @numba.njit(cache=True)
-def rk4_step(y, t, dt, pg, pc, k1, k2, k3, k4, tmp):
-    """One classical RK4 step of the monolithic model, in place; k1..k4, tmp: work arrays."""
+def rk4_step(y, t, dt, pg, pc, work):
+    """One classical RK4 step of the monolithic model, in place; ``work``: (5, n) scratch."""
     n = y.size
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
     system.rhs(t, y, pg, pc, k1)
     for j in range(n):
         tmp[j] = y[j] + 0.5 * dt * k1[j]
@@ -52,11 +53,7 @@ def rk4_step(y, t, dt, pg, pc, k1, k2, k3, k4, tmp):
 def _rk4(y, t0, dt, n_steps, record_every, pg, pc, out):
     """Advance ``y`` in place by n_steps RK4 steps; record outputs every record_every."""
     n = y.size
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    tmp = np.empty(n)
+    work = np.empty((5, n))
     row = np.empty(system.N_OUTPUTS)
     rec = 0
     if record_every > 0:
@@ -65,7 +62,7 @@ def _rk4(y, t0, dt, n_steps, record_every, pg, pc, out):
         rec = 1
     for i in range(n_steps):
         t = t0 + i * dt
-        rk4_step(y, t, dt, pg, pc, k1, k2, k3, k4, tmp)
+        rk4_step(y, t, dt, pg, pc, work)
         if record_every > 0 and (i + 1) % record_every == 0:
             system.outputs(t0 + (i + 1) * dt, y, pg, pc, row)
             out[rec, :] = row

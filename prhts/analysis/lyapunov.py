@@ -17,23 +17,19 @@ from ..parameters import SystemParams
 
 
 @numba.njit(cache=True)
-def _advance(y, t0, dt, n, pg, pc, k1, k2, k3, k4, tmp):
+def _advance(y, t0, dt, n, pg, pc, work):
     for i in range(n):
-        rk4_step(y, t0 + i * dt, dt, pg, pc, k1, k2, k3, k4, tmp)
+        rk4_step(y, t0 + i * dt, dt, pg, pc, work)
 
 
 @numba.njit(cache=True)
 def _benettin(y, z, weight, dt, spp, periods, pg, pc, d0, logs):
     m = y.size
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    tmp = np.empty(m)
+    work = np.empty((5, m))
     for k in range(periods):
         t0 = k * spp * dt
-        _advance(y, t0, dt, spp, pg, pc, k1, k2, k3, k4, tmp)
-        _advance(z, t0, dt, spp, pg, pc, k1, k2, k3, k4, tmp)
+        _advance(y, t0, dt, spp, pg, pc, work)
+        _advance(z, t0, dt, spp, pg, pc, work)
         d = 0.0
         for j in range(m):
             e = (z[j] - y[j]) * weight[j]
