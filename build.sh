@@ -25,7 +25,7 @@ fi
 case "${1:-main}" in
     main)
         .venv/bin/python -m fmu.build --dest build/fmu
-        .venv/bin/python -m orchestration.prhts_system --fmu-dir build/fmu --out build/PRHTS.ssp
+        .venv/bin/python -m orchestration.cosim.system --fmu-dir build/fmu --out build/PRHTS.ssp
         .venv/bin/python -m orchestration.sweep --param Omega --range 1.0 1.6 --points 41 \
             --transient 400 --record 100 --out results/Omega_sweep_cosim.nc \
             --figure results/bifurcation_Omega.png
@@ -34,7 +34,7 @@ case "${1:-main}" in
         .venv/bin/ruff check .
         .venv/bin/ruff format --check .
         .venv/bin/python -m fmu.build --dest build/fmu
-        .venv/bin/python -m orchestration.prhts_system --fmu-dir build/fmu --out build/PRHTS.ssp
+        .venv/bin/python -m orchestration.cosim.system --fmu-dir build/fmu --out build/PRHTS.ssp
         .venv/bin/python -m pytest "${@:2}"
         ;;
     *)

@@ -20,11 +20,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from orchestration.master import CoSimulation  # noqa: E402
-from orchestration.prhts_system import write_prhts_ssp  # noqa: E402
-from orchestration.recorder import Recorder  # noqa: E402
-from orchestration.ssp import Component, Connection, SystemDescription  # noqa: E402
-from orchestration.study import run_values  # noqa: E402
+from orchestration.cosim import CoSimulation, Recorder, run_values, write_prhts_ssp  # noqa: E402
+from orchestration.cosim.ssp import Component, Connection, SystemDescription  # noqa: E402
 from prhts import SystemParams  # noqa: E402
 from prhts import monolithic as mono  # noqa: E402
 

@@ -23,7 +23,7 @@ from orchestration.sweep import SweepConfig, run_sweep  # noqa: E402
 MEMORY = """
 import resource, sys, tracemalloc
 sys.path.insert(0, {root!r})
-from orchestration.points import PointSpec, compute_point
+from orchestration.sweeps.point import PointSpec, compute_point
 def spec(record):
     return PointSpec("Omega", 1.5, (("zeta", 0.025),), {engine!r}, 50, record, 0, 16, "extrapolation", {ssp!r})
 compute_point(spec(40))  # warm up: imports, compilation, FMU loading

@@ -11,6 +11,7 @@ import numba
 import numpy as np
 
 from . import system
+from . import torque_converter as tc
 from .operating_point import initial_state
 from .parameters import SystemParams
 
@@ -98,11 +99,13 @@ def simulate(
     record_every: int = 1,
     y0: np.ndarray | None = None,
     t0: float = 0.0,
+    packed: tuple | None = None,
 ) -> Trajectory:
     """Integrate ``periods`` mesh periods with RK4, recording every ``record_every`` steps.
 
     ``y0`` defaults to the operating point; pass a previous ``y_final`` (with ``t0`` =
-    its ``t_final``) to continue a run.
+    its ``t_final``) to continue a run.  ``packed``: (p_gear, p_converter) from
+    ``prepare(params)``, to skip solving the operating point again.
     """
     params = params or SystemParams()
     if steps_per_period < 4:
@@ -111,10 +114,13 @@ def simulate(
         raise ValueError(f"periods must be > 0 (got {periods})")
     if record_every < 1:
         raise ValueError(f"record_every must be >= 1 (got {record_every})")
-    pg, pc, y_start = prepare(params)
+    if packed is None or y0 is None:
+        pg, pc, y_start = prepare(params)
+    else:
+        (pg, pc), y_start = packed, y0
     y = np.array(y_start if y0 is None else y0, dtype=float)
-    if y.shape != y_start.shape:
-        raise ValueError(f"y0 must have {y_start.size} entries (got {y.size})")
+    if y.shape != y_start.shape or y.size != system.n_gear_states(pg) + tc.N_STATES:
+        raise ValueError(f"y0 must have {np.size(y_start)} entries (got {y.size})")
     period = params.gear.mesh_period
     dt = period / steps_per_period
     n_steps = int(round(periods * steps_per_period))

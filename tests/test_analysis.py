@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 
-from orchestration.lyapunov_cosim import cosim_largest_lyapunov
-from orchestration.study import CHAOTIC
+from orchestration.studies.convergence import CHAOTIC
 from prhts import SystemParams
-from prhts import monolithic as mono
 from prhts.analysis import amplitude_spectrum, classify, detect_period, zero_one_test
 from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.engine import MonolithicEngine
 
 
 def logistic(n, r=4.0, x0=0.3):
@@ -64,12 +63,19 @@ def test_classification_labels():
     "params,chaotic", [(CHAOTIC, True), (SystemParams(), False)], ids=["chaotic", "period-1"]
 )
 def test_lyapunov_exponents_of_both_engines(fmu_paths, tmp_path, params, chaotic):
-    from orchestration.prhts_system import write_prhts_ssp
+    from orchestration.cosim import write_prhts_ssp
 
     ssp = write_prhts_ssp(tmp_path / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
-    sec = mono.poincare_section(params, transient_periods=300, periods=1)
-    m = largest_lyapunov(params, y0=sec.y_final, periods=300).exponent
-    c = cosim_largest_lyapunov(str(ssp), params, transient=300, periods=300).exponent
+    from orchestration.cosim.engine import CoSimEngine
+
+    mono_engine, cosim_engine = MonolithicEngine(params), CoSimEngine(str(ssp), params)
+    try:
+        for engine in (mono_engine, cosim_engine):
+            engine.advance(300, sample=False)
+        m = largest_lyapunov(mono_engine, periods=300).exponent
+        c = largest_lyapunov(cosim_engine, periods=300).exponent
+    finally:
+        cosim_engine.close()
     if chaotic:
         assert m > 0.004 and c > 0.004
         assert 0.4 < c / m < 2.5  # finite-time estimates of the same exponent

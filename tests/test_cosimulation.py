@@ -7,10 +7,10 @@ RK4 sub-step equal to the reference step, so what remains is the coupling error.
 import numpy as np
 import pytest
 
-from orchestration.master import CoSimulation
-from orchestration.prhts_system import write_prhts_ssp
-from orchestration.recorder import Recorder
-from orchestration.study import (
+from orchestration.cosim import write_prhts_ssp
+from orchestration.cosim.master import CoSimulation
+from orchestration.cosim.recorder import Recorder
+from orchestration.studies.convergence import (
     CHAOTIC,
     DEFAULT_ALGORITHM,
     DEFAULT_STEPS_PER_PERIOD,

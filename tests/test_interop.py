@@ -36,16 +36,15 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
-from orchestration.fmu_unit import FmuUnit
-from orchestration.libcosim_run import (
+from orchestration.cosim import run_values, write_prhts_ssp
+from orchestration.cosim.fmu_unit import FmuUnit
+from orchestration.cosim.master import CoSimulation
+from orchestration.cosim.recorder import Recorder
+from orchestration.interop.libcosim import (
     DEFAULT_RECORD,
     master_with_libcosim_transfers,
     run_in_subprocess,
 )
-from orchestration.master import CoSimulation
-from orchestration.prhts_system import write_prhts_ssp
-from orchestration.recorder import Recorder
-from orchestration.study import run_values
 from prhts import SystemParams
 from prhts import monolithic as mono
 
@@ -90,7 +89,7 @@ def _same_zip_members(a: Path, b: Path) -> bool:
 
 @pytest.fixture(scope="module")
 def ssp(fmu_dir, tmp_path_factory) -> Path:
-    """The shipped build/PRHTS.ssp (``python -m orchestration.prhts_system``), as is.  If it
+    """The shipped build/PRHTS.ssp (``python -m orchestration.cosim.system``), as is.  If it
     is missing or stale (its SSD or bundled FMUs differ from what build/fmu gives now) an
     up-to-date one is written to a temporary directory instead: build/ is left alone."""
     fresh = write_prhts_ssp(tmp_path_factory.mktemp("interop") / "PRHTS.ssp", fmu_dir)

@@ -10,13 +10,13 @@ import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssd
 
+from orchestration.cosim import run_values
+from orchestration.cosim.fmu_unit import FmuUnit
+from orchestration.cosim.master import CoSimulation
+from orchestration.cosim.recorder import Recorder
+from orchestration.cosim.ssp import Connection, read_ssp, write_ssp
+from orchestration.cosim.system import BONDS, CONNECTIONS, write_prhts_ssp
 from orchestration.errors import CoSimulationError
-from orchestration.fmu_unit import FmuUnit
-from orchestration.master import CoSimulation
-from orchestration.prhts_system import BONDS, CONNECTIONS, write_prhts_ssp
-from orchestration.recorder import Recorder
-from orchestration.ssp import Connection, read_ssp, write_ssp
-from orchestration.study import run_values
 from prhts import SystemParams, solve_operating_point
 
 
@@ -145,7 +145,7 @@ def test_cli_rejects_bad_arguments_with_one_line(ssp, tmp_path, args, expected):
     cmd = [
         sys.executable,
         "-m",
-        "orchestration.run",
+        "orchestration.cosim.run",
         "--ssp",
         str(ssp),
         "--periods",
@@ -163,7 +163,7 @@ def test_cli_writes_time_series_and_figure(ssp, tmp_path):
     cmd = [
         sys.executable,
         "-m",
-        "orchestration.run",
+        "orchestration.cosim.run",
         "--ssp",
         str(ssp),
         "--periods",

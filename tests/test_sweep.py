@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from orchestration.cosim import write_prhts_ssp
 from orchestration.errors import CoSimulationError
-from orchestration.prhts_system import write_prhts_ssp
 from orchestration.sweep import SweepConfig, main, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,54 +1,55 @@
-"""Largest Lyapunov exponent of the monolithic model (Benettin et al. 1980).
+"""Largest Lyapunov exponent (Benettin et al. 1980) of any engine (``prhts.engine``).
 
-A reference trajectory and a neighbour d0 away are integrated side by side with the
-reference RK4; once per mesh period the separation is measured in a scaled norm, its
-logarithmic growth accumulated, and the neighbour pulled back to distance d0 along the
-separation.  The exponent is returned per unit dimensionless time tau = omega_n t.
+A reference trajectory and a neighbour d0 away are advanced side by side, one mesh
+period at a time; after each period the separation is measured in a scaled norm of the coordinates
+the dynamics sees (``separation_map``), its
+logarithmic growth accumulated, and the neighbour put back at distance d0 along the
+separation.  The first separation is a random direction over the *full* state (planet
+asymmetry included: identical in-phase planets stay bitwise symmetric, and a
+perturbation of the sun alone would never leave that subspace).  Both trajectories get
+their state set at the start of every period, so that an engine for which setting a
+state restarts something (the co-simulation master's exchange history) treats them
+alike.  The exponent is returned per unit dimensionless time tau = omega_n t.
 """
+
+from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from .. import gear_train as gt
-from ..monolithic import prepare, rk4_step
+from .. import torque_converter as tc
+from ..engine import Engine, MonolithicEngine
+from ..monolithic import prepare
 from ..parameters import SystemParams
 
 
-@numba.njit(cache=True)
-def _advance(y, t0, dt, n, pg, pc, work):
-    for i in range(n):
-        rk4_step(y, t0 + i * dt, dt, pg, pc, work)
+def separation_map(params: SystemParams) -> np.ndarray:
+    """Linear map from a state difference to the scaled coordinates the dynamics sees.
 
-
-@numba.njit(cache=True)
-def _benettin(y, z, weight, dt, spp, periods, pg, pc, d0, logs):
-    m = y.size
-    work = np.empty((5, m))
-    for k in range(periods):
-        t0 = k * spp * dt
-        _advance(y, t0, dt, spp, pg, pc, work)
-        _advance(z, t0, dt, spp, pg, pc, work)
-        d = 0.0
-        for j in range(m):
-            e = (z[j] - y[j]) * weight[j]
-            d += e * e
-        d = np.sqrt(d)
-        logs[k] = np.log(d / d0)
-        for j in range(m):
-            z[j] = y[j] + (z[j] - y[j]) * (d0 / d)
-
-
-def state_scales(params: SystemParams, y0: np.ndarray) -> np.ndarray:
-    """Scale of each state for the separation norm: mesh-scale for the gear positions
-    and velocities, the operating-point magnitude (at least a floor) for the rest."""
+    The gear positions enter the equations only through the mesh deflections, so two
+    position directions (rigid rotations that leave every deflection unchanged) are
+    neutral: a separation along them never decays, and in absolute positions it would
+    read as growth.  The map takes the 2N deflections (over the backlash b) in place of
+    the 3 + N positions, the gear velocities over b omega_n, and every other state over
+    its operating-point magnitude (at least a floor).
+    """
     g = params.gear
-    n = 3 + g.n_planets
-    scale = np.maximum(np.abs(y0), 1e-3)
-    scale[:n] = g.backlash
-    scale[n : 2 * n] = g.backlash * g.omega_n
-    return scale
+    pg, _, y0 = prepare(params)
+    n_pl = g.n_planets
+    m = 3 + n_pl
+    ca = pg[gt.COS_A]
+    rest = y0.size - m
+    t = np.zeros((2 * n_pl + rest, y0.size))
+    for n in range(n_pl):
+        t[2 * n, [gt.S, gt.C, gt.P1 + n]] = (1.0, -ca, 1.0)
+        t[2 * n + 1, [gt.R, gt.C, gt.P1 + n]] = (1.0, -ca, -1.0)
+    t[: 2 * n_pl] /= g.backlash
+    scale = np.maximum(np.abs(y0[m:]), 1e-3)
+    scale[:m] = g.backlash * g.omega_n
+    t[2 * n_pl :, m:] = np.diag(1.0 / scale)
+    return t
 
 
 @dataclass
@@ -60,24 +61,65 @@ class LyapunovResult:
 
 
 def largest_lyapunov(
-    params: SystemParams | None = None,
+    system: Engine | SystemParams | None = None,
     *,
     y0: np.ndarray | None = None,
     periods: int = 3000,
-    steps_per_period: int = 128,
     d0: float = 1e-8,
+    seed: int = 0,
+    steps_per_period: int = 128,
 ) -> LyapunovResult:
-    """Largest Lyapunov exponent per unit tau, starting from ``y0`` (default: operating
-    point; pass a state already on the attractor to skip the transient)."""
-    params = params or SystemParams()
-    pg, pc, y_start = prepare(params)
-    y = np.array(y_start if y0 is None else y0, float)
-    weight = 1.0 / state_scales(params, y_start)
-    z = y.copy()
-    z[gt.S] += d0 / weight[gt.S]  # perturb the sun position: the mesh mode
+    """Largest Lyapunov exponent per unit tau.
+
+    ``system``: an engine (its current state is the start, unless ``y0`` is given), or a
+    parameter set for the monolithic reference (start ``y0``, default the operating
+    point; pass a state already on the attractor to skip the transient).  ``seed`` picks
+    the random first direction.  The engine is left at the end of the reference
+    trajectory.
+    """
+    if periods < 2:
+        raise ValueError(f"periods must be >= 2 (got {periods})")
+    if not d0 > 0:
+        raise ValueError(f"d0 must be > 0 (got {d0})")
+    engine = (
+        system
+        if isinstance(system, Engine)
+        else MonolithicEngine(system or SystemParams(), steps_per_period)
+    )
+    if y0 is not None:
+        engine.set_state(y0)
+    y = engine.get_state()
+    params = engine.params
+    t_map = separation_map(params)
+    # a random direction over the full state, of scaled length d0
+    direction = np.random.default_rng(seed).standard_normal(y.size)
+    # While the one-way clutch holds the stator (speed 0), its speed is not a degree of
+    # freedom: the model holds any value it is given there, so a perturbed stator speed
+    # would be a spurious neutral direction.  Perturb it only while the stator is free.
+    stator = y.size - tc.N_STATES + tc.N_ST
+    if y[stator] <= 0.0:
+        direction[stator] = 0.0
+    direction *= d0 / np.linalg.norm(t_map @ direction)
+    z = y + direction
+    neighbour = engine.clone()
     logs = np.empty(periods)
-    dt = params.gear.mesh_period / steps_per_period
-    _benettin(y, z, weight, dt, steps_per_period, periods, pg, pc, d0, logs)
+    try:
+        for k in range(periods):
+            engine.set_state(y)
+            neighbour.set_state(z)
+            engine.advance(1, sample=False)
+            neighbour.advance(1, sample=False)
+            y, z = engine.get_state(), neighbour.get_state()
+            if not (np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
+                raise ValueError(f"Lyapunov exponent: state became non-finite in period {k + 1}")
+            d = float(np.linalg.norm(t_map @ (z - y)))
+            if not d > 0:  # merged with the reference beyond round-off: restart the direction
+                d, z = d0 * 1e-12, y + direction * 1e-12
+            logs[k] = np.log(d / d0)
+            z = y + (z - y) * (d0 / d)
+    finally:
+        if neighbour is not engine:
+            neighbour.close()
     tau_per_period = params.gear.omega_n * params.gear.mesh_period
     half = periods // 2
     return LyapunovResult(

@@ -21,7 +21,7 @@ from fmpy.fmi2 import (
     free,
 )
 
-from .errors import CoSimulationError
+from ..errors import CoSimulationError
 
 STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 # A PythonFMU instance that failed can outlive fmi2FreeInstance and still log at process

@@ -1,19 +1,8 @@
 """Fixed-step co-simulation master on FMPy's FMU2Slave API.
 
-Algorithms (``ALGORITHMS``), all at macro step H:
-
-* ``jacobi``: every FMU steps from the outputs of the others at t, held over the step.
-* ``gauss-seidel`` / ``gauss-seidel-reverse``: the FMUs step one after the other, each
-  from the newest outputs (order of the components in the system, or reversed).
-* ``extrapolation``: Jacobi, plus each input ramps over the step with the slope of its
-  last two exchanged values (first-order hold through the FMUs' ``<input>_rate``
-  inputs): second order instead of first.
-* ``iterative``: predictor-corrector waveform relaxation with rollback: the extrapolated
-  step is taken, the outputs at t + H give each input's slope over the step, every FMU
-  is restored (fmi2SetFMUstate) and steps again; ``iterations`` corrector passes.
-
-Outputs that depend directly on inputs (declared in the model structure) are read after
-those inputs are set, so direct feedthrough is resolved at every exchange.
+``CoSimulation`` loads the FMUs of a system once and runs it as often as wanted, either
+whole (``run``) or step by step (``start``, then ``advance``).  The master algorithm is a
+strategy object (``algorithms.py``), chosen by name or passed in.
 """
 
 import time as wallclock
@@ -21,12 +10,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import CoSimulationError
+from ..errors import CoSimulationError
+from .algorithms import ALGORITHMS, MasterAlgorithm, make_algorithm  # noqa: F401 - re-exported
 from .fmu_unit import FmuUnit
 from .recorder import Recorder
 from .ssp import SystemDescription, read_ssp
-
-ALGORITHMS = ("jacobi", "gauss-seidel", "gauss-seidel-reverse", "extrapolation", "iterative")
 
 
 @dataclass
@@ -79,6 +67,10 @@ class CoSimulation:
     def __init__(self, system: SystemDescription):
         self.system = system
         self.units = {}
+        self.algorithm: MasterAlgorithm | None = None
+        self.step_size = 0.0
+        self.time = 0.0
+        self.steps_done = 0
         try:
             for name, comp in system.components.items():
                 self.units[name] = FmuUnit(name, comp.source)
@@ -121,7 +113,7 @@ class CoSimulation:
 
     # --- exchange ------------------------------------------------------------------------
     @staticmethod
-    def _read(transfers) -> dict:
+    def read(transfers) -> dict:
         """Current source values of ``transfers``, one fmi2GetReal per source FMU."""
         by_source = {}
         for t in transfers:
@@ -132,7 +124,7 @@ class CoSimulation:
             values.update({id(t): v for t, v in zip(ts, got, strict=True)})
         return values
 
-    def _exchange(self, transfers, rate_mode: str, h: float):
+    def exchange(self, transfers, rate_mode: str, h: float) -> None:
         """Move output values to inputs; feedthrough sources after their own inputs.
 
         rate_mode "hold" sets the input slopes to 0, "extrapolate" to the slope from the
@@ -142,7 +134,7 @@ class CoSimulation:
             [t for t in transfers if not t.feedthrough],
             [t for t in transfers if t.feedthrough],
         ):
-            values = self._read(group)
+            values = self.read(group)
             for t in group:
                 v = values[id(t)]
                 t.target.set_real([t.target_vr], [v])
@@ -160,13 +152,83 @@ class CoSimulation:
             reports.append(BondReport(bond.name, wa, wb, wa + wb))
         return reports
 
-    # --- run -----------------------------------------------------------------------------
+    # --- stepping --------------------------------------------------------------------------
+    def start(
+        self,
+        step_size: float,
+        *,
+        algorithm: str | MasterAlgorithm = "jacobi",
+        values: dict | None = None,
+        start_time: float = 0.0,
+        iterations: int = 1,
+        initial_states: dict | None = None,
+    ) -> None:
+        """Initialise every FMU (``values`` over the system's bindings) at ``start_time``;
+        ``initial_states`` maps component -> serialized FMU state to continue from."""
+        algo = make_algorithm(algorithm, iterations)
+        if not step_size > 0:
+            raise CoSimulationError(f"step size must be > 0 (got {step_size})")
+        if algo.needs_rates:
+            missing = [t for t in self.transfers if t.rate_vr is None]
+            if missing:
+                raise CoSimulationError(
+                    f"{algo.name}: input {missing[0].target.name} has no <input>_rate slope input"
+                )
+        values = values or {}
+        for name in values:
+            self._unit(name, "values")
+        self.algorithm, self.step_size, self.time = algo, step_size, start_time
+        for name, unit in self.units.items():
+            comp = self.system.components[name]
+            unit.initialize(start_time, {**comp.parameters, **values.get(name, {})})
+            if initial_states and name in initial_states:
+                unit.restore(initial_states[name], start_time)
+        self.restart_exchange()
+
+    def restart_exchange(self) -> None:
+        """Forget the exchange history (after the FMU states were replaced) and pass the
+        current outputs on, held: the next step starts like a first one."""
+        for t in self.transfers:
+            t.last = None
+        self.exchange(self.transfers, "hold", self.step_size)
+
+    def advance(self, n_steps: int, recorder: Recorder | None = None) -> None:
+        """Take ``n_steps`` macro steps from the current time, sampling ``recorder``
+        (already bound with ``bind``) every ``recorder.every`` steps."""
+        h, algo = self.step_size, self.algorithm
+        sample = self._sampler(recorder) if recorder is not None else None
+        for k in range(n_steps):
+            t0 = self.time
+            algo.step(self, t0, h)
+            for t in self.transfers:
+                t.last = t.current
+            self.time = t0 + h
+            self.steps_done += 1
+            if sample and (k + 1) % recorder.every == 0:
+                sample(self.time)
+
+    def _sampler(self, recorder: Recorder):
+        rec_units = []
+        for var in recorder.variables:
+            comp, name = var.split(".", 1)
+            unit = self._unit(comp, f"recorded variable {var}")
+            rec_units.append((unit, unit.vr(name)))
+
+        def sample(t):
+            recorder.record(t, [u.get_real([vr])[0] for u, vr in rec_units])
+
+        return sample
+
+    def snapshots(self) -> dict:
+        """component -> serialized FMU state, to continue another run from it."""
+        return {name: u.snapshot() for name, u in self.units.items()}
+
     def run(
         self,
         stop_time: float,
         step_size: float,
         *,
-        algorithm: str = "jacobi",
+        algorithm: str | MasterAlgorithm = "jacobi",
         values: dict | None = None,
         recorder: Recorder | None = None,
         start_time: float = 0.0,
@@ -182,10 +244,6 @@ class CoSimulation:
         them at the end.  Raises CoSimulationError (with ``partial`` results) if an FMU
         fails.
         """
-        if algorithm not in ALGORITHMS:
-            raise CoSimulationError(
-                f"unknown algorithm {algorithm!r} (choose from {', '.join(ALGORITHMS)})"
-            )
         if not step_size > 0:
             raise CoSimulationError(f"step size must be > 0 (got {step_size})")
         n_steps = round((stop_time - start_time) / step_size)
@@ -196,85 +254,33 @@ class CoSimulation:
             raise CoSimulationError(
                 f"stop_time - start_time = {stop_time - start_time} must be a positive multiple of the step {step_size}"
             )
-        if algorithm in ("extrapolation", "iterative"):
-            missing = [t for t in self.transfers if t.rate_vr is None]
-            if missing:
-                raise CoSimulationError(
-                    f"{algorithm}: input {missing[0].target.name} has no <input>_rate slope input"
-                )
-        values = values or {}
-        for name in values:
-            self._unit(name, "values")
         recorder = recorder or Recorder([])
         recorder.reset()
-        rec_units = []
-        for var in recorder.variables:
-            comp, name = var.split(".", 1)
-            unit = self._unit(comp, f"recorded variable {var}")
-            rec_units.append((unit, unit.vr(name)))
-
-        def sample(t):
-            recorder.record(t, [u.get_real([vr])[0] for u, vr in rec_units])
-
-        order = list(self.units.values())
-        if algorithm == "gauss-seidel-reverse":
-            order.reverse()
-        h = step_size
+        sample = self._sampler(recorder)
+        algo = make_algorithm(algorithm, iterations)
         began = wallclock.perf_counter()
-        k = 0
+        self.steps_done = 0
         try:
-            for name, unit in self.units.items():
-                comp = self.system.components[name]
-                unit.initialize(start_time, {**comp.parameters, **values.get(name, {})})
-                if initial_states and name in initial_states:
-                    unit.restore(initial_states[name], start_time)
-            for t in self.transfers:
-                t.last = None
-            self._exchange(self.transfers, "hold", h)
+            self.start(
+                step_size,
+                algorithm=algo,
+                values=values,
+                start_time=start_time,
+                initial_states=initial_states,
+            )
             sample(start_time)
-            for k in range(n_steps):
-                t0 = start_time + k * h
-                if algorithm == "jacobi":
-                    self._exchange(self.transfers, "hold", h)
-                    for unit in order:
-                        unit.do_step(t0, h)
-                elif algorithm.startswith("gauss-seidel"):
-                    self._exchange(self.transfers, "hold", h)
-                    for i, unit in enumerate(order):
-                        unit.do_step(t0, h)
-                        later = {id(u) for u in order[i + 1 :]}
-                        self._exchange(
-                            [
-                                t
-                                for t in self.transfers
-                                if t.source is unit and id(t.target) in later
-                            ],
-                            "hold",
-                            h,
-                        )
-                else:
-                    self._exchange(self.transfers, "extrapolate", h)
-                    if algorithm == "iterative":
-                        states = [(u, u.get_state()) for u in order]
-                        starts = [t.current for t in self.transfers]
-                    try:
-                        for unit in order:
-                            unit.do_step(t0, h)
-                        if algorithm == "iterative":
-                            for _ in range(iterations):
-                                self._correct(states, starts, t0, h)
-                    finally:
-                        if algorithm == "iterative":
-                            for u, s in states:
-                                u.free_state(s)
-                for t in self.transfers:
-                    t.last = t.current
-                if (k + 1) % recorder.every == 0:
-                    sample(t0 + h)
+            self.advance(n_steps, recorder)
         except CoSimulationError as err:
             t_rec, rec = recorder.arrays() if recorder.keep else (np.array([]), {})
             err.partial = RunResult(
-                t_rec, rec, [], algorithm, h, k, wallclock.perf_counter() - began, str(err)
+                t_rec,
+                rec,
+                [],
+                algo.name,
+                step_size,
+                self.steps_done,
+                wallclock.perf_counter() - began,
+                str(err),
             )
             raise
         t_rec, rec = recorder.arrays() if recorder.keep else (np.array([]), {})
@@ -282,24 +288,13 @@ class CoSimulation:
             t_rec,
             rec,
             self._read_bonds(),
-            algorithm,
-            h,
+            algo.name,
+            step_size,
             n_steps,
             wallclock.perf_counter() - began,
             guids={name: u.guid for name, u in self.units.items()},
-            states={name: u.snapshot() for name, u in self.units.items()} if final_states else {},
+            states=self.snapshots() if final_states else {},
         )
-
-    def _correct(self, states, starts, t0, h):
-        """One corrector pass: slopes from the predicted end values, roll back, re-step."""
-        ends = self._read(self.transfers)
-        for u, s in states:
-            u.set_state(s, t0)
-        for t, v0 in zip(self.transfers, starts, strict=True):
-            t.target.set_real([t.target_vr, t.rate_vr], [v0, (ends[id(t)] - v0) / h])
-            t.current = v0
-        for u, _ in states:
-            u.do_step(t0, h)
 
     def close(self) -> None:
         for unit in self.units.values():

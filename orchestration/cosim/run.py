@@ -1,6 +1,6 @@
 """Run one co-simulation of the PRHTS and write its time series and a figure.
 
-    python -m orchestration.run --param Omega=1.2 --periods 200 --out results/run
+    python -m orchestration.cosim.run --param Omega=1.2 --periods 200 --out results/run
 
 Writes <out>.csv (streamed as the run goes, so a failed run keeps what it computed) and
 <out>.png (time history and phase plane of x).  Errors print one line and exit 1.
@@ -13,10 +13,11 @@ from pathlib import Path
 
 from prhts import SystemParams
 
-from .errors import CoSimulationError
+from ..defaults import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
+from ..errors import CoSimulationError
 from .master import ALGORITHMS, CoSimulation
 from .recorder import Recorder
-from .study import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS, run_values
+from .system import run_values
 
 DEFAULT_RECORD = (
     "gear.x",
@@ -31,7 +32,7 @@ DEFAULT_RECORD = (
 
 
 def parse_params(items) -> SystemParams:
-    from .sweep import parse_set  # the one NAME=VALUE parser
+    from ..sweeps.config import parse_set  # the one NAME=VALUE parser
 
     try:
         return SystemParams().replace(**parse_set(items, "--param"))

@@ -7,6 +7,7 @@ from fmpy import read_model_description
 
 from prhts import SystemParams, solve_operating_point
 
+from ..defaults import REFERENCE_STEPS
 from .ssp import Bond, Component, Connection, SystemDescription, write_ssp
 
 GEAR = "gear"
@@ -38,6 +39,16 @@ def component_values(params: SystemParams | None = None) -> dict:
     conv = {f.name: getattr(params.converter, f.name) for f in dataclasses.fields(params.converter)}
     conv.update(omega_pump=op.omega_sun, omega_turbine=op.omega_carrier)
     return {GEAR: gear, CONVERTER: conv}
+
+
+def run_values(params: SystemParams, macro_per_period: int) -> dict:
+    """Component values with the FMU sub-steps matching the reference RK4 step."""
+    if REFERENCE_STEPS % macro_per_period:
+        raise ValueError(f"macro steps per period must divide {REFERENCE_STEPS}")
+    values = component_values(params)
+    for comp in values.values():
+        comp["substeps"] = REFERENCE_STEPS // macro_per_period
+    return values
 
 
 def prhts_system(

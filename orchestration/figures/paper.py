@@ -1,6 +1,6 @@
 """Every figure of the paper's section 4, plus overlays, spectra and a regime map.
 
-    python -m orchestration.paper_figures [--out results] [--quick]
+    python -m orchestration.figures.paper [--out results] [--quick]
 
 Writes PNG and PDF into ``--out``: bifurcation diagrams against Omega (paper Fig. 4) and
 zeta (Fig. 10), time histories and phase planes at the paper's sample points
@@ -26,8 +26,8 @@ from prhts import monolithic as mono  # noqa: E402
 from prhts.analysis import amplitude_spectrum, classify  # noqa: E402
 from prhts.analysis.lyapunov import largest_lyapunov  # noqa: E402
 
-from .figures import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay  # noqa: E402
-from .sweep import SweepConfig, run_sweep  # noqa: E402
+from ..sweeps import SweepConfig, run_sweep  # noqa: E402
+from .bifurcation import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay  # noqa: E402
 
 OMEGA_POINTS = (1.1, 1.2, 1.3, 1.5)  # paper Fig. 5-8, zeta = 0.035
 ZETA_POINTS = (0.03, 0.035, 0.05, 0.07)  # paper Fig. 11-15
@@ -76,9 +76,8 @@ def dynamics_figure(params, title, sec, run, c, out, name):
 
 def overlay_figure(params, title, sec, out, name, ssp):
     """Co-simulation (default algorithm and step) over the monolithic reference."""
-    from .master import CoSimulation
-    from .recorder import Recorder
-    from .study import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, run_values
+    from ..cosim import CoSimulation, Recorder, run_values
+    from ..defaults import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD
 
     period = params.gear.mesh_period
     m = DEFAULT_STEPS_PER_PERIOD

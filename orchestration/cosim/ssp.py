@@ -15,7 +15,7 @@ from pathlib import Path
 
 from fmu.model_description import BASE_UNITS
 
-from .errors import CoSimulationError
+from ..errors import CoSimulationError
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

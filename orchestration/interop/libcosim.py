@@ -1,6 +1,6 @@
 """Run the PRHTS FMUs under libcosim (libcosimpy): fixed-step or ECCO.
 
-    python -m orchestration.libcosim_run --fmu-dir build/fmu --out run.npz \
+    python -m orchestration.interop.libcosim --fmu-dir build/fmu --out run.npz \
         [--algorithm fixed-step|ecco] [--macro-per-period 16] [--periods 20]
 
 The two FMUs are connected (and the ECCO power bonds declared) before the first step, so
@@ -25,8 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import CoSimulation
-from .prhts_system import CONNECTIONS, CONVERTER, FMU_FILES, GEAR
+from ..cosim.algorithms import DelayedFeedthrough
+from ..cosim.master import CoSimulation
+from ..cosim.recorder import Recorder
+from ..cosim.system import CONNECTIONS, CONVERTER, FMU_FILES, GEAR
 
 # ECCO power bonds: (element a, output a, input a, element b, output b, input b)
 POWER_BONDS = [
@@ -237,30 +239,30 @@ def master_with_libcosim_transfers(
     After each step libcosim reads every connected output, the converter's feedthrough
     torques included, *before* any input is set: tau(t + H) is computed with the speeds of
     t, and reaches the gear one step late (our master reads it after setting the new
-    speeds).  Step 1 takes the outputs after initialisation, as libcosim's transfers in
-    Initialization Mode do.  Returns "component.variable" -> samples after every step.
+    speeds).  That is the master's ``DelayedFeedthrough`` algorithm.  Returns
+    "component.variable" -> samples after every step.
     """
-    n = round(stop_time / step_size)
-    record = list(record or DEFAULT_RECORD)
-    for name, unit in sim.units.items():
-        unit.initialize(0.0, {**sim.system.components[name].parameters, **values.get(name, {})})
-    rec = [(sim.units[c], sim.units[c].vr(v)) for c, v in (r.split(".", 1) for r in record)]
-    rows = []
-    for k in range(n):
-        got = [t.source.get_real([t.source_vr])[0] for t in sim.transfers]
-        for t, v in zip(sim.transfers, got, strict=True):
-            t.target.set_real([t.target_vr], [v])
-        for unit in sim.units.values():
-            unit.do_step(k * step_size, step_size)
-        rows.append([u.get_real([vr])[0] for u, vr in rec])
-    data = np.array(rows, dtype=float)
-    return {name: data[:, i] for i, name in enumerate(record)}
+    run = sim.run(
+        stop_time,
+        step_size,
+        algorithm=DelayedFeedthrough(),
+        values=values,
+        recorder=Recorder(list(record or DEFAULT_RECORD)),
+    )
+    return {name: values_[1:] for name, values_ in run.values.items()}
 
 
 def run_in_subprocess(out: str | Path, args: list, timeout: float = 300) -> LibcosimResult:
-    """``python -m orchestration.libcosim_run --out OUT ARGS`` in a fresh interpreter."""
-    root = Path(__file__).resolve().parent.parent
-    cmd = [sys.executable, "-m", "orchestration.libcosim_run", "--out", str(out), *map(str, args)]
+    """``python -m orchestration.interop.libcosim --out OUT ARGS`` in a fresh interpreter."""
+    root = Path(__file__).resolve().parents[2]
+    cmd = [
+        sys.executable,
+        "-m",
+        "orchestration.interop.libcosim",
+        "--out",
+        str(out),
+        *map(str, args),
+    ]
     proc = subprocess.run(cmd, cwd=root, capture_output=True, text=True, timeout=timeout)
     if proc.returncode != 0:
         raise RuntimeError(
@@ -272,7 +274,7 @@ def run_in_subprocess(out: str | Path, args: list, timeout: float = 300) -> Libc
 def main(argv=None) -> int:
     from prhts import SystemParams
 
-    from .study import run_values
+    from ..cosim.system import run_values
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmu-dir", type=Path, default=Path("build/fmu"))

@@ -1,6 +1,6 @@
 """Co-simulation against the monolithic reference: convergence and attractor statistics.
 
-    python -m orchestration.study [--ssp build/PRHTS.ssp] [--out docs]
+    python -m orchestration.studies.convergence [--ssp build/PRHTS.ssp] [--out docs]
 
 Writes docs/cosimulation_convergence.png and prints the tables of docs/cosimulation.md.
 """
@@ -14,25 +14,11 @@ import numpy as np
 from prhts import SystemParams
 from prhts import monolithic as mono
 
-from .master import CoSimulation
-from .prhts_system import component_values
-from .recorder import Recorder
+from ..cosim import CoSimulation, Recorder, run_values
+from ..defaults import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 
-REFERENCE_STEPS = 128  # RK4 steps per mesh period of the reference and of every FMU
-DEFAULT_STEPS_PER_PERIOD = 16  # macro steps per mesh period chosen from this study
-DEFAULT_ALGORITHM = "extrapolation"
 # a chaotic point of the default model: largest Lyapunov exponent +0.011 per tau, K = 0.87
 CHAOTIC = SystemParams().replace(Omega=1.5, zeta=0.025)
-
-
-def run_values(params: SystemParams, macro_per_period: int) -> dict:
-    """Component values with the FMU sub-steps matching the reference RK4 step."""
-    if REFERENCE_STEPS % macro_per_period:
-        raise ValueError(f"macro steps per period must divide {REFERENCE_STEPS}")
-    values = component_values(params)
-    for comp in values.values():
-        comp["substeps"] = REFERENCE_STEPS // macro_per_period
-    return values
 
 
 @dataclass

@@ -1,0 +1,121 @@
+"""Bifurcation sweep of one PRHTS parameter (Omega, zeta, or any parameter by name).
+
+    python -m orchestration.sweep --param Omega --range 1.0 1.6 --points 61
+    python orchestration/sweep.py --param zeta --range 0.02 0.08 --points 61 --set Omega=1.3
+
+Each point runs to the attractor (``--transient`` mesh periods), samples ``--record``
+Poincaré points of x and classifies the motion.  Points run in parallel on a Dask
+cluster: a local one with a worker per core by default, or ``--scheduler ADDRESS``.
+Results go to a NetCDF file (``--out``) with everything needed to reproduce them; a
+re-run with the same arguments skips the finished points.  ``--figure`` draws the
+bifurcation diagram.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..cosim.master import ALGORITHMS
+from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
+from ..errors import CoSimulationError
+from .config import CONTINUATION, SweepConfig, load_params_file, parse_set
+from .point import ENGINES
+from .runner import run_sweep, summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--param", default="Omega", help="parameter to sweep (default Omega)")
+    p.add_argument("--range", nargs=2, type=float, metavar=("START", "STOP"), default=(1.0, 1.6))
+    p.add_argument("--points", type=int, default=61)
+    p.add_argument("--engine", choices=ENGINES, default="cosim")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="other parameters"
+    )
+    p.add_argument("--params-file", help="JSON object of other parameters (--set wins)")
+    p.add_argument("--transient", type=int, default=800, help="mesh periods discarded per point")
+    p.add_argument("--record", type=int, default=200, help="Poincare points recorded per point")
+    p.add_argument(
+        "--continuation",
+        choices=CONTINUATION,
+        default="none",
+        help="start each point from the previous one's final state, sweeping up, down or both",
+    )
+    p.add_argument(
+        "--lle",
+        type=int,
+        default=0,
+        metavar="PERIODS",
+        help="largest Lyapunov exponent over PERIODS mesh periods (monolithic engine)",
+    )
+    p.add_argument(
+        "--steps-per-period",
+        type=int,
+        default=DEFAULT_STEPS_PER_PERIOD,
+        help="macro steps per mesh period (cosim)",
+    )
+    p.add_argument(
+        "--algorithm",
+        choices=ALGORITHMS,
+        default=DEFAULT_ALGORITHM,
+        help="master algorithm (cosim)",
+    )
+    p.add_argument("--ssp", default=DEFAULT_SSP)
+    p.add_argument("--workers", type=int, help="local Dask workers (default: one per core)")
+    p.add_argument(
+        "--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786"
+    )
+    p.add_argument(
+        "--out", type=Path, help="NetCDF results file (default results/<param>_sweep_<engine>.nc)"
+    )
+    p.add_argument("--figure", type=Path, help="bifurcation diagram to write (PNG or PDF)")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        base = load_params_file(args.params_file) if args.params_file else {}
+        base.update(parse_set(args.set))
+        if args.lle and args.engine != "monolithic":
+            raise CoSimulationError("--lle needs --engine monolithic")
+        if args.workers is not None and args.workers < 1:
+            raise CoSimulationError(f"--workers must be >= 1 (got {args.workers})")
+        config = SweepConfig(
+            args.param,
+            args.range[0],
+            args.range[1],
+            args.points,
+            args.engine,
+            base,
+            args.transient,
+            args.record,
+            args.continuation,
+            args.lle,
+            args.steps_per_period,
+            args.algorithm,
+            args.ssp,
+        )
+        out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        path = run_sweep(
+            config,
+            out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=not args.no_progress,
+        )
+        print(f"wrote {path}")
+        if args.figure:
+            from ..figures.bifurcation import bifurcation_diagram
+
+            print(f"wrote {bifurcation_diagram(path, args.figure)}")
+        failed, total, first = summary(path)
+        if failed:
+            print(f"error: {failed} of {total} points failed; first: {first}", file=sys.stderr)
+            return 1
+        return 0
+    except CoSimulationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1

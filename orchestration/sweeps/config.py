@@ -1,0 +1,157 @@
+"""A sweep's definition: the swept parameter, its grid, the engine and run settings.
+
+``SweepConfig.manifest()`` is what makes two sweeps the same (a resumed sweep must match).
+"""
+
+import dataclasses
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from prhts import GearTrainParams, SystemParams, TorqueConverterParams
+
+from ..cosim.master import ALGORITHMS
+from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
+from ..errors import CoSimulationError
+from .point import ENGINES, PointSpec
+
+CONTINUATION = ("none", "up", "down", "both")
+INTEGER_PARAMETERS = {"n_planets", "z_sun", "z_planet"}
+
+
+@dataclasses.dataclass
+class SweepConfig:
+    parameter: str
+    start: float
+    stop: float
+    points: int
+    engine: str = "cosim"
+    base: dict = dataclasses.field(default_factory=dict)
+    transient: int = 800
+    record: int = 200
+    continuation: str = "none"
+    lle_periods: int = 0
+    steps_per_period: int = DEFAULT_STEPS_PER_PERIOD
+    algorithm: str = DEFAULT_ALGORITHM
+    ssp: str = DEFAULT_SSP
+
+    def validate(self) -> None:
+        names = {f.name for f in dataclasses.fields(GearTrainParams)} | {
+            f.name for f in dataclasses.fields(TorqueConverterParams)
+        }
+        if self.parameter not in names:
+            raise CoSimulationError(f"unknown parameter {self.parameter!r}")
+        if not (np.isfinite(self.start) and np.isfinite(self.stop)) or not self.start < self.stop:
+            raise CoSimulationError(
+                f"--range: start must be below stop (got {self.start} .. {self.stop})"
+            )
+        if self.points < 2:
+            raise CoSimulationError(f"--points must be >= 2 (got {self.points})")
+        if self.engine not in ENGINES:
+            raise CoSimulationError(
+                f"--engine must be one of {', '.join(ENGINES)} (got {self.engine!r})"
+            )
+        if self.continuation not in CONTINUATION:
+            raise CoSimulationError(
+                f"--continuation must be one of {', '.join(CONTINUATION)} (got {self.continuation!r})"
+            )
+        if self.transient < 0 or self.record < 40:
+            raise CoSimulationError(
+                f"--transient must be >= 0 and --record >= 40 (got {self.transient}, {self.record})"
+            )
+        if self.steps_per_period < 1 or REFERENCE_STEPS % self.steps_per_period:
+            raise CoSimulationError(
+                f"--steps-per-period must divide {REFERENCE_STEPS} (got {self.steps_per_period})"
+            )
+        if self.algorithm not in ALGORITHMS:
+            raise CoSimulationError(f"unknown algorithm {self.algorithm!r}")
+        if self.engine == "cosim" and not Path(self.ssp).is_file():
+            raise CoSimulationError(f"SSP file not found: {self.ssp} (run ./build.sh)")
+        for name in self.base:
+            if name not in names:
+                raise CoSimulationError(f"unknown parameter {name!r}")
+        if self.parameter in self.base:
+            raise CoSimulationError(
+                f"--set {self.parameter} conflicts with the swept parameter {self.parameter}"
+            )
+        if self.record < 100 and not self.lle_periods:
+            raise CoSimulationError(
+                f"--record must be >= 100 for the 0-1 test unless --lle is given (got {self.record})"
+            )
+        for value in (self.start, self.stop):  # every grid value must give a valid system
+            try:
+                SystemParams().replace(**self.base, **{self.parameter: self._cast(value)})
+            except ValueError as err:
+                raise CoSimulationError(str(err)) from None
+
+    def _cast(self, value):
+        return int(round(value)) if self.parameter in INTEGER_PARAMETERS else float(value)
+
+    def grid(self) -> list:
+        return [self._cast(v) for v in np.linspace(self.start, self.stop, self.points)]
+
+    def branches(self) -> dict:
+        """branch name -> values in the order they are computed."""
+        grid = self.grid()
+        if self.continuation == "none":
+            return {"fresh": grid}
+        out = {}
+        if self.continuation in ("up", "both"):
+            out["up"] = grid
+        if self.continuation in ("down", "both"):
+            out["down"] = grid[::-1]
+        return out
+
+    def spec(self, value) -> PointSpec:
+        return PointSpec(
+            self.parameter,
+            value,
+            tuple(sorted(self.base.items())),
+            self.engine,
+            self.transient,
+            self.record,
+            self.lle_periods,
+            self.steps_per_period,
+            self.algorithm,
+            str(Path(self.ssp).resolve()),
+        )
+
+    def manifest(self) -> dict:
+        """What makes two sweeps the same: settings, and the SSP's content (not its path)."""
+        d = dataclasses.asdict(self)
+        d["ssp"] = (
+            hashlib.sha256(Path(self.ssp).read_bytes()).hexdigest()
+            if self.engine == "cosim"
+            else ""
+        )
+        if self.engine == "monolithic":
+            d["steps_per_period"], d["algorithm"] = REFERENCE_STEPS, "rk4"
+        return d
+
+
+def parse_set(items, flag: str = "--set") -> dict:
+    """NAME=VALUE items as parameter changes (integers where the parameter is one)."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise CoSimulationError(f"{flag} {item!r}: expected NAME=VALUE")
+        try:
+            number = float(value)
+        except ValueError:
+            raise CoSimulationError(f"{flag} {name}: {value!r} is not a number") from None
+        out[name] = int(number) if name in INTEGER_PARAMETERS and number.is_integer() else number
+    return out
+
+
+def load_params_file(path: str) -> dict:
+    import json
+
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise CoSimulationError(f"--params-file {path}: {err}") from None
+    if not isinstance(data, dict):
+        raise CoSimulationError(f"--params-file {path}: expected a JSON object of NAME: VALUE")
+    return data

@@ -1,0 +1,138 @@
+"""One sweep point, computed on a worker: run to the attractor, sample the Poincaré
+section, classify.  Written once against the engine interface (``prhts.engine``), so
+both engines give the same record."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from prhts import SystemParams
+from prhts.analysis import classify
+from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.engine import Engine, MonolithicEngine, poincare
+
+from ..defaults import REFERENCE_STEPS
+
+ENGINES = ("cosim", "monolithic")
+
+
+@dataclass(frozen=True)
+class PointSpec:
+    """Everything a worker needs; plain data so it travels to any Dask worker."""
+
+    parameter: str
+    value: float
+    base: tuple  # ((name, value), ...) other parameter changes
+    engine: str
+    transient: int
+    record: int
+    lle_periods: int
+    steps_per_period: int  # macro steps per mesh period (cosim)
+    algorithm: str
+    ssp: str
+
+    def params(self) -> SystemParams:
+        return SystemParams().replace(**dict(self.base), **{self.parameter: self.value})
+
+
+@dataclass
+class PointResult:
+    """The record of one point; the store and the NetCDF file take their fields from here."""
+
+    value: float
+    x: np.ndarray  # Poincaré points of x
+    x_dot: np.ndarray
+    label: str = "failed"
+    period: int = 0
+    period_residual: float = float("nan")
+    k01: float = float("nan")
+    lle: float = float("nan")
+    criteria_agree: bool = True
+    error: str = ""
+    wall_time: float = 0.0
+    guids: dict = field(default_factory=dict)
+    final_state: dict = field(default_factory=dict)  # {"y": state} for continuation
+
+    @classmethod
+    def failed(cls, value: float, record: int, error: str, wall_time: float = 0.0):
+        empty = np.full(record, np.nan)
+        return cls(value, empty, empty.copy(), error=error, wall_time=wall_time)
+
+
+# the per-point scalars (everything but the arrays and the continuation state)
+META_FIELDS = tuple(
+    f.name for f in dataclasses.fields(PointResult) if f.name not in ("x", "x_dot", "final_state")
+)
+
+# One co-simulation (two loaded FMU instances) per worker thread and SSP: loading is paid
+# once per thread, and two threads never share FMU instances.
+_LOCAL = threading.local()
+
+
+def _simulation(ssp: str):
+    from ..cosim.master import CoSimulation
+
+    cache = _LOCAL.__dict__.setdefault("simulations", {})
+    if ssp not in cache:
+        cache[ssp] = CoSimulation.from_ssp(ssp)
+    return cache[ssp]
+
+
+def make_engine(spec: PointSpec, params: SystemParams) -> Engine:
+    """The engine the spec names, at ``params``, on its operating point."""
+    if spec.engine == "monolithic":
+        return MonolithicEngine(params, REFERENCE_STEPS)
+    from ..cosim.engine import CoSimEngine
+
+    return CoSimEngine(
+        spec.ssp,
+        params,
+        steps_per_period=spec.steps_per_period,
+        algorithm=spec.algorithm,
+        simulation=_simulation(spec.ssp),
+    )
+
+
+def compute_point(spec: PointSpec, start: dict | None = None) -> PointResult:
+    """Run one point; never raises: a failure comes back as label 'failed' + error."""
+    began = time.perf_counter()
+    try:
+        params = spec.params()
+        engine = make_engine(spec, params)
+        sec = poincare(
+            engine, spec.transient, spec.record, None if not start else np.asarray(start["y"])
+        )
+        final = engine.get_state()
+        if not (np.all(np.isfinite(sec.x)) and np.all(np.isfinite(final))):
+            raise ValueError("the response diverged (non-finite state)")
+        lle = None
+        if spec.lle_periods:
+            # seeded by the point, so a redone point is bit-identical
+            lle = largest_lyapunov(engine, periods=spec.lle_periods, seed=7).exponent
+        c = classify(sec.x, sec.x_dot, lle)
+        guids = (
+            {u.name: u.guid for u in engine.sim.units.values()} if spec.engine == "cosim" else {}
+        )
+        return PointResult(
+            spec.value,
+            sec.x,
+            sec.x_dot,
+            c.label,
+            c.period,
+            c.period_residual,
+            c.k01,
+            c.lle,
+            c.criteria_agree,
+            "",
+            time.perf_counter() - began,
+            guids,
+            {"y": final},
+        )
+    except Exception as err:  # noqa: BLE001 - a failed point is recorded, the sweep goes on
+        message = f"{type(err).__name__}: {err}".splitlines()[0]
+        return PointResult.failed(spec.value, spec.record, message, time.perf_counter() - began)

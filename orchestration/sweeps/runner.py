@@ -1,0 +1,133 @@
+"""Run a sweep on a Dask cluster: every unfinished point, each saved as it finishes."""
+
+import os
+from pathlib import Path
+
+from ..errors import CoSimulationError
+from .config import SweepConfig
+from .point import PointResult, compute_point
+from .store import ResultStore
+
+WORKER_TIMEOUT = 60  # s to wait for a first worker of an existing cluster
+
+
+def connect(scheduler: str | None, workers: int | None):
+    """A Dask client: to ``scheduler`` if given, else to a new local cluster."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as err:
+            raise CoSimulationError(
+                f"cannot reach the Dask scheduler at {scheduler}: {err}".splitlines()[0]
+            ) from None
+        try:
+            client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
+        except TimeoutError:
+            client.close()
+            raise CoSimulationError(
+                f"the Dask scheduler at {scheduler} has no worker (waited {WORKER_TIMEOUT} s)"
+            ) from None
+        return client, None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(
+        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+    return Client(cluster), cluster
+
+
+def run_sweep(
+    config: SweepConfig, out: Path, *, scheduler=None, workers=None, progress=True
+) -> Path:
+    """Compute every unfinished point, save each as it finishes, write the NetCDF file."""
+    from dask.distributed import as_completed
+
+    config.validate()
+    store = ResultStore(out, config.manifest())
+    branches = config.branches()
+    total = sum(len(v) for v in branches.values())
+    client, cluster = connect(scheduler, workers)
+    bar = None
+    try:
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, desc=f"{config.parameter} sweep ({config.engine})", unit="pt")
+        futures = as_completed()
+        meta = {}
+
+        def submit(branch, index, start):
+            spec = config.spec(branches[branch][index])
+            f = client.submit(compute_point, spec, start, pure=False)
+            meta[f.key] = (branch, index)
+            futures.add(f)
+
+        def advance(branch, index, start):
+            """Skip finished points of a chain; submit its next unfinished one.
+
+            The points after it were continued from a state that is about to change
+            (it failed, or was lost), so they are computed again too."""
+            values = branches[branch]
+            while index < len(values):
+                done = store.load(branch, index, values[index])
+                if done is None:
+                    store.discard_after(branch, index)
+                    submit(branch, index, start)
+                    return
+                if bar:
+                    bar.update()
+                start = done.final_state
+                index += 1
+
+        if config.continuation == "none":
+            for index in range(total):
+                done = store.load("fresh", index, branches["fresh"][index])
+                if done is None:
+                    submit("fresh", index, None)
+                elif bar:
+                    bar.update()
+        else:
+            for branch in branches:
+                advance(branch, 0, None)
+        for future in futures:
+            branch, index = meta.pop(future.key)
+            try:
+                result = future.result()
+            except Exception as err:  # noqa: BLE001 - a lost worker fails this point only
+                result = PointResult.failed(
+                    branches[branch][index],
+                    config.record,
+                    f"{type(err).__name__}: {err}".splitlines()[0],
+                )
+            store.save(branch, index, result)
+            if bar:
+                bar.update()
+                bar.set_postfix_str(f"{config.parameter}={result.value:.5g} {result.label}")
+            if config.continuation != "none":
+                advance(
+                    branch, index + 1, result.final_state or None
+                )  # a failed point restarts fresh
+    finally:
+        if bar:
+            bar.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    attrs = {
+        **config.manifest(),
+        "title": f"PRHTS bifurcation sweep of {config.parameter}",
+        "section": "stroboscopic, once per mesh period, at t = k T_m",
+    }
+    return store.assemble(branches, attrs)
+
+
+def summary(path: Path) -> tuple[int, int, str]:
+    """(failed, total, first error) of a finished sweep's NetCDF file."""
+    import xarray as xr
+
+    with xr.open_dataset(path) as ds:
+        labels = [str(v) for v in ds["label"].values]
+        errors = [str(v) for v in ds["error"].values]
+    failed = [e for lab, e in zip(labels, errors, strict=True) if lab in ("failed", "pending")]
+    return len(failed), len(labels), failed[0] if failed else ""

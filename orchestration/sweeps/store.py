@@ -1,0 +1,227 @@
+"""Sweep results on disk: one small file per finished point, then one NetCDF file.
+
+``<out>.parts/`` holds ``manifest.json`` (the sweep's definition) and one ``.npz`` per
+finished point, each written atomically, so a killed sweep loses only the points in
+flight and a re-run skips what is done.  ``assemble`` writes the self-describing
+NetCDF file (xarray) from the parts.
+"""
+
+import hashlib
+import json
+import os
+import platform
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CoSimulationError
+from .point import META_FIELDS, PointResult
+
+PACKAGES = (
+    "prhts",
+    "numpy",
+    "numba",
+    "scipy",
+    "fmpy",
+    "pythonfmu",
+    "dask",
+    "distributed",
+    "xarray",
+)
+
+
+class ResultStore:
+    def __init__(self, out: str | Path, manifest: dict):
+        self.out = Path(out)
+        self.parts = self.out.with_name(self.out.name + ".parts")
+        self.manifest = manifest
+        self.manifest_hash = hashlib.sha256(
+            json.dumps(manifest, sort_keys=True).encode()
+        ).hexdigest()
+        manifest_file = self.parts / "manifest.json"
+        if manifest_file.exists():
+            try:
+                old = json.loads(manifest_file.read_text())
+            except (OSError, ValueError) as err:
+                raise CoSimulationError(
+                    f"{manifest_file}: unreadable sweep manifest ({err}); move it away to start over"
+                ) from err
+            if old != manifest:
+                diff = sorted(k for k in set(old) | set(manifest) if old.get(k) != manifest.get(k))
+                raise CoSimulationError(
+                    f"{self.out} belongs to a different sweep (differs in {', '.join(diff)}): "
+                    "choose another --out or delete it and its .parts folder"
+                )
+        else:
+            self.parts.mkdir(parents=True, exist_ok=True)
+            _atomic_write(manifest_file, json.dumps(manifest, indent=1, sort_keys=True).encode())
+        for stale in self.parts.glob("*.tmp*"):  # left by a process killed mid-write
+            stale.unlink(missing_ok=True)
+
+    def _path(self, branch: str, index: int) -> Path:
+        return self.parts / f"{branch}-{index:05d}.npz"
+
+    def _read(self, branch: str, index: int, value: float) -> PointResult | None:
+        """The stored point if it is intact and is this point, else None (moved aside)."""
+        path = self._path(branch, index)
+        if not path.exists():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                arrays = {k: z[k].copy() for k in z.files if k != "meta"}
+            identity = (meta["branch"], meta["index"], meta["value"], meta["manifest"])
+            if identity != (branch, index, value, self.manifest_hash):
+                raise ValueError(f"part belongs to another point: {identity[:3]}")
+            if meta["checksum"] != _checksum(arrays):
+                raise ValueError("checksum mismatch")
+            state = {k[6:]: v for k, v in arrays.items() if k.startswith("state_")}
+            result = PointResult(
+                x=arrays["x"],
+                x_dot=arrays["x_dot"],
+                final_state=state,
+                **{k: meta[k] for k in META_FIELDS},
+            )
+        except Exception:  # noqa: BLE001 - any damage: keep the file for inspection, redo
+            os.replace(path, path.with_suffix(".corrupt"))
+            return None
+        return result
+
+    def load(self, branch: str, index: int, value: float) -> PointResult | None:
+        """The finished point, or None (missing, failed or damaged: to be computed again)."""
+        result = self._read(branch, index, value)
+        return None if result is None or result.label == "failed" else result
+
+    def discard_after(self, branch: str, index: int) -> None:
+        """Delete the parts of ``branch`` after ``index`` (they continued from it)."""
+        for path in self.parts.glob(f"{branch}-*.npz"):
+            if int(path.stem.split("-")[-1]) > index:
+                path.unlink()
+
+    def save(self, branch: str, index: int, r: PointResult) -> None:
+        arrays = {"x": np.asarray(r.x, float), "x_dot": np.asarray(r.x_dot, float)}
+        for key, value in r.final_state.items():
+            arrays["state_" + key] = np.asarray(value, float)
+        meta = {k: _plain(getattr(r, k)) for k in META_FIELDS}
+        meta.update(
+            branch=branch,
+            index=index,
+            manifest=self.manifest_hash,
+            checksum=_checksum(arrays),
+        )
+        path = self._path(branch, index)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
+        os.replace(tmp, path)
+
+    def assemble(self, branches: dict, attrs: dict) -> Path:
+        """Write the NetCDF file from every part (failed and pending points included)."""
+        rows = [
+            (branch, value, self._read(branch, index, value))
+            for branch, values in branches.items()
+            for index, value in enumerate(values)
+        ]
+        _write_netcdf(self.out, rows, attrs)
+        return self.out
+
+
+# NetCDF attributes of the per-point variables; the variables themselves are META_FIELDS
+VARIABLE_ATTRS = {
+    "label": {"long_name": "motion label (P1..Pn, QP, chaos, failed, pending)"},
+    "period": {"long_name": "Poincare period n (0: none)"},
+    "period_residual": {"long_name": "residual of the period test"},
+    "k01": {"long_name": "0-1 test K"},
+    "lle": {"long_name": "largest Lyapunov exponent", "units": "1/tau"},
+    "criteria_agree": {"long_name": "1 if the exponent and the 0-1 test agree on chaos"},
+    "error": {"long_name": "why the point failed"},
+    "wall_time": {"units": "s"},
+}
+
+
+def _write_netcdf(out: Path, rows: list, attrs: dict) -> None:
+    import xarray as xr
+
+    pending = PointResult(float("nan"), np.empty(0), np.empty(0), label="pending")
+    results = [r if r is not None else pending for _, _, r in rows]
+    width = max([len(r.x) for r in results] or [1]) or 1
+    x = np.full((len(rows), width), np.nan)
+    xd = np.full((len(rows), width), np.nan)
+    guids = {}
+    for i, r in enumerate(results):
+        x[i, : len(r.x)], xd[i, : len(r.x_dot)] = r.x, r.x_dot
+        guids.update(r.guids or {})
+    data = {
+        "x": (
+            ("point", "section"),
+            x,
+            {"long_name": "x = delta_s1 / b at the Poincare section", "units": "1"},
+        ),
+        "x_dot": (
+            ("point", "section"),
+            xd,
+            {"long_name": "dx/dtau at the Poincare section", "units": "1"},
+        ),
+    }
+    for name in META_FIELDS:
+        if name in ("value", "guids"):
+            continue
+        column = [getattr(r, name) for r in results]
+        if name in ("label", "error"):
+            array = np.array(column, dtype=str)
+        elif name == "period":
+            array = np.array(column, dtype=np.int32)
+        elif name == "criteria_agree":
+            array = np.array(column, dtype=np.int8)
+        else:
+            array = np.array(column, dtype=float)
+        data[name] = ("point", array, VARIABLE_ATTRS.get(name, {}))
+    coords = {
+        "point": np.arange(len(rows)),
+        "value": ("point", np.array([v for _, v, _ in rows], float)),
+        "branch": ("point", np.array([b for b, _, _ in rows])),
+        "section": np.arange(width),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update(
+        {k: (json.dumps(v) if isinstance(v, (dict, list, tuple)) else v) for k, v in attrs.items()}
+    )
+    ds.attrs["fmu_guids"] = json.dumps(guids)
+    ds.attrs["package_versions"] = json.dumps(package_versions())
+    ds.attrs["python"] = platform.python_version()
+    ds.attrs["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    tmp = out.with_name(out.name + ".tmp")
+    ds.to_netcdf(tmp, engine="netcdf4")
+    os.replace(tmp, out)
+
+
+def _plain(value):
+    """JSON-ready: NumPy scalars to Python ones."""
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _checksum(arrays: dict) -> str:
+    h = hashlib.sha256()
+    for key in sorted(arrays):
+        h.update(key.encode())
+        h.update(np.ascontiguousarray(arrays[key]).tobytes())
+    return h.hexdigest()
+
+
+def package_versions() -> dict:
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
