@@ -14,8 +14,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from orchestration.cosim import FmuUnit  # noqa: E402
 from prhts import SystemParams  # noqa: E402
-from tests.fmu_host import Host  # noqa: E402
 
 
 def main() -> None:
@@ -29,13 +29,13 @@ def main() -> None:
         for substeps in (1, 8):
             samples = []
             for _ in range(args.repeats):
-                host = Host(path, "bench")
-                host.init(substeps=substeps)
+                unit = FmuUnit("bench", path)
+                unit.initialize(0.0, {"substeps": substeps})
                 t0 = time.perf_counter()
                 for k in range(args.steps):
-                    host.fmu.doStep(k * h, h)
+                    unit.fmu.doStep(k * h, h)
                 samples.append((time.perf_counter() - t0) / args.steps * 1e6)
-                host.close()
+                unit.close()
             print(
                 f"{model:20s} substeps={substeps}: {statistics.median(samples):8.1f} us per do_step (median of {args.repeats})"
             )

@@ -1,6 +1,6 @@
 """Build PlanetaryGearTrain.fmu and TorqueConverter.fmu into build/fmu/.
 
-Usage: python -m fmu.build [--dest build/fmu]
+Usage: python -m fmu.build [--out build/fmu]
 """
 
 import argparse
@@ -15,26 +15,17 @@ from pythonfmu.builder import FmuBuilder
 from . import bundle
 from .model_description import complete
 
-# outputs that read an input directly (shaft damping): model structure dependencies
-FEEDTHROUGH = {
-    "PlanetaryGearTrain": {},
-    "TorqueConverter": {
-        "tau_pump": ("omega_pump", "omega_pump_rate"),
-        "tau_turbine": ("omega_turbine", "omega_turbine_rate"),
-        "torque_stator": ("omega_pump", "omega_pump_rate", "omega_turbine", "omega_turbine_rate"),
-    },
-}
 
-
-def _units(script: Path, model: str) -> dict:
-    """Instantiate the staged slave once to collect the unit of every variable."""
+def _declarations(script: Path, model: str) -> tuple[dict, dict]:
+    """Instantiate the staged slave once: the unit of every variable and the inputs
+    each output reads directly (declared next to the output, in ``add_output``)."""
     sys.path.insert(0, str(script.parent))
     try:
         spec = importlib.util.spec_from_file_location(f"_units_{model}", script)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         slave = getattr(module, model)(instance_name="units", resources=str(script.parent))
-        return slave.units
+        return slave.units, slave.dependencies
     finally:
         sys.path.remove(str(script.parent))
         for name in [n for n in sys.modules if n.split(".")[0] == bundle.MODELS[model]]:
@@ -46,7 +37,7 @@ def build(model: str, dest: Path) -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
         script = bundle.stage(model, Path(tmp) / "stage")
-        units = _units(script, model)
+        units, dependencies = _declarations(script, model)
         package = script.parent / bundle.MODELS[model]
         fmu = FmuBuilder.build_FMU(
             script,
@@ -65,18 +56,22 @@ def build(model: str, dest: Path) -> Path:
             for item in src.infolist():
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = complete(data, units, FEEDTHROUGH[model])
+                    data = complete(data, units, dependencies)
                 out.writestr(item, data)
         Path(fmu).write_bytes(patched.read_bytes())
     return Path(fmu)
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dest", type=Path, default=Path("build/fmu"), help="output folder")
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    parser.add_argument(
+        "--out", "--dest", dest="out", type=Path, default=Path("build/fmu"), help="output folder"
+    )
     args = parser.parse_args(argv)
     for model in bundle.MODELS:
-        print(build(model, args.dest))
+        print(build(model, args.out))
     return 0
 
 

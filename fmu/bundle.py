@@ -9,6 +9,8 @@ runs on a bare interpreter and never imports numba.
 import shutil
 from pathlib import Path
 
+from prhts import __version__
+
 ROOT = Path(__file__).resolve().parent.parent
 CORE = ROOT / "prhts"
 CORE_MODULES = ("gear_train.py", "torque_converter.py", "parameters.py", "operating_point.py")
@@ -33,7 +35,9 @@ def stage(model: str, dest: Path) -> Path:
     for name in CORE_MODULES:
         shutil.copy2(CORE / name, package / name)
     (package / "_kernel.py").write_text(IDENTITY_KERNEL)
-    (package / "__init__.py").write_text(f'"""Physics core of prhts, bundled for {model}."""\n')
+    (package / "__init__.py").write_text(
+        f'"""Physics core of prhts, bundled for {model}."""\n\n__version__ = "{__version__}"\n'
+    )
     shutil.copy2(ROOT / "fmu" / "slave_support.py", package / "slave.py")
     script = dest / f"{model}.py"
     shutil.copy2(ROOT / "fmu" / model / f"{model}.py", script)

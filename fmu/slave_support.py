@@ -10,6 +10,8 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from . import __version__  # written into the bundled package by fmu/bundle.py
+
 # references handed over to PythonFMU's exception path (see ModelSlave.fail)
 _REFERENCES_FOR_PYTHONFMU = []
 
@@ -64,8 +66,9 @@ class ModelSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.author = "prhts developers"
         self.license = "MIT"
-        self.version = "0.1.0"
+        self.version = __version__
         self.units = {}  # variable name -> unit, written into the XML by model_description.py
+        self.dependencies = {}  # output name -> inputs it reads directly (feedthrough)
         self.start_time = 0.0
         self.p = None
         self.initialized = False  # True after fmi2ExitInitializationMode
@@ -162,8 +165,16 @@ class ModelSlave(Fmi2Slave):
             unit,
         )
 
-    def add_output(self, name, getter, unit, description):
-        """An output computed from the current state (and inputs) whenever it is read."""
+    def add_output(self, name, getter, unit, description, depends_on=()):
+        """An output computed from the current state (and inputs) whenever it is read.
+
+        ``depends_on``: the inputs it reads directly (direct feedthrough), declared in
+        the model structure so that a master reads it after setting them.
+        """
+        for inp in depends_on:
+            if inp not in self.inputs and inp.removesuffix("_rate") not in self.inputs:
+                raise ValueError(f"output {name}: depends on unknown input {inp}")
+        self.dependencies[name] = tuple(depends_on)
 
         @guarded
         def read(self):

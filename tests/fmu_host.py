@@ -1,20 +1,12 @@
-"""A minimal FMPy host for tests: instantiate an FMU with a log recorder."""
+"""A minimal FMPy host for tests: raw FMU2Slave access with a log recorder (the callbacks
+are the orchestrator's, ``make_callbacks``)."""
 
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import (
-    FMU2Slave,
-    calloc,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    free,
-)
+from fmpy.fmi2 import FMU2Slave
+
+from orchestration.cosim.fmu_unit import make_callbacks
 
 _cache = {}
-# FMU instances that failed may outlive fmi2FreeInstance inside PythonFMU and log at
-# process exit: their logger callbacks must stay valid until then.
-_CALLBACKS = []
 
 
 def _unpacked(path):
@@ -32,21 +24,13 @@ class Host:
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.log = []
 
-        def logger(component, instance, status, category, message):
-            self.log.append((status, message.decode("utf-8", "replace")))
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._logger = fmi2CallbackLoggerTYPE(logger)  # keep a reference alive
-        self._callbacks.logger = self._logger
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = make_callbacks(self.log)
         self.fmu = FMU2Slave(
             guid=self.md.guid,
             unzipDirectory=directory,
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        _CALLBACKS.append((self._callbacks, self._logger))
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
     def init(self, **values):

@@ -9,9 +9,9 @@ import math
 
 import pytest
 from fmpy.fmi1 import FMICallException
+from fmu_host import Host
 
 from prhts import GearTrainParams, TorqueConverterParams
-from tests.fmu_host import Host
 
 PARAMETER_CASES = [
     ("PlanetaryGearTrain", GearTrainParams, "J_sun", -1.0),
@@ -81,7 +81,7 @@ STRESS = """
 import gc, math, sys
 sys.path.insert(0, {root!r})
 from fmpy.fmi1 import FMICallException
-from tests.fmu_host import Host
+from fmu_host import Host
 for model, param, inp in (("PlanetaryGearTrain", "J_sun", "tau_sun"), ("TorqueConverter", "J_pump", "omega_pump")):
     path = {paths!r}[model]
     for i in range(40):

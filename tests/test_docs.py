@@ -21,6 +21,11 @@ def test_model_tables_are_generated_from_the_code():
 def test_every_parameter_is_documented():
     text = (ROOT / "docs" / "model.md").read_text()
     for cls in (GearTrainParams, TorqueConverterParams):
-        for name, _default, unit, description, reason in cls.describe():
-            assert f"| `{name}` |" in text, name
-            assert unit and description and reason, name
+        for name, _default, unit, _description, reason in cls.describe():
+            row = next((ln for ln in text.splitlines() if ln.startswith(f"| `{name}` |")), "")
+            assert row, f"{name} is not in docs/model.md"
+            assert f"| {unit} |" in row, f"{name}: unit {unit} not in its row"
+            assert len(reason) >= 15, f"{name}: the reason for its value is too short"
+            # the repository stands alone: reasons cite nothing outside it
+            for outside in ("PHYSICS-NOTES", "MISSION", "../"):
+                assert outside not in reason, f"{name}: the reason cites {outside}"

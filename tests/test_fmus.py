@@ -2,20 +2,22 @@
 same equations as the monolithic reference when coupled."""
 
 import os
+import re
 import subprocess
 import sys
 import textwrap
 import venv
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+from fmu_host import Host
 
 from prhts import SystemParams, solve_operating_point
 from prhts import monolithic as mono
-from tests.fmu_host import Host
 
 MODELS = ("PlanetaryGearTrain", "TorqueConverter")
 
@@ -35,7 +37,11 @@ def test_every_variable_has_description_and_unit(fmu_paths, model):
         if v.type == "Real":
             assert v.unit in defined, v.name
     names = {v.name for v in md.modelVariables}
-    assert {"Omega", "zeta", "substeps"} <= names or model == "TorqueConverter"
+    expected = {
+        "PlanetaryGearTrain": {"Omega", "zeta", "substeps", "omega_sun", "tau_sun", "x"},
+        "TorqueConverter": {"substeps", "omega_pump", "tau_pump", "omega_turbine", "Q"},
+    }[model]
+    assert expected <= names, expected - names
 
 
 def test_direct_feedthrough_is_declared(fmu_paths):
@@ -138,15 +144,42 @@ def test_fmu_code_needs_only_the_standard_library(fmu_paths, tmp_path, model):
     assert out.stdout.startswith("ok")
 
 
+def _link_distribution(name: str, site: Path) -> None:
+    """Symlink the installed files of distribution ``name`` and of everything it requires
+    (recursively, extras left out) into the site-packages folder ``site``."""
+    from importlib import metadata
+
+    todo, seen = [name], set()
+    while todo:
+        req = todo.pop()
+        key = re.split(r"[\s;<>=!~\[(]", req, maxsplit=1)[0].lower().replace("_", "-")
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            dist = metadata.distribution(key)
+        except metadata.PackageNotFoundError:
+            continue
+        todo += [r for r in dist.requires or [] if "extra ==" not in r]
+        for top in {f.parts[0] for f in dist.files or [] if ".." not in f.parts}:
+            target = site / top
+            if not target.exists():
+                target.symlink_to(Path(dist.locate_file(top)).resolve())
+
+
 def test_fmus_run_in_a_venv_with_only_fmpy(fmu_paths, tmp_path):
     """Both FMUs in one process of a fresh venv with FMPy and nothing of this project."""
     env_dir = tmp_path / "venv"
-    venv.create(env_dir, with_pip=True)
+    venv.create(env_dir, with_pip=False)
     py = env_dir / "bin" / "python"
-    pip = subprocess.run(
-        [py, "-m", "pip", "install", "--quiet", "fmpy"], capture_output=True, text=True
-    )
-    assert pip.returncode == 0, pip.stderr
+    # FMPy and what it requires, linked from this environment (no network in tests)
+    site = subprocess.run(
+        [py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    _link_distribution("fmpy", Path(site))
     script = textwrap.dedent(
         f"""
         import importlib.util, sys

@@ -128,7 +128,7 @@ def master_lagged(sim):
 @pytest.fixture(scope="module")
 def libcosim_fixed(fmu_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("libcosim") / "fixed.npz"
-    return run_in_subprocess(out, ["--fmu-dir", fmu_dir, "--macro-per-period", M])
+    return run_in_subprocess(out, ["--fmu-dir", fmu_dir, "--steps-per-period", M])
 
 
 # --- a. libcosim fixed-step --------------------------------------------------------------
@@ -169,7 +169,7 @@ def test_libcosim_ecco_adapts_the_step_to_the_bond_power_residual(
     out = tmp_path / "ecco.npz"
     run = run_in_subprocess(
         out,
-        ["--fmu-dir", fmu_dir, "--algorithm", "ecco", "--macro-per-period", M]
+        ["--fmu-dir", fmu_dir, "--algorithm", "ecco", "--steps-per-period", M]
         + ["--abs-tolerance", 1e-3, "--rel-tolerance", 1e-3, "--min-step", H / 32],
     )
     h = run.step_sizes
@@ -209,7 +209,7 @@ def test_libcosim_ssp_loader_runs_our_ssp(ssp, tmp_path, master_lagged, libcosim
     ParameterBindings), connects from the start, and equals our lagged units to round-off
     (x: 5.3e-14); it is bit-identical to the fixed-step run that test (a) builds by hand
     (measured difference 0)."""
-    run = run_in_subprocess(tmp_path / "ssp.npz", ["--ssp", ssp, "--macro-per-period", M])
+    run = run_in_subprocess(tmp_path / "ssp.npz", ["--ssp", ssp, "--steps-per-period", M])
     assert run.step_ns == STEP_NS and len(run.time) == N
     np.testing.assert_allclose(run.time, libcosim_fixed.time, rtol=0, atol=1e-15)
     assert_round_off(run, master_lagged, "libcosim SSP loader vs lagged units")

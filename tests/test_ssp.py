@@ -134,8 +134,8 @@ def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
 @pytest.mark.parametrize(
     "args,expected",
     [
-        (["--param", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'"),
-        (["--param", "zeta=-0.1"], "error: GearTrainParams.zeta must be >= 0 (got -0.1)"),
+        (["--set", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'"),
+        (["--set", "zeta=-0.1"], "error: GearTrainParams.zeta must be >= 0 (got -0.1)"),
         (["--steps-per-period", "7"], "error: --steps-per-period must divide 128 (got 7)"),
         (["--record", "gear.nothing"], "error: gear: no variable named 'nothing'"),
         (["--ssp", "missing.ssp"], "error: SSP file not found: missing.ssp"),
@@ -173,7 +173,7 @@ def test_cli_writes_time_series_and_figure(ssp, tmp_path):
     ]
     out = subprocess.run(cmd, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    data = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True)
+    data = np.genfromtxt(tmp_path / "r" / "run.csv", delimiter=",", names=True)
     assert len(data) == 5 * 16 + 1 and "gearx" in data.dtype.names
-    assert (tmp_path / "r.png").stat().st_size > 10_000
+    assert (tmp_path / "r" / "run.png").stat().st_size > 10_000
     assert "bond sun/pump" in out.stdout

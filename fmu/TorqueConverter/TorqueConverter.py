@@ -42,12 +42,14 @@ class TorqueConverter(ModelSlave):
             lambda: -self.shafts()[0],
             "N.m",
             "torque the pump shaft applies to the sun (= minus the torque driving the pump)",
+            depends_on=("omega_pump", "omega_pump_rate"),  # through the shaft damping
         )
         self.add_output(
             "tau_turbine",
             lambda: -self.shafts()[1],
             "N.m",
             "torque the turbine shaft applies to the input shaft",
+            depends_on=("omega_turbine", "omega_turbine_rate"),
         )
         self.add_output(
             "omega_pump_impeller", lambda: self.y[tc.N_P], "rad/s", "pump impeller speed n_p"
@@ -76,6 +78,7 @@ class TorqueConverter(ModelSlave):
             self.stator_torque,
             "N.m",
             "torque from the housing on the stator (one-way clutch reaction)",
+            depends_on=("omega_pump", "omega_pump_rate", "omega_turbine", "omega_turbine_rate"),
         )
         self.add_output(
             "work_pump",

@@ -29,6 +29,21 @@ STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 _CALLBACKS = []
 
 
+def make_callbacks(log) -> fmi2CallbackFunctions:
+    """FMI callbacks whose logger appends (status, message) to ``log``; kept alive for
+    the life of the process (see ``_CALLBACKS``)."""
+
+    def logger(component, instance, status, category, message):
+        log.append((status, message.decode("utf-8", "replace")))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    _CALLBACKS.append(callbacks)
+    return callbacks
+
+
 class FmuUnit:
     """A named FMU instance: load once, (re)initialise, set, step, get, save/restore."""
 
@@ -48,15 +63,7 @@ class FmuUnit:
         self.log = deque(maxlen=20)
         self._dir = extract(str(path))
 
-        def logger(component, instance, status, category, message):
-            self.log.append((status, message.decode("utf-8", "replace")))
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._logger = fmi2CallbackLoggerTYPE(logger)  # referenced for the FMU's lifetime
-        self._callbacks.logger = self._logger
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        _CALLBACKS.append((self._callbacks, self._logger))
+        self._callbacks = make_callbacks(self.log)
         self.fmu = FMU2Slave(
             guid=self.md.guid,
             unzipDirectory=self._dir,

@@ -1,9 +1,9 @@
 """Run one co-simulation of the PRHTS and write its time series and a figure.
 
-    python -m orchestration.cosim.run --param Omega=1.2 --periods 200 --out results/run
+    python -m orchestration.cosim.run --set Omega=1.2 --periods 200 --out results/run
 
-Writes <out>.csv (streamed as the run goes, so a failed run keeps what it computed) and
-<out>.png (time history and phase plane of x).  Errors print one line and exit 1.
+Writes <out>/run.csv (streamed as the run goes, so a failed run keeps what it computed) and
+<out>/run.png (time history and phase plane of x).  Errors print one line and exit 1.
 """
 
 import argparse
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from prhts import SystemParams
 
-from ..defaults import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
+from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from .master import ALGORITHMS, CoSimulation
 from .recorder import Recorder
@@ -31,11 +31,13 @@ DEFAULT_RECORD = (
 )
 
 
-def parse_params(items) -> SystemParams:
-    from ..sweeps.config import parse_set  # the one NAME=VALUE parser
+def parse_params(items, params_file: str | None = None) -> SystemParams:
+    from ..sweeps.config import load_params_file, parse_set  # the one NAME=VALUE parser
 
+    changes = load_params_file(params_file) if params_file else {}
+    changes.update(parse_set(items))
     try:
-        return SystemParams().replace(**parse_set(items, "--param"))
+        return SystemParams().replace(**changes)
     except ValueError as err:
         raise CoSimulationError(str(err)) from None
 
@@ -64,17 +66,18 @@ def plot(csv_path: Path, png_path: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--ssp", default="build/PRHTS.ssp", help="system file (default build/PRHTS.ssp)"
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
+    parser.add_argument("--ssp", default=DEFAULT_SSP, help="system file")
     parser.add_argument(
-        "--param",
+        "--set",
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="a PRHTS parameter, e.g. Omega=1.2",
+        help="a PRHTS parameter, e.g. Omega=1.2 (repeatable)",
     )
+    parser.add_argument("--params-file", help="JSON object of parameters (--set wins)")
     parser.add_argument("--periods", type=int, default=100, help="mesh periods to simulate")
     parser.add_argument(
         "--steps-per-period",
@@ -88,7 +91,7 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--every", type=int, default=1, help="record every n macro steps")
     parser.add_argument(
-        "--out", type=Path, default=Path("results/run"), help="output path without extension"
+        "--out", type=Path, default=Path("results/run"), help="folder for run.csv and run.png"
     )
     args = parser.parse_args(argv)
     try:
@@ -100,13 +103,16 @@ def main(argv=None) -> int:
             raise CoSimulationError(
                 f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
             )
-        params = parse_params(args.param)
+        params = parse_params(args.set, args.params_file)
         variables = [v.strip() for v in args.record.split(",") if v.strip()]
         for needed in ("gear.x", "gear.x_dot"):
             if needed not in variables:
                 variables.append(needed)
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        csv_path, png_path = args.out.with_suffix(".csv"), args.out.with_suffix(".png")
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise CoSimulationError(f"--out {args.out}: {err.strerror}") from None
+        csv_path, png_path = args.out / "run.csv", args.out / "run.png"
         period = params.gear.mesh_period
         try:
             values = run_values(params, args.steps_per_period)
@@ -145,7 +151,7 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         if err.partial is not None:
             print(
-                f"partial results up to the failure are in {args.out.with_suffix('.csv')}",
+                f"partial results up to the failure are in {args.out / 'run.csv'}",
                 file=sys.stderr,
             )
         return 1

@@ -13,7 +13,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fmu.model_description import BASE_UNITS
+from prhts.units import BASE_UNITS
 
 from ..errors import CoSimulationError
 

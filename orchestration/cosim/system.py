@@ -7,7 +7,7 @@ from fmpy import read_model_description
 
 from prhts import SystemParams, solve_operating_point
 
-from ..defaults import REFERENCE_STEPS
+from ..defaults import DEFAULT_FMU_DIR, DEFAULT_SSP, REFERENCE_STEPS
 from .ssp import Bond, Component, Connection, SystemDescription, write_ssp
 
 GEAR = "gear"
@@ -85,9 +85,12 @@ def write_prhts_ssp(
 def main(argv=None) -> int:
     import argparse
 
-    parser = argparse.ArgumentParser(description="Write the PRHTS SSP file from the built FMUs.")
-    parser.add_argument("--fmu-dir", default="build/fmu")
-    parser.add_argument("--out", default="build/PRHTS.ssp")
+    parser = argparse.ArgumentParser(
+        description="Write the PRHTS SSP file from the built FMUs.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--fmu-dir", default=DEFAULT_FMU_DIR, help="folder of the built FMUs")
+    parser.add_argument("--out", default=DEFAULT_SSP, help="SSP file to write")
     args = parser.parse_args(argv)
     print(write_prhts_ssp(args.out, args.fmu_dir))
     return 0

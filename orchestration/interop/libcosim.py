@@ -1,7 +1,7 @@
 """Run the PRHTS FMUs under libcosim (libcosimpy): fixed-step or ECCO.
 
     python -m orchestration.interop.libcosim --fmu-dir build/fmu --out run.npz \
-        [--algorithm fixed-step|ecco] [--macro-per-period 16] [--periods 20]
+        [--algorithm fixed-step|ecco] [--steps-per-period 16] [--periods 20]
 
 The two FMUs are connected (and the ECCO power bonds declared) before the first step, so
 libcosim initialises them connected: in Initialization Mode it copies every connected
@@ -29,6 +29,7 @@ from ..cosim.algorithms import DelayedFeedthrough
 from ..cosim.master import CoSimulation
 from ..cosim.recorder import Recorder
 from ..cosim.system import CONNECTIONS, CONVERTER, FMU_FILES, GEAR
+from ..defaults import DEFAULT_STEPS_PER_PERIOD
 
 # ECCO power bonds: (element a, output a, input a, element b, output b, input b)
 POWER_BONDS = [
@@ -276,20 +277,27 @@ def main(argv=None) -> int:
 
     from ..cosim.system import run_values
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     parser.add_argument("--fmu-dir", type=Path, default=Path("build/fmu"))
     parser.add_argument("--ssp", type=Path, help="load this SSP with libcosim's SSP loader")
     parser.add_argument("--out", type=Path, required=True, help="result file (.npz)")
     parser.add_argument("--algorithm", choices=("fixed-step", "ecco"), default="fixed-step")
-    parser.add_argument("--macro-per-period", type=int, default=16)
-    parser.add_argument("--periods", type=int, default=20)
+    parser.add_argument(
+        "--steps-per-period",
+        type=int,
+        default=DEFAULT_STEPS_PER_PERIOD,
+        help="macro steps per mesh period",
+    )
+    parser.add_argument("--periods", type=int, default=20, help="mesh periods to simulate")
     parser.add_argument("--abs-tolerance", type=float, default=EccoSettings.abs_tolerance)
     parser.add_argument("--rel-tolerance", type=float, default=EccoSettings.rel_tolerance)
     parser.add_argument("--min-step", type=float, help="ECCO minimum step, s")
     parser.add_argument("--max-step", type=float, help="ECCO maximum step, s")
     args = parser.parse_args(argv)
     params = SystemParams()
-    m = args.macro_per_period
+    m = args.steps_per_period
     step_ns = round(params.gear.mesh_period / m * 1e9)
     result = run_libcosim(
         args.fmu_dir,

@@ -15,7 +15,7 @@ from prhts import SystemParams
 from prhts import monolithic as mono
 
 from ..cosim import CoSimulation, Recorder, run_values
-from ..defaults import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
+from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 
 # a chaotic point of the default model: largest Lyapunov exponent +0.011 per tau, K = 0.87
 CHAOTIC = SystemParams().replace(Omega=1.5, zeta=0.025)
@@ -125,9 +125,11 @@ def plot_convergence(rows, path: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ssp", default="build/PRHTS.ssp")
-    parser.add_argument("--out", type=Path, default=Path("docs"))
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    parser.add_argument("--ssp", default=DEFAULT_SSP, help="system file")
+    parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the figure")
     args = parser.parse_args(argv)
     params = SystemParams()
     algorithms = ("jacobi", "gauss-seidel", "gauss-seidel-reverse", "extrapolation", "iterative")

@@ -24,7 +24,9 @@ from .runner import run_sweep, summary
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     p.add_argument("--param", default="Omega", help="parameter to sweep (default Omega)")
     p.add_argument("--range", nargs=2, type=float, metavar=("START", "STOP"), default=(1.0, 1.6))
     p.add_argument("--points", type=int, default=61)
@@ -46,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         metavar="PERIODS",
-        help="largest Lyapunov exponent over PERIODS mesh periods (monolithic engine)",
+        help="largest Lyapunov exponent over PERIODS mesh periods (0: not computed)",
     )
     p.add_argument(
         "--steps-per-period",
@@ -78,8 +80,6 @@ def main(argv=None) -> int:
     try:
         base = load_params_file(args.params_file) if args.params_file else {}
         base.update(parse_set(args.set))
-        if args.lle and args.engine != "monolithic":
-            raise CoSimulationError("--lle needs --engine monolithic")
         if args.workers is not None and args.workers < 1:
             raise CoSimulationError(f"--workers must be >= 1 (got {args.workers})")
         config = SweepConfig(
