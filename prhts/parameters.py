@@ -346,8 +346,10 @@ class TorqueConverterParams(_Validated):
         "pump (impeller) with its share of fluid",
         "0.24 m converter of a 190 kW wheel loader",
     )
-    J_turbine: float = _p(0.05, "kg.m2", "turbine with its share of fluid", "same converter")
-    J_stator: float = _p(0.006, "kg.m2", "stator (reactor)", "same converter")
+    J_turbine: float = _p(
+        0.05, "kg.m2", "turbine with its share of fluid", "the same 0.24 m converter as J_pump"
+    )
+    J_stator: float = _p(0.006, "kg.m2", "stator (reactor)", "the same 0.24 m converter as J_pump")
     rho: float = _p(860.0, "kg/m3", "oil density", "transmission oil at 80 degC")
     R_pump: float = _p(
         0.12, "m", "pump exit radius R_p", "converter outer torus radius (D = 0.24 m)"
