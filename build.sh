@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # prhts main entry point.
-#   ./build.sh        install everything into .venv, build the FMUs into build/fmu/, the
-#                     coupled system into build/PRHTS.ssp, and run the default sweep:
+#   ./build.sh        install everything into .venv (editable), build the FMUs into build/fmu/,
+#                     the coupled system into build/PRHTS.ssp, and run the default sweep:
 #                     results/bifurcation_Omega.png (co-simulation engine, 41 points)
-#   ./build.sh test   install everything, lint, build the FMUs and run the test suite
+#   ./build.sh test   lint; build the wheel, install it into a fresh venv (build/test-venv)
+#                     and run the test suite against the installed package
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -20,22 +21,33 @@ if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e ".[test]"
 
 case "${1:-main}" in
     main)
-        .venv/bin/python -m fmu.build --dest build/fmu
-        .venv/bin/python -m orchestration.cosim.system --fmu-dir build/fmu --out build/PRHTS.ssp
-        .venv/bin/python -m orchestration.sweep --param Omega --range 1.0 1.6 --points 41 \
+        .venv/bin/python -m pip install --quiet -e ".[test]"
+        .venv/bin/prhts build-fmus --out build/fmu
+        .venv/bin/prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp
+        .venv/bin/prhts sweep --param Omega --range 1.0 1.6 --points 41 \
             --transient 400 --record 100 --out results/Omega_sweep_cosim.nc \
             --figure results/bifurcation_Omega.png
         ;;
     test)
+        # lint with the pinned ruff (the version the test extra pins)
+        ruff_pin=$(grep -o '"ruff==[^"]*"' pyproject.toml | tr -d '"')
+        .venv/bin/python -m pip install --quiet "$ruff_pin"
         .venv/bin/ruff check .
         .venv/bin/ruff format --check .
-        .venv/bin/python -m fmu.build --dest build/fmu
-        .venv/bin/python -m orchestration.cosim.system --fmu-dir build/fmu --out build/PRHTS.ssp
-        .venv/bin/python -m pytest "${@:2}"
+        # the package as a user gets it: a wheel in a fresh venv, not this source tree
+        rm -rf build/wheel build/test-venv
+        .venv/bin/python -m pip wheel --quiet --no-deps --wheel-dir build/wheel .
+        "$PY" -m venv build/test-venv
+        build/test-venv/bin/python -m pip install --quiet --upgrade pip
+        wheel=$(ls build/wheel/prhts-*.whl)
+        build/test-venv/bin/python -m pip install --quiet "${wheel}[test]"
+        build/test-venv/bin/prhts build-fmus --out build/fmu
+        build/test-venv/bin/prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp
+        # PYTHONSAFEPATH: child processes (python -m ...) must not import ./prhts either
+        PYTHONSAFEPATH=1 PRHTS_TEST_INSTALLED=1 build/test-venv/bin/pytest "${@:2}"
         ;;
     *)
         echo "usage: ./build.sh [test [pytest args...]]" >&2
