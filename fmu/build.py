@@ -62,16 +62,26 @@ def build(model: str, dest: Path) -> Path:
     return Path(fmu)
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, as every command of the project
+        print(f"error: {self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     parser.add_argument(
         "--out", "--dest", dest="out", type=Path, default=Path("build/fmu"), help="output folder"
     )
     args = parser.parse_args(argv)
-    for model in bundle.MODELS:
-        print(build(model, args.out))
+    try:
+        for model in bundle.MODELS:
+            print(build(model, args.out))
+    except OSError as err:
+        print(f"error: cannot build the FMUs into {args.out}: {err}", file=sys.stderr)
+        return 1
     return 0
 
 

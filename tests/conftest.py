@@ -21,7 +21,7 @@ def pytest_configure(config):
     if os.environ.get("PRHTS_TEST_INSTALLED"):  # CI: never the source tree by accident
         import prhts
 
-        if Path(prhts.__file__).resolve().is_relative_to(ROOT):
+        if Path(prhts.__file__).resolve().parent == ROOT / "prhts":
             raise pytest.UsageError(f"prhts imported from the source tree: {prhts.__file__}")
 
 

@@ -6,13 +6,13 @@ Writes <out>/run.csv (streamed as the run goes, so a failed run keeps what it co
 <out>/run.png (time history and phase plane of x).  Errors print one line and exit 1.
 """
 
-import argparse
 import csv
 import sys
 from pathlib import Path
 
 from prhts import SystemParams
 
+from ..cliutil import Parser
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from .master import ALGORITHMS, CoSimulation
@@ -66,9 +66,7 @@ def plot(csv_path: Path, png_path: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--ssp", default=DEFAULT_SSP, help="system file")
     parser.add_argument(
         "--set",

@@ -7,6 +7,7 @@ from fmpy import read_model_description
 
 from prhts import SystemParams, solve_operating_point
 
+from ..cliutil import Parser
 from ..defaults import DEFAULT_FMU_DIR, DEFAULT_SSP, REFERENCE_STEPS
 from .ssp import Bond, Component, Connection, SystemDescription, write_ssp
 
@@ -83,12 +84,8 @@ def write_prhts_ssp(
 
 
 def main(argv=None) -> int:
-    import argparse
 
-    parser = argparse.ArgumentParser(
-        description="Write the PRHTS SSP file from the built FMUs.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    parser = Parser(description="Write the PRHTS SSP file from the built FMUs.")
     parser.add_argument("--fmu-dir", default=DEFAULT_FMU_DIR, help="folder of the built FMUs")
     parser.add_argument("--out", default=DEFAULT_SSP, help="SSP file to write")
     args = parser.parse_args(argv)

@@ -10,7 +10,6 @@ amplitude spectra, the Omega x zeta regime map, and ``sample_points.json`` with 
 label of each sample point and the numbers behind it.  ``--quick`` uses coarse grids.
 """
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -26,6 +25,7 @@ from prhts import monolithic as mono  # noqa: E402
 from prhts.analysis import amplitude_spectrum, classify  # noqa: E402
 from prhts.analysis.lyapunov import largest_lyapunov  # noqa: E402
 
+from ..cliutil import Parser
 from ..sweeps import SweepConfig, run_sweep  # noqa: E402
 from .bifurcation import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay  # noqa: E402
 
@@ -170,7 +170,7 @@ def regime_map(out: Path, omegas, zetas, transient, record, workers):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--ssp", default="build/PRHTS.ssp")
     parser.add_argument("--quick", action="store_true", help="coarse grids and short runs")

@@ -16,7 +16,6 @@ with libcosim's data flow (the converter's feedthrough torque one step late), wh
 reproduces its fixed-step results to round-off (docs/interop.md).
 """
 
-import argparse
 import json
 import subprocess
 import sys
@@ -25,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cliutil import Parser
 from ..cosim.algorithms import DelayedFeedthrough
 from ..cosim.master import CoSimulation
 from ..cosim.recorder import Recorder
@@ -277,9 +277,7 @@ def main(argv=None) -> int:
 
     from ..cosim.system import run_values
 
-    parser = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmu-dir", type=Path, default=Path("build/fmu"))
     parser.add_argument("--ssp", type=Path, help="load this SSP with libcosim's SSP loader")
     parser.add_argument("--out", type=Path, required=True, help="result file (.npz)")

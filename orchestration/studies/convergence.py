@@ -5,7 +5,6 @@
 Writes docs/cosimulation_convergence.png and prints the tables of docs/cosimulation.md.
 """
 
-import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import numpy as np
 from prhts import SystemParams
 from prhts import monolithic as mono
 
+from ..cliutil import Parser
 from ..cosim import CoSimulation, Recorder, run_values
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 
@@ -125,9 +125,7 @@ def plot_convergence(rows, path: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--ssp", default=DEFAULT_SSP, help="system file")
     parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the figure")
     args = parser.parse_args(argv)

@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..cliutil import Parser
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
 from ..errors import CoSimulationError
@@ -24,9 +25,7 @@ from .runner import run_sweep, summary
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("--param", default="Omega", help="parameter to sweep (default Omega)")
     p.add_argument("--range", nargs=2, type=float, metavar=("START", "STOP"), default=(1.0, 1.6))
     p.add_argument("--points", type=int, default=61)

@@ -1,5 +1,6 @@
 """Run a sweep on a Dask cluster: every unfinished point, each saved as it finishes."""
 
+import logging
 import os
 from pathlib import Path
 
@@ -8,6 +9,7 @@ from .config import SweepConfig
 from .point import PointResult, compute_point
 from .store import ResultStore
 
+log = logging.getLogger(__name__)
 WORKER_TIMEOUT = 60  # s to wait for a first worker of an existing cluster
 
 
@@ -100,6 +102,8 @@ def run_sweep(
                     config.record,
                     f"{type(err).__name__}: {err}".splitlines()[0],
                 )
+            if result.label == "failed":
+                log.info("%s = %s failed: %s", config.parameter, result.value, result.error)
             store.save(branch, index, result)
             if bar:
                 bar.update()

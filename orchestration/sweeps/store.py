@@ -8,6 +8,7 @@ NetCDF file (xarray) from the parts.
 
 import hashlib
 import json
+import logging
 import os
 import platform
 from datetime import datetime, timezone
@@ -18,6 +19,8 @@ import numpy as np
 
 from ..errors import CoSimulationError
 from .point import META_FIELDS, PointResult
+
+log = logging.getLogger(__name__)
 
 PACKAGES = (
     "prhts",
@@ -58,6 +61,7 @@ class ResultStore:
             self.parts.mkdir(parents=True, exist_ok=True)
             _atomic_write(manifest_file, json.dumps(manifest, indent=1, sort_keys=True).encode())
         for stale in self.parts.glob("*.tmp*"):  # left by a process killed mid-write
+            log.info("removing %s, left by an interrupted write", stale)
             stale.unlink(missing_ok=True)
 
     def _path(self, branch: str, index: int) -> Path:
@@ -84,8 +88,9 @@ class ResultStore:
                 final_state=state,
                 **{k: meta[k] for k in META_FIELDS},
             )
-        except Exception:  # noqa: BLE001 - any damage: keep the file for inspection, redo
+        except Exception as err:  # noqa: BLE001 - any damage: keep the file for inspection, redo
             os.replace(path, path.with_suffix(".corrupt"))
+            log.warning("%s: %s; moved aside as .corrupt, the point is computed again", path, err)
             return None
         return result
 

@@ -1,0 +1,95 @@
+"""Every command rejects bad input with one line and a nonzero exit: never a traceback,
+never a hang, never status 0.  Each case runs ``prhts COMMAND ...`` in its own child
+process with a time limit."""
+
+import subprocess
+import sys
+
+import pytest
+
+TIMEOUT = 120  # s; a case that takes longer is a hang
+
+BAD = {
+    # sweep: validated before any work starts
+    "sweep-unknown-param": ["sweep", "--param", "Omegaa"],
+    "sweep-range-reversed": ["sweep", "--range", "1.6", "1.0"],
+    "sweep-range-nan": ["sweep", "--range", "nan", "1.0"],
+    "sweep-range-text": ["sweep", "--range", "a", "b"],
+    "sweep-points-1": ["sweep", "--points", "1"],
+    "sweep-points-text": ["sweep", "--points", "x"],
+    "sweep-engine": ["sweep", "--engine", "fast"],
+    "sweep-continuation": ["sweep", "--continuation", "sideways"],
+    "sweep-transient-negative": ["sweep", "--transient", "-1"],
+    "sweep-record-short": ["sweep", "--record", "10"],
+    "sweep-steps-per-period": ["sweep", "--steps-per-period", "7"],
+    "sweep-algorithm": ["sweep", "--algorithm", "newton"],
+    "sweep-ssp-missing": ["sweep", "--ssp", "{tmp}/missing.ssp"],
+    "sweep-set-no-value": ["sweep", "--set", "zeta"],
+    "sweep-set-not-number": ["sweep", "--set", "zeta=abc"],
+    "sweep-set-swept": ["sweep", "--param", "zeta", "--set", "zeta=0.05"],
+    "sweep-set-negative": ["sweep", "--param", "Omega", "--set", "zeta=-1"],
+    "sweep-set-overflow": ["sweep", "--engine", "monolithic", "--set", "rho=1e300"],
+    "sweep-set-tiny-area": ["sweep", "--engine", "monolithic", "--set", "flow_area=5e-324"],
+    "sweep-params-file-missing": ["sweep", "--params-file", "{tmp}/none.json"],
+    "sweep-params-file-garbage": ["sweep", "--params-file", "{tmp}/garbage.json"],
+    "sweep-params-file-list": ["sweep", "--params-file", "{tmp}/list.json"],
+    "sweep-workers-0": ["sweep", "--workers", "0"],
+    "sweep-lle-negative": ["sweep", "--engine", "monolithic", "--lle", "-5"],
+    "sweep-scheduler-garbage": ["sweep", "--engine", "monolithic", "--scheduler", "garbage://x"],
+    "sweep-out-unwritable": ["sweep", "--engine", "monolithic", "--out", "/proc/x.nc"],
+    "sweep-out-directory": ["sweep", "--engine", "monolithic", "--out", "{tmp}"],
+    "sweep-figure-suffix": ["sweep", "--engine", "monolithic", "--figure", "{tmp}/x.txt"],
+    # run
+    "run-unknown-param": ["run", "--set", "Omegaa=1.2"],
+    "run-negative-zeta": ["run", "--set", "zeta=-0.1"],
+    "run-periods-0": ["run", "--periods", "0"],
+    "run-every-0": ["run", "--every", "0"],
+    "run-steps-per-period": ["run", "--steps-per-period", "7"],
+    "run-record-unknown": ["run", "--record", "gear.nothing"],
+    "run-record-no-component": ["run", "--record", "gear"],
+    "run-ssp-missing": ["run", "--ssp", "{tmp}/missing.ssp"],
+    "run-out-unwritable": ["run", "--out", "/proc/forbidden"],
+    "run-load-overflow": ["run", "--set", "load_torque=1e300"],
+    "run-rho-overflow": ["run", "--set", "rho=1e300"],
+    "run-algorithm": ["run", "--algorithm", "newton"],
+    "run-params-file-list": ["run", "--params-file", "{tmp}/list.json"],
+    # the other commands
+    "ssp-fmu-dir-missing": ["ssp", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/x.ssp"],
+    "ssp-out-unwritable": ["ssp", "--out", "/proc/x.ssp"],
+    "build-fmus-out-unwritable": ["build-fmus", "--out", "/proc/fmu"],
+    "libcosim-out-required": ["libcosim"],
+    "libcosim-fmu-dir-missing": ["libcosim", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/r.npz"],
+    "libcosim-steps-per-period": ["libcosim", "--steps-per-period", "0", "--out", "{tmp}/r.npz"],
+    "study-ssp-missing": ["study", "--ssp", "{tmp}/missing.ssp", "--out", "{tmp}"],
+    "unknown-command": ["simulate"],
+}
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("cli")
+    (tmp / "garbage.json").write_text("{not json")
+    (tmp / "list.json").write_text("[1, 2]")
+    return tmp
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input_is_one_line_and_a_nonzero_exit(case, files):
+    args = [a.replace("{tmp}", str(files)) for a in BAD[case]]
+    cmd = [sys.executable, "-m", "orchestration.cli", *args]
+    if args[0] == "sweep":
+        cmd += ["--no-progress", "--points", "3"] if "--points" not in args else ["--no-progress"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, cwd=files)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode not in (0, None), proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
+
+
+def test_the_table_covers_every_command():
+    from orchestration.cli import COMMANDS
+
+    covered = {args[0] for args in BAD.values()}
+    # figures and check have their own tests; everything else is in the table
+    assert set(COMMANDS) - covered <= {"figures", "check"}
+    assert len(BAD) >= 40
