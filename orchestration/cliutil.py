@@ -2,6 +2,11 @@
 
 import argparse
 import sys
+from pathlib import Path
+
+from .errors import CoSimulationError
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 class Parser(argparse.ArgumentParser):
@@ -26,3 +31,26 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1 (got {value})")
     return value
+
+
+def check_output_file(path: Path, flag: str, suffixes: tuple) -> None:
+    """Fail early, with one line, on an output file that could not be written."""
+    path = Path(path)
+    if path.suffix.lower() not in suffixes:
+        raise CoSimulationError(f"{flag} {path}: the file name must end in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise CoSimulationError(f"{flag} {path} is a folder; give a file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CoSimulationError(
+            f"{flag} {path}: cannot create {path.parent}: {err.strerror}"
+        ) from None
+    if not _writable(path.parent):
+        raise CoSimulationError(f"{flag} {path}: {path.parent} is not writable")
+
+
+def _writable(folder: Path) -> bool:
+    import os
+
+    return os.access(folder, os.W_OK | os.X_OK)

@@ -193,7 +193,7 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
             ["--record", "50"],
             "error: --record must be >= 100 for the 0-1 test unless --lle is given (got 50)",
         ),
-        (["--lle", "100", "--engine", "cosim"], "error: --lle needs --engine monolithic"),
+        (["--lle", "-5"], "error: --lle must be 0 (off) or at least 10 periods (got -5)"),
         (
             ["--engine", "cosim", "--ssp", "nowhere.ssp"],
             "error: SSP file not found: nowhere.ssp (run ./build.sh)",
@@ -225,3 +225,46 @@ def test_unreachable_scheduler(capsys, tmp_path):
     assert capsys.readouterr().err.startswith(
         "error: cannot reach the Dask scheduler at tcp://127.0.0.1:9"
     )
+
+
+def test_cosim_points_on_a_threaded_worker_match_a_single_threaded_run(ssp, tmp_path, scheduler):
+    """Two threads of one worker never share FMU instances: their points are bit-identical
+    to those of single-threaded workers (``dask worker`` starts several threads)."""
+    from dask.distributed import LocalCluster
+
+    cfg = small(engine="cosim", points=4, transient=20, ssp=str(ssp))
+    reference = run_sweep(cfg, tmp_path / "reference.nc", scheduler=scheduler, progress=False)
+    with LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None
+    ) as cluster:
+        threaded = run_sweep(
+            cfg, tmp_path / "threaded.nc", scheduler=cluster.scheduler_address, progress=False
+        )
+    with xr.open_dataset(reference) as a, xr.open_dataset(threaded) as b:
+        assert list(a["error"].values) == [""] * 4
+        np.testing.assert_array_equal(a["x"].values, b["x"].values)
+        assert list(a["label"].values) == list(b["label"].values)
+
+
+def test_lyapunov_exponent_with_the_cosimulation_engine(ssp, tmp_path, scheduler):
+    """--lle works with either engine, and both agree on the sign at a chaotic and a
+    periodic point (1.1: P1, 1.5 at zeta 0.025: chaos)."""
+    rows = {}
+    for engine in ("cosim", "monolithic"):
+        cfg = small(
+            engine=engine,
+            start=1.1,
+            stop=1.5,
+            points=2,
+            transient=300,
+            record=60,
+            lle_periods=300,
+            base={"zeta": 0.025},
+            ssp=str(ssp),
+        )
+        out = run_sweep(cfg, tmp_path / f"{engine}.nc", scheduler=scheduler, progress=False)
+        with xr.open_dataset(out) as ds:
+            rows[engine] = (list(ds["label"].values), ds["lle"].values)
+    for engine, (labels, lle) in rows.items():
+        assert labels[1] == "chaos" and lle[1] > 0.004, (engine, labels, lle)
+        assert lle[0] < 0.0005, (engine, labels, lle)

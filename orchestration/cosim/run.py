@@ -38,7 +38,7 @@ def parse_params(items, params_file: str | None = None) -> SystemParams:
     changes.update(parse_set(items))
     try:
         return SystemParams().replace(**changes)
-    except ValueError as err:
+    except (ValueError, ArithmeticError) as err:
         raise CoSimulationError(str(err)) from None
 
 
@@ -114,8 +114,8 @@ def main(argv=None) -> int:
         period = params.gear.mesh_period
         try:
             values = run_values(params, args.steps_per_period)
-        except ValueError as err:  # e.g. no operating point for these parameters
-            raise CoSimulationError(str(err)) from None
+        except (ValueError, ArithmeticError) as err:  # e.g. no operating point for these
+            raise CoSimulationError(f"no operating point: {err}") from None
         with open(csv_path, "w", newline="") as fh, CoSimulation.from_ssp(args.ssp) as sim:
             writer = csv.writer(fh)
             writer.writerow(["time", *variables])

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliutil import Parser
+from ..cliutil import Parser, positive_int
 from ..cosim.algorithms import DelayedFeedthrough
 from ..cosim.master import CoSimulation
 from ..cosim.recorder import Recorder
@@ -131,6 +131,12 @@ def run_libcosim(
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
+    # libcosim crashes (SIGSEGV) on a missing FMU or SSP file: check them first
+    for path in [ssp] if ssp is not None else [Path(fmu_dir) / f for f in FMU_FILES.values()]:
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"libcosim: no such file: {path}")
+    if not step_size > 0:
+        raise ValueError(f"libcosim: step size must be > 0 (got {step_size})")
     log_output_level(CosimLogLevel.WARNING)
     record = list(record or DEFAULT_RECORD)
     step_ns = round(step_size * 1e9)
@@ -284,34 +290,38 @@ def main(argv=None) -> int:
     parser.add_argument("--algorithm", choices=("fixed-step", "ecco"), default="fixed-step")
     parser.add_argument(
         "--steps-per-period",
-        type=int,
+        type=positive_int,
         default=DEFAULT_STEPS_PER_PERIOD,
         help="macro steps per mesh period",
     )
-    parser.add_argument("--periods", type=int, default=20, help="mesh periods to simulate")
+    parser.add_argument("--periods", type=positive_int, default=20, help="mesh periods to simulate")
     parser.add_argument("--abs-tolerance", type=float, default=EccoSettings.abs_tolerance)
     parser.add_argument("--rel-tolerance", type=float, default=EccoSettings.rel_tolerance)
     parser.add_argument("--min-step", type=float, help="ECCO minimum step, s")
     parser.add_argument("--max-step", type=float, help="ECCO maximum step, s")
     args = parser.parse_args(argv)
-    params = SystemParams()
-    m = args.steps_per_period
-    step_ns = round(params.gear.mesh_period / m * 1e9)
-    result = run_libcosim(
-        args.fmu_dir,
-        run_values(params, m),
-        args.periods * m * step_ns * 1e-9,
-        step_ns * 1e-9,
-        algorithm=args.algorithm,
-        ecco=EccoSettings(
-            abs_tolerance=args.abs_tolerance,
-            rel_tolerance=args.rel_tolerance,
-            min_step_size=args.min_step,
-            max_step_size=args.max_step,
-        ),
-        ssp=args.ssp,
-    )
-    result.save(args.out)
+    try:
+        params = SystemParams()
+        m = args.steps_per_period
+        step_ns = round(params.gear.mesh_period / m * 1e9)
+        result = run_libcosim(
+            args.fmu_dir,
+            run_values(params, m),
+            args.periods * m * step_ns * 1e-9,
+            step_ns * 1e-9,
+            algorithm=args.algorithm,
+            ecco=EccoSettings(
+                abs_tolerance=args.abs_tolerance,
+                rel_tolerance=args.rel_tolerance,
+                min_step_size=args.min_step,
+                max_step_size=args.max_step,
+            ),
+            ssp=args.ssp,
+        )
+        result.save(args.out)
+    except (ValueError, RuntimeError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     return 0
 
 

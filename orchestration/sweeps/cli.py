@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cliutil import Parser
+from ..cliutil import FIGURE_SUFFIXES, Parser, check_output_file
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
 from ..errors import CoSimulationError
@@ -97,7 +97,9 @@ def main(argv=None) -> int:
             args.ssp,
         )
         out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
-        out.parent.mkdir(parents=True, exist_ok=True)
+        check_output_file(out, "--out", (".nc",))
+        if args.figure:
+            check_output_file(args.figure, "--figure", FIGURE_SUFFIXES)
         path = run_sweep(
             config,
             out,
@@ -117,4 +119,7 @@ def main(argv=None) -> int:
         return 0
     except CoSimulationError as err:
         print(f"error: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:  # a results file or folder that cannot be written
+        print(f"error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
         return 1

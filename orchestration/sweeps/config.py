@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from prhts import GearTrainParams, SystemParams, TorqueConverterParams
+from prhts import GearTrainParams, SystemParams, TorqueConverterParams, solve_operating_point
 
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
@@ -75,15 +75,25 @@ class SweepConfig:
             raise CoSimulationError(
                 f"--set {self.parameter} conflicts with the swept parameter {self.parameter}"
             )
+        if self.lle_periods < 0 or 0 < self.lle_periods < 10:
+            raise CoSimulationError(
+                f"--lle must be 0 (off) or at least 10 periods (got {self.lle_periods})"
+            )
         if self.record < 100 and not self.lle_periods:
             raise CoSimulationError(
                 f"--record must be >= 100 for the 0-1 test unless --lle is given (got {self.record})"
             )
         for value in (self.start, self.stop):  # every grid value must give a valid system
             try:
-                SystemParams().replace(**self.base, **{self.parameter: self._cast(value)})
-            except ValueError as err:
+                params = SystemParams().replace(**self.base, **{self.parameter: self._cast(value)})
+            except (ValueError, ArithmeticError) as err:
                 raise CoSimulationError(str(err)) from None
+            try:
+                solve_operating_point(params)
+            except (ValueError, ArithmeticError) as err:
+                raise CoSimulationError(
+                    f"{self.parameter} = {value}: no operating point: {err}"
+                ) from None
 
     def _cast(self, value):
         return int(round(value)) if self.parameter in INTEGER_PARAMETERS else float(value)
