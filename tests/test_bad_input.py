@@ -110,7 +110,7 @@ def test_many_failures_do_not_corrupt_the_host(fmu_paths):
     import sys
     from pathlib import Path
 
-    root = str(Path(__file__).resolve().parent.parent)
+    root = str(Path(__file__).resolve().parent)  # the tests' helpers, not the source tree
     paths = {k: str(v) for k, v in fmu_paths.items()}
     out = subprocess.run(
         [sys.executable, "-c", STRESS.format(root=root, paths=paths)],

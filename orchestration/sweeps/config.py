@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from prhts import GearTrainParams, SystemParams, TorqueConverterParams, solve_operating_point
+from prhts import GearTrainParams, SystemParams, TorqueConverterParams
 
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
@@ -83,17 +83,13 @@ class SweepConfig:
             raise CoSimulationError(
                 f"--record must be >= 100 for the 0-1 test unless --lle is given (got {self.record})"
             )
-        for value in (self.start, self.stop):  # every grid value must give a valid system
+        # every grid value must give a valid parameter set; one without an operating point
+        # fails alone, and the sweep goes on
+        for value in (self.start, self.stop):
             try:
-                params = SystemParams().replace(**self.base, **{self.parameter: self._cast(value)})
+                SystemParams().replace(**self.base, **{self.parameter: self._cast(value)})
             except (ValueError, ArithmeticError) as err:
                 raise CoSimulationError(str(err)) from None
-            try:
-                solve_operating_point(params)
-            except (ValueError, ArithmeticError) as err:
-                raise CoSimulationError(
-                    f"{self.parameter} = {value}: no operating point: {err}"
-                ) from None
 
     def _cast(self, value):
         return int(round(value)) if self.parameter in INTEGER_PARAMETERS else float(value)
