@@ -1,14 +1,17 @@
 """Sweep wall time on 1 and 2 Dask workers, both engines, and a sweep point's memory.
 
-    python bench/sweep_scaling.py [--points 200] [--cosim-points 200]
+    python bench/sweep_scaling.py [--points 200] [--cosim-points 40] [--repeats 3]
                                   [--transient 800] [--record 200] [--cosim-transient 100]
 
-Prints wall times measured side by side in one run, the 2-worker speed-up, a SciPy
+Prints wall times measured side by side in one run (medians of repeats on started, warmed
+clusters), the 2-worker speed-up, a SciPy
 solve_ivp baseline of one sweep point, and the peak resident memory of one point with a
 short and a long record (it must grow only by the stored Poincaré points).
 """
 
 import argparse
+import dataclasses
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -35,15 +38,38 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, peak)
 """
 
 
-def timed_sweep(cfg, workers, tmp):
+def warm(client, cfg) -> float:
+    """Pay every worker's start-up (imports, JIT, FMU loading) outside the timed sweeps;
+    returns the seconds it took."""
+    from orchestration.sweeps.point import compute_point
+
+    workers = list(client.scheduler_info()["workers"])
+    spec = dataclasses.replace(cfg.spec(cfg.start), transient=1, record=40, lle_periods=0)
     t0 = time.perf_counter()
-    run_sweep(
-        cfg,
-        Path(tmp) / f"{cfg.engine}_{workers}_{time.time_ns()}.nc",
-        workers=workers,
-        progress=False,
+    client.gather(
+        [client.submit(compute_point, spec, None, pure=False, workers=[w]) for w in workers]
     )
     return time.perf_counter() - t0
+
+
+def timed_sweeps(cfg, workers: int, repeats: int, tmp) -> tuple[list, float]:
+    """Wall times of ``repeats`` identical sweeps on an already started, warmed cluster."""
+    from dask.distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        startup = warm(client, cfg)
+        times = []
+        for _ in range(repeats):
+            out = Path(tmp) / f"{cfg.engine}_{workers}_{time.time_ns()}.nc"
+            t0 = time.perf_counter()
+            run_sweep(cfg, out, scheduler=cluster.scheduler_address, progress=False)
+            times.append(time.perf_counter() - t0)
+    return times, startup
 
 
 def peak_memory(engine, record, ssp):
@@ -57,7 +83,8 @@ def peak_memory(engine, record, ssp):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=200)
-    parser.add_argument("--cosim-points", type=int, default=200)
+    parser.add_argument("--cosim-points", type=int, default=40)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--transient", type=int, default=800)
     parser.add_argument("--record", type=int, default=200)
     parser.add_argument("--cosim-transient", type=int, default=100)
@@ -75,16 +102,20 @@ def main() -> None:
         )
         rows = []
         for label, cfg in (("monolithic", mono), ("cosim", cosim)):
-            w1 = timed_sweep(cfg, 1, tmp)
-            w2 = timed_sweep(cfg, 2, tmp)
-            periods = cfg.transient + cfg.record
-            rows.append((label, cfg.points, periods, w1, w2))
+            w1, s1 = timed_sweeps(cfg, 1, args.repeats, tmp)
+            w2, s2 = timed_sweeps(cfg, 2, args.repeats, tmp)
+            rows.append((label, cfg.points, cfg.transient + cfg.record, w1, w2, s1, s2))
     print(
-        "sweep of Omega over [1.0, 1.6], fresh starts (wall time includes starting the local cluster)"
+        "sweep of Omega over [1.0, 1.6], fresh starts; cluster start and each worker's first point "
+        "(imports, JIT, FMU loading) outside the timed part"
     )
-    for label, n, periods, w1, w2 in rows:
+    for label, n, periods, w1, w2, s1, s2 in rows:
+        m1, m2 = statistics.median(w1), statistics.median(w2)
         print(
-            f"  {label:10s} {n:4d} points x {periods} mesh periods: 1 worker {w1:7.1f} s, 2 workers {w2:7.1f} s, speed-up {w1 / w2:4.2f}"
+            f"  {label:10s} {n:4d} points x {periods} mesh periods: 1 worker {m1:7.1f} s, "
+            f"2 workers {m2:7.1f} s (medians of {len(w1)}), speed-up {m1 / m2:4.2f} "
+            f"(per repeat {', '.join(f'{a / b:.2f}' for a, b in zip(w1, w2, strict=True))}); "
+            f"worker start-up {s1:.1f} s / {s2:.1f} s"
         )
 
     from scipy.integrate import solve_ivp
