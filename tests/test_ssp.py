@@ -4,6 +4,7 @@ import math
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -177,3 +178,12 @@ def test_cli_writes_time_series_and_figure(ssp, tmp_path):
     assert len(data) == 5 * 16 + 1 and "gearx" in data.dtype.names
     assert (tmp_path / "r" / "run.png").stat().st_size > 10_000
     assert "bond sun/pump" in out.stdout
+
+
+def test_closing_a_simulation_removes_what_it_extracted(ssp):
+    """The SSP's and the FMUs' temporary folders go with the simulation."""
+    sim = CoSimulation.from_ssp(ssp)
+    folders = [sim.system.workdir, *(Path(u.directory) for u in sim.units.values())]
+    assert all(Path(f).is_dir() for f in folders)
+    sim.close()
+    assert not any(Path(f).exists() for f in folders)

@@ -90,6 +90,11 @@ class FmuUnit:
         return name in self.variables
 
     @property
+    def directory(self) -> str:
+        """Where the FMU was extracted (removed by ``close``)."""
+        return self._dir
+
+    @property
     def guid(self) -> str:
         return self.md.guid
 

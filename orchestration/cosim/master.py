@@ -5,6 +5,7 @@ whole (``run``) or step by step (``start``, then ``advance``).  The master algor
 strategy object (``algorithms.py``), chosen by name or passed in.
 """
 
+import shutil
 import time as wallclock
 from dataclasses import dataclass, field
 
@@ -300,6 +301,9 @@ class CoSimulation:
         for unit in self.units.values():
             unit.close()
         self.units = {}
+        if self.system.workdir is not None:  # the SSP's extracted files (read_ssp made them)
+            shutil.rmtree(self.system.workdir, ignore_errors=True)
+            self.system.workdir = None
 
     def __enter__(self):
         return self

@@ -7,6 +7,7 @@ no notion of a bond).  FMPy's SSD reader validates what we write against the SSP
 schema (tests/test_ssp.py).
 """
 
+import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -70,6 +71,7 @@ class SystemDescription:
     start_time: float = 0.0
     stop_time: float = 1.0
     step_size: float | None = None
+    workdir: Path | None = None  # the temporary folder read_ssp extracted into (owner: closer)
 
 
 def write_ssp(path: str | Path, system: SystemDescription, fmu_files: dict) -> Path:
@@ -156,7 +158,19 @@ def read_ssp(path: str | Path, workdir: str | Path | None = None) -> SystemDescr
     path = Path(path)
     if not path.is_file():
         raise CoSimulationError(f"SSP file not found: {path}")
+    owned = workdir is None
     workdir = Path(workdir or tempfile.mkdtemp(prefix="prhts_ssp_"))
+    try:
+        system = _read(path, workdir)
+    except BaseException:
+        if owned:
+            shutil.rmtree(workdir, ignore_errors=True)
+        raise
+    system.workdir = workdir if owned else None
+    return system
+
+
+def _read(path: Path, workdir: Path) -> SystemDescription:
     try:
         with zipfile.ZipFile(path) as z:
             z.extractall(workdir)
