@@ -2,13 +2,10 @@
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from .characteristic import static_characteristic  # noqa: E402
-from .parameters import TorqueConverterParams  # noqa: E402
+from .characteristic import static_characteristic
+from .parameters import TorqueConverterParams
 
 
 def plot_converter_characteristic(path: Path, params: TorqueConverterParams | None = None) -> Path:

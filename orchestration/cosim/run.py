@@ -41,9 +41,6 @@ def parse_params(items) -> SystemParams:
 
 
 def plot(csv_path: Path, png_path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 

@@ -15,19 +15,16 @@ import json
 import sys
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from prhts import SystemParams
+from prhts import monolithic as mono
+from prhts.analysis import amplitude_spectrum, classify
+from prhts.analysis.lyapunov import largest_lyapunov
 
-from prhts import SystemParams  # noqa: E402
-from prhts import monolithic as mono  # noqa: E402
-from prhts.analysis import amplitude_spectrum, classify  # noqa: E402
-from prhts.analysis.lyapunov import largest_lyapunov  # noqa: E402
-
-from ..sweeps import SweepConfig, run_sweep  # noqa: E402
-from .bifurcation import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay  # noqa: E402
+from ..sweeps import SweepConfig, run_sweep
+from .bifurcation import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay
 
 OMEGA_POINTS = (1.1, 1.2, 1.3, 1.5)  # paper Fig. 5-8, zeta = 0.035
 ZETA_POINTS = (0.03, 0.035, 0.05, 0.07)  # paper Fig. 11-15

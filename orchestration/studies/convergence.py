@@ -101,9 +101,6 @@ def attractor_statistics(
 
 
 def plot_convergence(rows, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
