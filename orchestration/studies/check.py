@@ -88,9 +88,20 @@ class CheckReport:
         return all(c.passed for c in self.criteria)
 
     def as_dict(self) -> dict:
+        """JSON-ready: NaN (not computed) as null."""
         d = asdict(self)
         d["passed"] = self.passed
-        return d
+        return _finite_or_none(d)
+
+
+def _finite_or_none(obj):
+    if isinstance(obj, dict):
+        return {str(k): _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_none(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 class _UsageError(Exception):
@@ -240,6 +251,8 @@ def ks_critical(n: int, m: int, alpha: float) -> float:
 def observed_orders(errors: dict) -> list[float]:
     """log(e_i / e_i+1) / log(m_i+1 / m_i) for successive macro steps per period m."""
     ms = sorted(errors)
+    if not all(errors[k] > 0 and math.isfinite(errors[k]) for k in ms):
+        return [math.nan] * (len(ms) - 1)  # no error to measure an order by
     return [
         float(math.log(errors[a] / errors[b]) / math.log(b / a))
         for a, b in zip(ms[:-1], ms[1:], strict=True)
@@ -358,7 +371,7 @@ def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[C
         if regular:
             dx, shift = aligned_max_difference(sec_m.x, sec_c.x, c_m.period)
             amp_m, amp_c = float(np.ptp(x_ref)), float(np.ptp(x_co))
-            amp = (amp_c - amp_m) / amp_m
+            amp = (amp_c - amp_m) / amp_m if amp_m > 0 else math.inf
             numbers.update(section_max_dx=dx, phase_shift=shift, amplitude=(amp_m, amp_c))
             crit.append(
                 Criterion("max |dx| at the section", dx, args.tol_section, dx <= args.tol_section)
@@ -443,6 +456,12 @@ def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[C
 
 
 # --- output -------------------------------------------------------------------------------
+def _motion(c: dict) -> str:
+    lam = "" if math.isnan(c["lle"]) else f", lambda = {c['lle']:+.4f} per tau"
+    k = "" if math.isnan(c["k01"]) else f"K = {c['k01']:.2f}"
+    return f"{c['label']} ({k or 'no 0-1 test'}{lam})"
+
+
 def verdict(report: CheckReport) -> str:
     s = report.settings
     point = ", ".join(f"{k}={v}" for k, v in report.changes.items()) or "defaults"
@@ -451,8 +470,7 @@ def verdict(report: CheckReport) -> str:
         f"prhts check at {point}",
         f"  co-simulation: {s['algorithm']}, H = T_m/{s['steps_per_period']}; "
         f"{s['transient']} transient + {s['record']} recorded mesh periods",
-        f"  motion: monolithic {m['label']} (K = {m['k01']:.2f}, lambda = {m['lle']:+.4f}), "
-        f"co-simulation {c['label']} (K = {c['k01']:.2f}, lambda = {c['lle']:+.4f})",
+        f"  motion: monolithic {_motion(m)}, co-simulation {_motion(c)}",
         f"  {'criterion':<38s} {'value':>12s}     {'tolerance':<9s}",
     ]
     lines += [c.row() for c in report.criteria]
