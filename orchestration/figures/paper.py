@@ -1,18 +1,21 @@
 """Every figure of the paper's section 4, plus overlays, spectra and a regime map.
 
-    python -m orchestration.figures.paper [--out results] [--quick]
+    python -m orchestration.figures.paper [--out results] [--quick | --smoke]
 
 Writes PNG and PDF into ``--out``: bifurcation diagrams against Omega (paper Fig. 4) and
 zeta (Fig. 10), time histories and phase planes at the paper's sample points
 (Fig. 5-8, 11-15), Poincaré maps (Fig. 9, 13), co-simulation-over-monolithic overlays (time histories, and the main job's co-simulation
 sweep over the monolithic bifurcation diagram),
 amplitude spectra, the Omega x zeta regime map, and ``sample_points.json`` with the
-label of each sample point and the numbers behind it.  ``--quick`` uses coarse grids.
+label of each sample point and the numbers behind it.  ``--quick`` uses coarse grids;
+``--smoke`` every figure from a few points and short runs (a test that the pipeline runs;
+the sample points keep the paper's transient, with fewer points and a shorter exponent).
 """
 
 import argparse
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -31,7 +34,32 @@ ZETA_POINTS = (0.03, 0.035, 0.05, 0.07)  # paper Fig. 11-15
 ZETA_SWEEP_OMEGA = (
     1.5  # the paper does not say; from the regime map: where zeta crosses chaos, QP and P2
 )
-TRANSIENT = 1500
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Grid sizes and run lengths of one resolution."""
+
+    sweep_points: int  # bifurcation diagrams (monolithic, continuation)
+    sweep_transient: int
+    sweep_record: int
+    sample_transient: int  # sample points (time histories, Poincaré maps, labels)
+    record: int
+    lle_periods: int
+    cosim_points: int  # co-simulation sweep over the monolithic diagram
+    cosim_transient: int
+    cosim_record: int
+    map_omegas: int  # regime map
+    map_zetas: int
+    map_transient: int
+    map_record: int
+
+
+PRESETS = {
+    "full": Preset(241, 800, 200, 1500, 1000, 3000, 41, 400, 100, 61, 25, 800, 200),
+    "quick": Preset(31, 800, 200, 1500, 200, 600, 11, 400, 100, 13, 7, 600, 120),
+    "smoke": Preset(5, 200, 100, 1500, 100, 200, 2, 50, 100, 4, 3, 200, 100),
+}
 
 
 def save(fig, out: Path, name: str) -> list:
@@ -44,8 +72,8 @@ def save(fig, out: Path, name: str) -> list:
     return paths
 
 
-def sample_point(params: SystemParams, lle_periods: int, record: int):
-    sec = mono.poincare_section(params, transient_periods=TRANSIENT, periods=record)
+def sample_point(params: SystemParams, lle_periods: int, record: int, transient: int):
+    sec = mono.poincare_section(params, transient_periods=transient, periods=record)
     lle = largest_lyapunov(params, y0=sec.y_final, periods=lle_periods)
     c = classify(sec["x"][1:], sec["x_dot"][1:], lle.exponent)
     run = mono.simulate(params, periods=60, steps_per_period=128, y0=sec.y_final, t0=0.0)
@@ -119,7 +147,7 @@ def spectra_figure(runs, out, name):
     return save(fig, out, name)
 
 
-def regime_map(out: Path, omegas, zetas, transient, record, workers):
+def regime_map(out: Path, omegas, zetas, transient, record, scheduler):
     """Motion label over an Omega x zeta grid (monolithic engine), one sweep per zeta."""
     import xarray as xr
 
@@ -136,7 +164,7 @@ def regime_map(out: Path, omegas, zetas, transient, record, workers):
             record,
         )
         path = run_sweep(
-            cfg, out / "regime_map" / f"zeta_{z:.4f}.nc", workers=workers, progress=False
+            cfg, out / "regime_map" / f"zeta_{z:.4f}.nc", scheduler=scheduler, progress=False
         )
         with xr.open_dataset(path) as ds:
             labels[i] = ds["label"].values
@@ -167,37 +195,53 @@ def regime_map(out: Path, omegas, zetas, transient, record, workers):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--ssp", default="build/PRHTS.ssp")
-    parser.add_argument("--quick", action="store_true", help="coarse grids and short runs")
-    parser.add_argument("--workers", type=int)
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--quick", action="store_true", help="coarse grids and short runs")
+    mode.add_argument("--smoke", action="store_true", help="a few points, shortest runs")
+    parser.add_argument("--workers", type=int, help="local Dask workers (default: one per core)")
     args = parser.parse_args(argv)
+    from ..sweeps.runner import connect
+
+    preset = "smoke" if args.smoke else "quick" if args.quick else "full"
+    client, cluster = connect(None, args.workers)  # one cluster for every sweep
+    try:
+        return _figures(args, PRESETS[preset], preset, cluster.scheduler_address)
+    finally:
+        client.close()
+        cluster.close()
+
+
+def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    q = args.quick
-    record, lle_periods = (200, 600) if q else (1000, 3000)
+    progress = preset == "full"
     written = []
     base = SystemParams()
     # bifurcation diagrams (Fig. 4, 10): continuation up, monolithic engine
+    sweep = (s.sweep_points, "monolithic")
     sweeps = {
         "fig04_bifurcation_Omega": SweepConfig(
-            "Omega", 1.0, 1.6, 31 if q else 241, "monolithic", {"zeta": 0.035}, 800, 200, "up"
+            "Omega", 1.0, 1.6, *sweep, {"zeta": 0.035}, s.sweep_transient, s.sweep_record, "up"
         ),
         "fig10_bifurcation_zeta": SweepConfig(
             "zeta",
             0.02,
             0.08,
-            31 if q else 241,
-            "monolithic",
+            *sweep,
             {"Omega": ZETA_SWEEP_OMEGA},
-            800,
-            200,
+            s.sweep_transient,
+            s.sweep_record,
             "down",
         ),
     }
     for name, cfg in sweeps.items():
-        nc = run_sweep(cfg, out / f"{name}.nc", workers=args.workers, progress=not q)
+        nc = run_sweep(cfg, out / f"{name}.nc", scheduler=scheduler, progress=progress)
         for ext in ("png", "pdf"):
             written.append(bifurcation_diagram(nc, out / f"{name}.{ext}"))
     # sample points (Fig. 5-9, 11-15)
@@ -208,13 +252,14 @@ def main(argv=None) -> int:
         (f"ζ = {z}", base.replace(Omega=ZETA_SWEEP_OMEGA, zeta=z), f"zeta_{z}") for z in ZETA_POINTS
     ]
     for title, params, tag in cases:
-        sec, run, c, lle = sample_point(params, lle_periods, record)
+        sec, run, c, lle = sample_point(params, s.lle_periods, s.record, s.sample_transient)
         written += dynamics_figure(params, title, sec, run, c, out, f"dynamics_{tag}")
         table[title] = {
             **c.as_dict(),
             "lle_first_half": lle.exponent_first_half,
-            "record": record,
-            "lle_periods": lle_periods,
+            "transient": s.sample_transient,
+            "record": s.record,
+            "lle_periods": s.lle_periods,
         }
         spectra.append((f"{title} ({c.label})", params, run))
     written += spectra_figure(spectra[:4], out, "spectra_Omega")
@@ -223,9 +268,19 @@ def main(argv=None) -> int:
         for title, params, tag in (cases[0], cases[1]):
             written += overlay_figure(params, title, None, out, f"overlay_{tag}", args.ssp)
         # the main job's co-simulation sweep (./build.sh): resumed if it is already there
-        cosim = SweepConfig("Omega", 1.0, 1.6, 11 if q else 41, "cosim", {}, 400, 100, ssp=args.ssp)
-        name = "Omega_sweep_cosim_quick.nc" if q else "Omega_sweep_cosim.nc"
-        cosim_nc = run_sweep(cosim, out / name, workers=args.workers, progress=not q)
+        cosim = SweepConfig(
+            "Omega",
+            1.0,
+            1.6,
+            s.cosim_points,
+            "cosim",
+            {},
+            s.cosim_transient,
+            s.cosim_record,
+            ssp=args.ssp,
+        )
+        name = "Omega_sweep_cosim.nc" if preset == "full" else f"Omega_sweep_cosim_{preset}.nc"
+        cosim_nc = run_sweep(cosim, out / name, scheduler=scheduler, progress=progress)
         for ext in ("png", "pdf"):
             written.append(
                 bifurcation_overlay(
@@ -234,9 +289,9 @@ def main(argv=None) -> int:
                     out / f"overlay_bifurcation_Omega.{ext}",
                 )
             )
-    omegas = np.linspace(1.0, 1.6, 13 if q else 61)
-    zetas = np.linspace(0.02, 0.08, 7 if q else 25)
-    written += regime_map(out, omegas, zetas, 600 if q else 800, 120 if q else 200, args.workers)
+    omegas = np.linspace(1.0, 1.6, s.map_omegas)
+    zetas = np.linspace(0.02, 0.08, s.map_zetas)
+    written += regime_map(out, omegas, zetas, s.map_transient, s.map_record, scheduler)
     (out / "sample_points.json").write_text(json.dumps(table, indent=1))
     for title, row in table.items():
         print(

@@ -1,0 +1,68 @@
+"""The figure pipeline runs end to end, and library modules leave matplotlib's backend alone."""
+
+import json
+import os
+import subprocess
+import sys
+
+from orchestration.figures.paper import OMEGA_POINTS, ZETA_POINTS
+
+LIBRARY_MODULES = (
+    "prhts.plots",
+    "orchestration.figures.bifurcation",
+    "orchestration.figures.paper",
+    "orchestration.cosim.run",
+    "orchestration.studies.convergence",
+    "orchestration.studies.check",
+)
+
+
+def _python(code: str, **env) -> str:
+    environ = {k: v for k, v in os.environ.items() if k not in ("MPLBACKEND", "DISPLAY")}
+    environ.update(env)
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=environ, capture_output=True, text=True, check=True
+    )
+    return done.stdout.strip()
+
+
+def test_library_modules_keep_the_backend_a_user_chose():
+    imports = "; ".join(f"import {m}" for m in LIBRARY_MODULES)
+    code = f"import matplotlib; {imports}; print(matplotlib.get_backend())"
+    assert _python(code, MPLBACKEND="svg") == "svg"
+
+
+def test_headless_matplotlib_falls_back_to_agg_by_itself():
+    """Why the command-line entry points need not select a backend either."""
+    code = (
+        "import matplotlib.pyplot as plt; fig, ax = plt.subplots(); "
+        "print(plt.get_backend().lower())"
+    )
+    assert _python(code) == "agg"
+
+
+def test_paper_figures_smoke(fmu_paths, tmp_path):
+    from orchestration.cosim import write_prhts_ssp
+
+    ssp = write_prhts_ssp(tmp_path / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
+    out = tmp_path / "figures"
+    subprocess.run(
+        [sys.executable, "-m", "orchestration.figures.paper", "--smoke", "--workers", "2"]
+        + ["--out", str(out), "--ssp", str(ssp)],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
+    tags = [f"Omega_{w}" for w in OMEGA_POINTS] + [f"zeta_{z}" for z in ZETA_POINTS]
+    names = ["fig04_bifurcation_Omega", "fig10_bifurcation_zeta", "regime_map"]
+    names += ["spectra_Omega", "spectra_zeta", "overlay_bifurcation_Omega"]
+    names += [f"dynamics_{t}" for t in tags] + [f"overlay_{t}" for t in tags[:2]]
+    for name in names:
+        for ext in ("png", "pdf"):
+            assert (out / f"{name}.{ext}").stat().st_size > 1000, name
+    table = json.loads((out / "sample_points.json").read_text())
+    titles = [f"Ω = {w}" for w in OMEGA_POINTS] + [f"ζ = {z}" for z in ZETA_POINTS]
+    assert sorted(table) == sorted(titles)
+    for title in titles:
+        label = table[title]["label"]
+        assert label in ("QP", "chaos") or (label[0] == "P" and label[1:].isdigit()), label
