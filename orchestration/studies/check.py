@@ -132,7 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_STEPS_PER_PERIOD,
         help="macro steps per mesh period",
     )
-    p.add_argument("--algorithm", choices=ALGORITHMS, default=DEFAULT_ALGORITHM)
+    p.add_argument(
+        "--algorithm", choices=ALGORITHMS, default=DEFAULT_ALGORITHM, help="master algorithm"
+    )
     p.add_argument("--transient", type=int, default=300, help="mesh periods discarded")
     p.add_argument("--record", type=int, default=1000, help="section points compared")
     p.add_argument(
@@ -151,7 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="macro steps per period of the observed order (comma separated)",
     )
     p.add_argument("--order-periods", type=int, default=50, help="mesh periods of the order study")
-    p.add_argument("--out", type=Path, help="folder for check.png and check.json")
+    p.add_argument(
+        "--out", type=Path, help="folder for check.png and check.json (none: print only)"
+    )
     t = p.add_argument_group("tolerances")
     t.add_argument("--tol-section", type=float, default=0.01, help="max |dx| at the section")
     t.add_argument(
@@ -189,7 +193,8 @@ def _validate(args) -> tuple[dict, SystemParams, list]:
     changes.update(parse_set(args.set))
     try:
         params = SystemParams().replace(**changes)
-    except (ValueError, TypeError) as err:
+        mono.prepare(params)  # the operating point both engines start from
+    except (ValueError, TypeError, ArithmeticError) as err:
         raise CoSimulationError(str(err)) from None
     m = args.steps_per_period
     if m < 1 or REFERENCE_STEPS % m:
@@ -207,6 +212,10 @@ def _validate(args) -> tuple[dict, SystemParams, list]:
     if args.transient < 0 or args.record < 40:
         raise CoSimulationError(
             f"--transient must be >= 0 and --record >= 40 (got {args.transient}, {args.record})"
+        )
+    if args.record < 100 and not args.lle:
+        raise CoSimulationError(
+            f"--record must be >= 100 for the 0-1 test unless --lle is given (got {args.record})"
         )
     if args.lle and args.lle < 2:
         raise CoSimulationError(f"--lle must be 0 or >= 2 (got {args.lle})")
@@ -534,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         report, arrays = run_check(args, changes, params, steps)
-    except CoSimulationError as err:  # the co-simulation could not run this point
+    except (CoSimulationError, ValueError) as err:  # a run could not go on at this point
         print(f"error: {err}", file=sys.stderr)
         return 1
     print(verdict(report))
