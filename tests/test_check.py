@@ -76,6 +76,8 @@ def test_too_tight_tolerance_fails(ssp, capsys):
         ["--set", "Omega=fast"],
         ["--set", "nosuch=1"],
         ["--set", "zeta=-1"],
+        ["--set", "J_pump=0"],
+        ["--record", "50", "--lle", "0"],
         ["--steps-per-period", "7"],
         ["--order-steps", "16"],
         ["--algorithm", "euler"],
