@@ -316,37 +316,73 @@ def order_study(ssp, params, algorithm, steps, periods, sim) -> dict:
     return errors
 
 
-def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[CheckReport, dict]:
-    """All measurements and criteria; the arrays for the figure."""
+def _at_most(name: str, value: float, tolerance: float) -> Criterion:
+    return Criterion(name, value, tolerance, bool(value <= tolerance))
+
+
+def regular_criteria(args, steps, params, sec_m, sec_c, period, tail, sim) -> tuple[list, dict]:
+    """Section error, steady amplitude and observed order of a periodic response."""
+    _, x_ref, _, x_co = tail
+    dx, shift = aligned_max_difference(sec_m.x, sec_c.x, period)
+    amp_m, amp_c = float(np.ptp(x_ref)), float(np.ptp(x_co))
+    amp = abs(amp_c - amp_m) / amp_m if amp_m > 0 else math.inf
+    log.info("order study: H = T_m/%s over %d periods", steps, args.order_periods)
+    errors = order_study(args.ssp, params, args.algorithm, steps, args.order_periods, sim)
+    orders = observed_orders(errors)
+    promised = PROMISED_ORDER[args.algorithm]
+    least = promised - args.tol_order
+    crit = [
+        _at_most("max |dx| at the section", dx, args.tol_section),
+        _at_most(f"steady amplitude, relative (last {args.tail})", amp, args.tol_amplitude),
+        Criterion(
+            f"observed order (T_m/{steps[-2]}..T_m/{steps[-1]})",
+            orders[-1],
+            least,
+            bool(orders[-1] >= least),
+            ">=",
+        ),
+    ]
+    numbers = {
+        "section_max_dx": dx,
+        "phase_shift": shift,
+        "amplitude": (amp_m, amp_c),
+        "order_errors": errors,
+        "observed_orders": orders,
+        "promised_order": promised,
+    }
+    return crit, numbers
+
+
+def irregular_criteria(args, sec_m, sec_c, lle_m, lle_c) -> tuple[list, dict]:
+    """Distributions of the section points of x and both exponents."""
     from scipy.stats import ks_2samp, wasserstein_distance
 
+    xm, xc = sec_m.x, sec_c.x
+    mean = (float(xm.mean()), float(xc.mean()))
+    std = (float(xm.std()), float(xc.std()))
+    ks = float(ks_2samp(xm, xc).statistic)
+    ks_tol = ks_critical(len(xm), len(xc), args.ks_alpha)
+    w = float(wasserstein_distance(xm, xc))
+    crit = [
+        _at_most("|mean difference| / spread", abs(mean[1] - mean[0]) / std[0], args.tol_mean),
+        _at_most("spread, relative", abs(std[1] - std[0]) / std[0], args.tol_std),
+        _at_most("Kolmogorov-Smirnov distance", ks, ks_tol),
+        _at_most("Wasserstein distance / spread", w / std[0], args.tol_wasserstein),
+    ]
+    numbers = {"mean": mean, "std": std, "ks": ks, "ks_critical": ks_tol, "wasserstein": w}
+    if lle_m is not None:
+        numbers["lle"] = (lle_m, lle_c)
+        name = f"|d lambda| ({lle_m:+.4f} vs {lle_c:+.4f})"
+        crit.append(_at_most(name, abs(lle_c - lle_m), args.tol_lle))
+    return crit, numbers
+
+
+def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[CheckReport, dict]:
+    """All measurements and criteria; the arrays for the figure."""
     from ..cosim.engine import CoSimEngine
 
     began = time.perf_counter()
-    m, algorithm = args.steps_per_period, args.algorithm
-    settings = {
-        k: getattr(args, k)
-        for k in (
-            "ssp",
-            "steps_per_period",
-            "algorithm",
-            "transient",
-            "record",
-            "lle",
-            "seed",
-            "tail",
-            "order_periods",
-            "tol_section",
-            "tol_amplitude",
-            "tol_energy",
-            "tol_order",
-            "tol_mean",
-            "tol_std",
-            "ks_alpha",
-            "tol_wasserstein",
-            "tol_lle",
-        )
-    }
+    settings = {k: v for k, v in vars(args).items() if k not in ("set", "params_file", "out")}
     settings["order_steps"] = steps
     mono_engine = MonolithicEngine(params, REFERENCE_STEPS)
     sec_m = poincare(mono_engine, args.transient, args.record)
@@ -357,99 +393,35 @@ def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[C
         log.info("monolithic Lyapunov exponent over %d periods", args.lle)
         lle_m = largest_lyapunov(mono_engine, periods=args.lle, seed=args.seed).exponent
         c_m = _label(sec_m, lle_m)
-    crit, numbers = [], {}
     with CoSimulation.from_ssp(args.ssp) as sim:
         log.info("co-simulation: %d + %d periods", args.transient, args.record)
         cosim_engine = CoSimEngine(
-            args.ssp, params, steps_per_period=m, algorithm=algorithm, simulation=sim
+            args.ssp,
+            params,
+            steps_per_period=args.steps_per_period,
+            algorithm=args.algorithm,
+            simulation=sim,
         )
         sec_c = poincare(cosim_engine, args.transient, args.record)
         if not np.all(np.isfinite(sec_c.x)):
             raise CoSimulationError("the co-simulation's section points are not finite")
         if not regular and args.lle:
             log.info("co-simulation Lyapunov exponent over %d periods", args.lle)
-            lle_c = largest_lyapunov(cosim_engine, periods=args.lle, seed=args.seed)
-            lle_c = lle_c.exponent
+            lle_c = largest_lyapunov(cosim_engine, periods=args.lle, seed=args.seed).exponent
         c_c = _label(sec_c, lle_c)
-        t_ref, x_ref, t_co, x_co, bonds = tail_runs(
-            params, m, algorithm, args.tail, mono_engine, cosim_engine
-        )
-        crit.append(
-            Criterion("motion label", f"{c_c.label}", c_m.label, c_c.label == c_m.label, "==")
+        *tail, bonds = tail_runs(
+            params, args.steps_per_period, args.algorithm, args.tail, mono_engine, cosim_engine
         )
         if regular:
-            dx, shift = aligned_max_difference(sec_m.x, sec_c.x, c_m.period)
-            amp_m, amp_c = float(np.ptp(x_ref)), float(np.ptp(x_co))
-            amp = (amp_c - amp_m) / amp_m if amp_m > 0 else math.inf
-            numbers.update(section_max_dx=dx, phase_shift=shift, amplitude=(amp_m, amp_c))
-            crit.append(
-                Criterion("max |dx| at the section", dx, args.tol_section, dx <= args.tol_section)
-            )
-            crit.append(
-                Criterion(
-                    f"steady amplitude, relative (last {args.tail})",
-                    abs(amp),
-                    args.tol_amplitude,
-                    abs(amp) <= args.tol_amplitude,
-                )
-            )
-            log.info("order study: H = T_m/%s over %d periods", steps, args.order_periods)
-            errors = order_study(args.ssp, params, algorithm, steps, args.order_periods, sim)
-            orders = observed_orders(errors)
-            promised = PROMISED_ORDER[algorithm]
-            numbers.update(order_errors=errors, observed_orders=orders, promised_order=promised)
-            crit.append(
-                Criterion(
-                    f"observed order (T_m/{steps[-2]}..T_m/{steps[-1]})",
-                    orders[-1],
-                    promised - args.tol_order,
-                    orders[-1] >= promised - args.tol_order,
-                    ">=",
-                )
+            crit, numbers = regular_criteria(
+                args, steps, params, sec_m, sec_c, c_m.period, tail, sim
             )
         else:
-            xm, xc = sec_m.x, sec_c.x
-            mean = (float(xm.mean()), float(xc.mean()))
-            std = (float(xm.std()), float(xc.std()))
-            ks = float(ks_2samp(xm, xc).statistic)
-            ks_tol = ks_critical(len(xm), len(xc), args.ks_alpha)
-            w = float(wasserstein_distance(xm, xc))
-            numbers.update(mean=mean, std=std, ks=ks, ks_critical=ks_tol, wasserstein=w)
-            dmean = abs(mean[1] - mean[0]) / std[0]
-            dstd = abs(std[1] - std[0]) / std[0]
-            crit.append(
-                Criterion(
-                    "|mean difference| / spread", dmean, args.tol_mean, dmean <= args.tol_mean
-                )
-            )
-            crit.append(Criterion("spread, relative", dstd, args.tol_std, dstd <= args.tol_std))
-            crit.append(Criterion("Kolmogorov-Smirnov distance", ks, ks_tol, ks <= ks_tol))
-            crit.append(
-                Criterion(
-                    "Wasserstein distance / spread",
-                    w / std[0],
-                    args.tol_wasserstein,
-                    w / std[0] <= args.tol_wasserstein,
-                )
-            )
-            if lle_m is not None:
-                numbers.update(lle=(lle_m, lle_c))
-                d = abs(lle_c - lle_m)
-                crit.append(
-                    Criterion(
-                        f"|d lambda| ({lle_m:+.4f} vs {lle_c:+.4f})",
-                        d,
-                        args.tol_lle,
-                        d <= args.tol_lle,
-                    )
-                )
-        energy = max(b.relative_residual for b in bonds)
-        numbers["bond_residuals"] = {b.name: b.relative_residual for b in bonds}
-        crit.append(
-            Criterion(
-                "bond energy residual, relative", energy, args.tol_energy, energy <= args.tol_energy
-            )
-        )
+            crit, numbers = irregular_criteria(args, sec_m, sec_c, lle_m, lle_c)
+    label = Criterion("motion label", c_c.label, c_m.label, c_c.label == c_m.label, "==")
+    energy = max(b.relative_residual for b in bonds)
+    crit = [label, *crit, _at_most("bond energy residual, relative", energy, args.tol_energy)]
+    numbers["bond_residuals"] = {b.name: b.relative_residual for b in bonds}
     report = CheckReport(
         changes,
         settings,
@@ -460,8 +432,7 @@ def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[C
         numbers,
         time.perf_counter() - began,
     )
-    arrays = {"mono": sec_m, "cosim": sec_c, "tail": (t_ref, x_ref, t_co, x_co)}
-    return report, arrays
+    return report, {"mono": sec_m, "cosim": sec_c, "tail": tuple(tail)}
 
 
 # --- output -------------------------------------------------------------------------------
