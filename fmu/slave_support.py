@@ -171,8 +171,8 @@ class ModelSlave(Fmi2Slave):
         ``depends_on``: the inputs it reads directly (direct feedthrough), declared in
         the model structure so that a master reads it after setting them.
         """
-        for inp in depends_on:
-            if inp not in self.inputs and inp.removesuffix("_rate") not in self.inputs:
+        for inp in depends_on:  # (no str.removesuffix: the FMU code runs on Python >= 3.8)
+            if inp not in self.inputs and inp[: -len("_rate")] not in self.inputs:
                 raise ValueError(f"output {name}: depends on unknown input {inp}")
         self.dependencies[name] = tuple(depends_on)
 
