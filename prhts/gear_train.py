@@ -5,8 +5,9 @@ compiles it for the monolithic reference.  ``p`` is the packed parameter vector 
 by :func:`prhts.parameters.GearTrainParams.pack`.
 
 Coordinates are Lin & Parker's translational displacements along the lines of action,
-``u = r_b * theta`` (carrier: ``u_c = r_c * theta_c``; planets: rotation relative to
-the carrier).  They are integrated as deviations ``q = u - v_ref * t`` from a rigid
+``u = r_b * theta`` (carrier: ``u_c = r_c * theta_c``; planets: ``u_n = r_bp * theta_n``
+with ``theta_n`` the planet's absolute rotation about its own axis, which is what makes a
+rigid rotation of the whole set deflect no mesh).  They are integrated as deviations ``q = u - v_ref * t`` from a rigid
 rotation at the reference speeds, which deflects no mesh, so the states stay bounded
 and integration tolerances mean something.  With ``n = 3 + N``::
 
@@ -21,6 +22,12 @@ Mesh deflections (paper eq. 2-3), sign convention of the paper::
     delta_rn = u_r - u_c cos(alpha) - u_n + e_r(t)
 
 Mesh force ``F = k(t) f(delta) + c d(delta)/dt`` with the backlash dead zone ``f``.
+
+Excitation: the mesh clock ``w_m t`` is evaluated once per right-hand side
+(:func:`mesh_clock`, the only trigonometric calls); each planet's sun and ring mesh
+angles follow by angle addition with the packed cos/sin of its phase offset (mesh
+phasing from the tooth counts, Parker & Lin 2004), and the stiffness harmonics by the
+Chebyshev recurrence (:func:`planet_excitation`).
 """
 
 import math
@@ -66,7 +73,17 @@ V_C = 28  # reference velocities, m/s
 V_R = 29
 V_S = 30
 V_P = 31
-N_PARAMS = 32
+HARMONICS = 32  # number of stiffness harmonics H (1 = the pure cosine of the paper)
+MAX_HARMONICS = 8
+KH_S = 33  # stiffness harmonic amplitudes of the sun meshes, N/m (MAX_HARMONICS slots)
+KH_R = KH_S + MAX_HARMONICS  # the same for the ring meshes
+PHASES = KH_R + MAX_HARMONICS  # per planet: cos, sin of its sun and ring mesh phase offsets
+N_PARAMS = PHASES  # length of the fixed head; the packed vector has n_params(N) entries
+
+
+def n_params(n_planets: int) -> int:
+    """Length of the packed gear-train parameter vector for ``n_planets`` planets."""
+    return PHASES + 4 * n_planets
 
 
 def n_states(n_planets: int) -> int:
@@ -85,32 +102,73 @@ def dead_zone(delta, b):
 
 
 @kernel
-def excitation(t, p):
-    """Mesh stiffness and static transmission error of the sun and ring meshes.
-
-    Returns (k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r) at time t: stiffness
-    k = k_m (1 + eps cos(w_m t + phase)), error e = e_a cos(w_m t + phase) and their
-    time derivatives.  The N planets mesh in phase (sun tooth count divisible by N).
-    """
-    w = p[OMEGA_M]
-    a_s = w * t
-    a_r = a_s + p[PHI_R]
-    cs = math.cos(a_s)
-    cr = math.cos(a_r)
-    ss = math.sin(a_s)
-    sr = math.sin(a_r)
-    k_s = p[K_SP] * (1.0 + p[EPS] * cs)
-    k_r = p[K_RP] * (1.0 + p[EPS] * cr)
-    dk_s = -p[K_SP] * p[EPS] * w * ss
-    dk_r = -p[K_RP] * p[EPS] * w * sr
-    return k_s, k_r, p[E_S] * cs, p[E_R] * cr, -p[E_S] * w * ss, -p[E_R] * w * sr, dk_s, dk_r
+def mesh_clock(t, p):
+    """cos and sin of the mesh angle w_m t: computed once per right-hand side."""
+    a = p[OMEGA_M] * t
+    return math.cos(a), math.sin(a)
 
 
 @kernel
-def mesh_deflections(t, y, p, n):
-    """Deflection and deflection rate of the sun and ring meshes of planet n (0-based)."""
+def stiffness_wave(c1, s1, k_mean, p, first):
+    """Stiffness and its derivative per unit mesh angle at mesh angle theta.
+
+    k = k_mean + sum_h a_h cos(h theta) with ``c1, s1`` = cos, sin of theta and the
+    amplitudes a_h packed from index ``first``; the harmonics come from the Chebyshev
+    (angle addition) recurrence, so no further trigonometric calls are needed.
+    """
+    k = k_mean + p[first] * c1
+    dk = -p[first] * s1
+    ch = c1
+    sh = s1
+    for h in range(2, int(p[HARMONICS]) + 1):
+        ch, sh = ch * c1 - sh * s1, sh * c1 + ch * s1
+        a = p[first + h - 1]
+        k += a * ch
+        dk -= h * a * sh
+    return k, dk
+
+
+@kernel
+def planet_excitation(c, s, p, n):
+    """Mesh stiffness and static transmission error of the sun and ring meshes of planet n.
+
+    ``c, s`` are cos and sin of the mesh angle w_m t (:func:`mesh_clock`).  Returns
+    (k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r): stiffness k = k_m + sum_h a_h cos(h theta),
+    error e = e_a cos(theta) and their time derivatives, at the mesh angles
+    theta_s = w_m t + psi_sn and theta_r = w_m t + phi_r + psi_rn of this planet.
+    """
+    w = p[OMEGA_M]
+    j = PHASES + 4 * n
+    cs = c * p[j] - s * p[j + 1]
+    ss = s * p[j] + c * p[j + 1]
+    cr = c * p[j + 2] - s * p[j + 3]
+    sr = s * p[j + 2] + c * p[j + 3]
+    k_s, dks = stiffness_wave(cs, ss, p[K_SP], p, KH_S)
+    k_r, dkr = stiffness_wave(cr, sr, p[K_RP], p, KH_R)
+    return (
+        k_s,
+        k_r,
+        p[E_S] * cs,
+        p[E_R] * cr,
+        -p[E_S] * w * ss,
+        -p[E_R] * w * sr,
+        w * dks,
+        w * dkr,
+    )
+
+
+@kernel
+def excitation(t, p, n):
+    """:func:`planet_excitation` of planet n at time t (convenience for single calls)."""
+    c, s = mesh_clock(t, p)
+    return planet_excitation(c, s, p, n)
+
+
+@kernel
+def deflections(y, p, n, e_s, e_r, de_s, de_r):
+    """Deflection and deflection rate of the sun and ring meshes of planet n (0-based),
+    given that planet's transmission errors and their rates."""
     m = 3 + int(p[N_PLANETS])
-    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
     ca = p[COS_A]
     d_s = y[S] - y[C] * ca + y[P1 + n] + e_s
     d_r = y[R] - y[C] * ca - y[P1 + n] + e_r
@@ -120,14 +178,27 @@ def mesh_deflections(t, y, p, n):
 
 
 @kernel
-def mesh_forces(t, y, p, n):
-    """Sun-planet and ring-planet mesh forces (N) of planet n (0-based)."""
-    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
-    d_s, d_r, v_s, v_r = mesh_deflections(t, y, p, n)
+def forces(y, p, n, exc):
+    """Sun-planet and ring-planet mesh forces (N) of planet n, given its excitation tuple."""
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = exc
+    d_s, d_r, v_s, v_r = deflections(y, p, n, e_s, e_r, de_s, de_r)
     b = p[BACKLASH]
     f_s = k_s * dead_zone(d_s, b) + p[C_S] * v_s
     f_r = k_r * dead_zone(d_r, b) + p[C_R] * v_r
     return f_s, f_r
+
+
+@kernel
+def mesh_deflections(t, y, p, n):
+    """Deflection and deflection rate of the sun and ring meshes of planet n at time t."""
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p, n)
+    return deflections(y, p, n, e_s, e_r, de_s, de_r)
+
+
+@kernel
+def mesh_forces(t, y, p, n):
+    """Sun-planet and ring-planet mesh forces (N) of planet n (0-based) at time t."""
+    return forces(y, p, n, excitation(t, p, n))
 
 
 @kernel
@@ -155,8 +226,9 @@ def rhs(t, y, tau_sun, tau_input, p, dy):
     ca = p[COS_A]
     sum_s = 0.0
     sum_r = 0.0
+    c, s = mesh_clock(t, p)
     for n in range(n_pl):
-        f_s, f_r = mesh_forces(t, y, p, n)
+        f_s, f_r = forces(y, p, n, planet_excitation(c, s, p, n))
         sum_s += f_s
         sum_r += f_r
         dy[m + P1 + n] = (f_r - f_s) / p[M_P]
@@ -176,7 +248,7 @@ def rhs(t, y, tau_sun, tau_input, p, dy):
 
 @kernel
 def speeds(y, p):
-    """(omega_carrier, omega_ring, omega_sun, omega_planet_1 rel. carrier, omega_engine)."""
+    """(omega_carrier, omega_ring, omega_sun, omega_planet_1 (absolute), omega_engine), rad/s."""
     m = 3 + int(p[N_PLANETS])
     return (
         y[m + C] / p[R_C],
@@ -200,12 +272,13 @@ def stored_energy(t, y, p):
     """Kinetic energy of all bodies plus mesh and damper strain energy, J."""
     n_pl = int(p[N_PLANETS])
     m = 3 + n_pl
-    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
+    c, s = mesh_clock(t, p)
     b = p[BACKLASH]
     energy = 0.5 * (p[M_C] * y[m + C] ** 2 + p[M_R] * y[m + R] ** 2 + p[M_S] * y[m + S] ** 2)
     for n in range(n_pl):
         energy += 0.5 * p[M_P] * y[m + P1 + n] ** 2
-        d_s, d_r, v_s, v_r = mesh_deflections(t, y, p, n)
+        k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = planet_excitation(c, s, p, n)
+        d_s, d_r, v_s, v_r = deflections(y, p, n, e_s, e_r, de_s, de_r)
         energy += 0.5 * (k_s * dead_zone(d_s, b) ** 2 + k_r * dead_zone(d_r, b) ** 2)
     energy += 0.5 * p[J_E] * y[2 * m] ** 2 + 0.5 * p[K_D] * y[2 * m + 1] ** 2
     return energy
@@ -222,12 +295,13 @@ def power_flows(t, y, tau_sun, tau_input, p):
     damper.
     """
     n_pl = int(p[N_PLANETS])
-    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
+    c, s = mesh_clock(t, p)
     b = p[BACKLASH]
     dissipated = 0.0
     excitation_power = 0.0
     for n in range(n_pl):
-        d_s, d_r, v_s, v_r = mesh_deflections(t, y, p, n)
+        k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = planet_excitation(c, s, p, n)
+        d_s, d_r, v_s, v_r = deflections(y, p, n, e_s, e_r, de_s, de_r)
         f_s = dead_zone(d_s, b)
         f_r = dead_zone(d_r, b)
         force_s = k_s * f_s + p[C_S] * v_s
@@ -254,7 +328,10 @@ def static_state(p, tau_sun: float) -> list:
     Speeds are the reference speeds of ``p``; every mesh carries the static force of
     the sun torque ``tau_sun`` (sun equilibrium: N F_s r_bs = tau_sun; planet
     equilibrium: F_r = F_s) at the mean stiffness, and the engine damper carries the
-    governor torque at the reference carrier speed.
+    governor torque at the reference carrier speed.  With phased planets the
+    transmission errors differ between planets at t = 0: the sun and ring absorb the
+    mean error and each planet's rotation splits its own deviation between its two
+    meshes (an initial condition only; the transient settles it).
     """
     n_pl = int(p[N_PLANETS])
     m = 3 + n_pl
@@ -263,10 +340,14 @@ def static_state(p, tau_sun: float) -> list:
     sign = 1.0 if force >= 0.0 else -1.0
     d_s = force / p[K_SP] + sign * b
     d_r = force / p[K_RP] + sign * b
-    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(0.0, p)
+    errors = [excitation(0.0, p, n)[2:4] for n in range(n_pl)]
+    mean_s = sum(e[0] for e in errors) / n_pl
+    mean_r = sum(e[1] for e in errors) / n_pl
     y = [0.0] * n_states(n_pl)
-    y[S] = d_s - e_s
-    y[R] = d_r - e_r
+    y[S] = d_s - mean_s
+    y[R] = d_r - mean_r
+    for n in range(n_pl):
+        y[P1 + n] = 0.5 * ((mean_s - errors[n][0]) - (mean_r - errors[n][1]))
     y[m + C] = p[V_C]
     y[m + R] = p[V_R]
     y[m + S] = p[V_S]

@@ -146,6 +146,14 @@ class GearTrainParams(_Validated):
         "single/double tooth contact alternation at contact ratio ~1.6",
         (0.0, 1.0),
     )
+    mesh_harmonics: int = _p(
+        1,
+        "1",
+        "number of harmonics H of the mesh-stiffness wave (1 = pure cosine)",
+        "1 is the paper's cosine; H > 1 adds the harmonics of the single/double-tooth-contact "
+        "rectangular wave of each mesh's contact ratio (Lanczos-smoothed), fundamental kept at eps",
+        (1, 9),
+    )
     backlash: float = _p(
         23.5e-6,
         "m",
@@ -225,6 +233,22 @@ class GearTrainParams(_Validated):
     )
 
     def _check_consistency(self):
+        if self.mesh_harmonics != int(self.mesh_harmonics):
+            raise ValueError(
+                f"GearTrainParams.mesh_harmonics must be an integer (got {self.mesh_harmonics})"
+            )
+        for name, amps, k_m in zip(
+            ("sun", "ring"), self.stiffness_harmonics(), (self.k_sp, self.k_rp), strict=True
+        ):
+            lowest = min(
+                k_m + sum(a * math.cos((h + 1) * 2 * math.pi * i / 256) for h, a in enumerate(amps))
+                for i in range(256)
+            )
+            if not lowest > 0:
+                raise ValueError(
+                    f"GearTrainParams: the {name} mesh stiffness wave (epsilon = {self.epsilon}, "
+                    f"mesh_harmonics = {self.mesh_harmonics}) goes negative"
+                )
         n = self.n_planets
         z_ring = self.z_sun + 2 * self.z_planet
         if (self.z_sun + z_ring) % n:
@@ -268,6 +292,62 @@ class GearTrainParams(_Validated):
             self.J_planet / r_bp**2,
         )
 
+    def contact_ratios(self):
+        """(sun-planet, ring-planet) transverse contact ratios of the standard involute meshes.
+
+        Length of the path of contact over the base pitch; addendum one module, no profile
+        shift; the internal ring's tip circle lies inside its pitch circle.
+        """
+        m = self.module
+        ca = math.cos(self.pressure_angle)
+        sa = math.sin(self.pressure_angle)
+        r_s, r_p, r_r = m * self.z_sun / 2, m * self.z_planet / 2, m * self.z_ring / 2
+        a = r_s + r_p
+        pitch = math.pi * m * ca
+
+        def arm(r_tip, r):
+            return math.sqrt(r_tip**2 - (r * ca) ** 2)
+
+        sun = (arm(r_s + m, r_s) + arm(r_p + m, r_p) - a * sa) / pitch
+        ring = (arm(r_p + m, r_p) - arm(r_r - m, r_r) + a * sa) / pitch
+        return sun, ring
+
+    def mesh_phases(self):
+        """Mesh phase of each planet's sun and ring mesh relative to planet 1, in mesh cycles.
+
+        Planets at angles psi_n = 2 pi n / N (n = 0..N-1); Parker & Lin (2004):
+        gamma_sn = frac(z_s n / N), gamma_rn = frac(-z_r n / N).  All zero (in phase) when
+        N divides z_s (then it also divides z_r); otherwise the meshes are sequentially
+        phased, which the tooth counts decide, not a free choice.
+        """
+        n_pl = self.n_planets
+        sun = [(self.z_sun * n / n_pl) % 1.0 for n in range(n_pl)]
+        ring = [(-self.z_ring * n / n_pl) % 1.0 for n in range(n_pl)]
+        return sun, ring
+
+    def stiffness_harmonics(self):
+        """Amplitudes (N/m) of the stiffness harmonics h = 1..H of the sun and ring meshes.
+
+        The rectangular wave of a mesh with contact ratio c alternates double contact
+        (a fraction c - 1 of the cycle) and single contact; its harmonics are proportional
+        to sin(pi h (c - 1)) / h.  They are scaled so that the fundamental is eps k_m (so
+        H = 1 is the cosine k_m (1 + eps cos)), and Lanczos factors sinc(h / (H + 1)) smooth
+        the truncated series (no Gibbs overshoot into negative stiffness).
+        """
+        h_max = int(self.mesh_harmonics)
+        out = []
+        for k_m, ratio in zip((self.k_sp, self.k_rp), self.contact_ratios(), strict=True):
+            duty = ratio - math.floor(ratio)
+            base = math.sin(math.pi * duty)
+            amps = []
+            for h in range(1, h_max + 1):
+                x = h / (h_max + 1)
+                sigma = 1.0 if h == 1 else math.sin(math.pi * x) / (math.pi * x)
+                shape = 1.0 if h == 1 else math.sin(math.pi * h * duty) / (h * base) * sigma
+                amps.append(self.epsilon * k_m * shape)
+            out.append(amps)
+        return out[0], out[1]
+
     @property
     def mesh_mass(self) -> float:
         """Equivalent mass m_e of the in-phase sun-planet mesh mode, kg.
@@ -308,7 +388,7 @@ class GearTrainParams(_Validated):
         """Flat parameter vector for the gear_train kernels (reference speeds in rad/s)."""
         _check("GearTrainParams", "omega_carrier_start", omega_carrier, "nonnegative")
         _check("GearTrainParams", "omega_ring_start", omega_ring, "nonnegative")
-        p = [0.0] * gt.N_PARAMS
+        p = [0.0] * gt.n_params(self.n_planets)
         r_bs, r_bp, r_br, r_c = self.base_radii()
         m_c, m_r, m_s, m_p = self.equivalent_masses()
         w_n = self.omega_n
@@ -333,6 +413,18 @@ class GearTrainParams(_Validated):
         p[gt.V_C], p[gt.V_R], p[gt.V_S], p[gt.V_P] = self.reference_velocities(
             omega_carrier, omega_ring
         )
+        p[gt.HARMONICS] = float(self.mesh_harmonics)
+        amp_s, amp_r = self.stiffness_harmonics()
+        for h in range(len(amp_s)):
+            p[gt.KH_S + h] = amp_s[h]
+            p[gt.KH_R + h] = amp_r[h]
+        sun, ring = self.mesh_phases()
+        for n in range(self.n_planets):
+            psi_s = 2.0 * math.pi * sun[n]
+            psi_r = self.phase_ring + 2.0 * math.pi * ring[n]
+            j = gt.PHASES + 4 * n
+            p[j], p[j + 1] = math.cos(psi_s), math.sin(psi_s)
+            p[j + 2], p[j + 3] = math.cos(psi_r), math.sin(psi_r)
         return p
 
 
