@@ -191,7 +191,8 @@ class GearTrainParams(_Validated):
         0.035,
         "1",
         "mesh damping ratio zeta, c = 2 zeta k_m / w_n",
-        "inside the paper's quasi-periodic band at the Omega sweep",
+        "the paper's Omega-sweep value; the linear damped modes confirm that zeta is the "
+        "damping ratio of the mesh mode (1.006 zeta, docs/model.md)",
         "nonnegative",
     )
     J_engine: float = _p(1.6, "kg.m2", "engine crankshaft and flywheel", "9 L six-cylinder diesel")
@@ -214,7 +215,8 @@ class GearTrainParams(_Validated):
         30.0,
         "N.m.s/rad",
         "engine torsional damper damping",
-        "damper friction linearised",
+        "a damper is meant to damp: damping ratio 0.16 of the 23 Hz flywheel-driveline mode it "
+        "controls (rubber/viscous dampers 0.05..0.2); it does not reach the mesh modes",
         "nonnegative",
     )
     load_torque: float = _p(
@@ -532,13 +534,23 @@ class TorqueConverterParams(_Validated):
         "hollow 40 mm shaft, 0.5 m long, G J / L",
     )
     c_pump_shaft: float = _p(
-        5.0, "N.m.s/rad", "sun-to-pump shaft damping", "about 3 % modal damping", "nonnegative"
+        8.4e-3,
+        "N.m.s/rad",
+        "sun-to-pump shaft damping (viscous equivalent of the shaft's hysteresis)",
+        "loss factor c w / k = 0.01 at the mesh natural frequency w_n (steel shaft with "
+        "splines: 1e-3..1e-2); the former 5 N.m.s/rad had a loss factor of 6 there and doubled "
+        "the mesh mode's damping",
+        "nonnegative",
     )
     k_turbine_shaft: float = _p(
         4.0e4, "N.m/rad", "turbine-to-input-shaft torsional stiffness", "as the pump shaft"
     )
     c_turbine_shaft: float = _p(
-        5.0, "N.m.s/rad", "turbine-to-input-shaft damping", "as the pump shaft", "nonnegative"
+        8.4e-3,
+        "N.m.s/rad",
+        "turbine-to-input-shaft damping (viscous equivalent of the shaft's hysteresis)",
+        "as the pump shaft: loss factor 0.01 at w_n",
+        "nonnegative",
     )
 
     def _check_consistency(self):
