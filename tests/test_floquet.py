@@ -1,0 +1,125 @@
+"""Floquet analysis against known answers: a linear oscillator's analytic monodromy, the
+Mathieu stability boundaries (exact for the undamped equation, an independent integrator
+for the damped one), and a period doubling of the PRHTS that a brute-force run brackets."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+from scipy.optimize import brentq
+from scipy.special import mathieu_a, mathieu_b
+
+from prhts import SystemParams
+from prhts import monolithic as mono
+from prhts.analysis import detect_period
+from prhts.analysis import floquet as fq
+
+TWO_PI = 2.0 * math.pi
+
+
+def test_linear_oscillator_orbit_and_monodromy():
+    w0, zeta, force = 1.7, 0.05, 0.3  # x'' + 2 zeta w0 x' + w0^2 x = F cos t
+    a = np.array([[0.0, 1.0], [-(w0**2), -2 * zeta * w0]])
+
+    def f(t, z):
+        return z @ a.T + np.array([0.0, force * math.cos(t)])
+
+    orbit = fq.shoot(fq.ODEMap(f, TWO_PI, 400), np.zeros(2))
+    x = force / (w0**2 - 1.0 + 2j * zeta * w0)  # steady state x = Re(X e^{it})
+    np.testing.assert_allclose(orbit.z, [x.real, -x.imag], atol=1e-8)
+    exact = np.linalg.eigvals(expm(a * TWO_PI))
+    np.testing.assert_allclose(
+        np.sort_complex(orbit.multipliers), np.sort_complex(exact), atol=1e-7
+    )
+    assert orbit.stable
+
+
+def _mathieu(delta, eps, c):
+    def f(t, z):
+        return np.column_stack([z[:, 1], -c * z[:, 1] - (delta + eps * math.cos(t)) * z[:, 0]])
+
+    return fq.ODEMap(f, TWO_PI, 256)
+
+
+def _pd_points(eps, c, lo=0.15, hi=0.36):
+    make = lambda d: _mathieu(d, eps, c)  # noqa: E731
+    branch = fq.continue_branch(make, np.linspace(lo, hi, 22), np.zeros(2))
+    assert len(branch) == 22  # the trivial orbit is never singular (no fold)
+    return sorted(b.value for b in fq.detect(make, branch, kinds=("PD",), tol=1e-6))
+
+
+def test_undamped_mathieu_first_tongue_is_exact():
+    # x'' + (delta + eps cos t) x = 0 is Mathieu's y'' + (a - 2q cos 2s) y = 0 with
+    # t = 2s, a = 4 delta, q = -2 eps: the first tongue lies between a_1 and b_1
+    eps = 0.1
+    exact = sorted([mathieu_a(1, 2 * eps) / 4, mathieu_b(1, 2 * eps) / 4])
+    np.testing.assert_allclose(_pd_points(eps, 0.0), exact, atol=1e-4)
+
+
+def test_damped_mathieu_boundary_matches_independent_integration():
+    eps, c = 0.1, 0.02
+
+    def pd_function(delta):  # 1 + tr M + det M = det(M + I), monodromy by DOP853
+        cols = [
+            solve_ivp(
+                lambda t, z: [z[1], -c * z[1] - (delta + eps * math.cos(t)) * z[0]],
+                (0, TWO_PI),
+                e,
+                method="DOP853",
+                rtol=1e-12,
+                atol=1e-14,
+            ).y[:, -1]
+            for e in ([1.0, 0.0], [0.0, 1.0])
+        ]
+        m = np.column_stack(cols)
+        return 1.0 + np.trace(m) + np.linalg.det(m)
+
+    reference = [brentq(pd_function, 0.15, 0.25), brentq(pd_function, 0.25, 0.36)]
+    got = _pd_points(eps, c)
+    np.testing.assert_allclose(got, reference, atol=1e-4)
+    # narrower than the undamped tongue, as damping must make it
+    assert got[1] - got[0] < abs(mathieu_b(1, 0.2) - mathieu_a(1, 0.2)) / 4
+
+
+@pytest.mark.filterwarnings("ignore::numba.NumbaPerformanceWarning")
+def test_prhts_period_doubling_bracketed_by_brute_force():
+    base = SystemParams().replace(zeta=0.035)
+    make = fq.prhts_map_factory(base, "Omega")
+    y = fq.attractor_state(base.replace(Omega=1.10), transient=1000)
+    branch = fq.continue_branch(make, np.arange(1.10, 1.2001, 0.02), y)
+    bifs = [b for b in fq.detect(make, branch, kinds=("PD",)) if b.periods == 1]
+    assert bifs, "no period doubling of the P1 orbit between Omega 1.10 and 1.20"
+    pd = bifs[0]
+    assert min(abs(pd.multipliers + 1.0)) < 0.01  # a multiplier at -1 where it was located
+    periods = []
+    for omega in (pd.value - 0.01, pd.value + 0.01):
+        sec = mono.poincare_section(base.replace(Omega=omega), transient_periods=1500, periods=64)
+        pts = np.column_stack([sec["x"], sec["x_dot"]])
+        periods.append(detect_period(pts, 16, 1e-4)[0])
+    assert periods == [1, 2]
+
+
+def test_neimark_sacker_and_fold_located_where_multipliers_cross():
+    # x'' + c x' + w0^2 x = 0: a complex pair crosses |mu| = 1 exactly at c = 0 (NS);
+    # y' = a y: a real multiplier exp(2 pi a) crosses +1 at a = 0 (fold test function)
+    def oscillator(c):
+        return fq.ODEMap(
+            lambda t, z: np.column_stack([z[:, 1], -c * z[:, 1] - 2.3 * z[:, 0]]), TWO_PI
+        )
+
+    branch = fq.continue_branch(oscillator, np.linspace(0.013, -0.011, 7), np.zeros(2))
+    found = fq.detect(oscillator, branch, kinds=("NS", "PD", "fold"), tol=1e-6)
+    assert [b.kind for b in found] == ["NS"]
+    assert abs(found[0].value) < 2e-6
+    assert fq.critical_kind(found[0].multipliers) == "NS"
+
+    def scalar(a):
+        return fq.ODEMap(lambda t, z: a * z, TWO_PI, 64)
+
+    pts = [
+        fq.BranchPoint(a, fq.shoot(scalar(a), np.ones(1) * 0.0), np.zeros(1)) for a in (-0.03, 0.02)
+    ]
+    fold = fq.locate(scalar, pts[0], pts[1], "fold", tol=1e-6)
+    assert abs(fold.value) < 2e-6
