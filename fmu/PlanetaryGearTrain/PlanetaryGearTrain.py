@@ -52,7 +52,9 @@ class PlanetaryGearTrain(ModelSlave):
         self.add_output("omega_carrier", speed(0), "rad/s", "carrier and input-shaft speed")
         self.add_output("omega_ring", speed(1), "rad/s", "ring (output) speed")
         self.add_output("omega_sun", speed(2), "rad/s", "sun speed (drives the pump shaft)")
-        self.add_output("omega_planet", speed(3), "rad/s", "planet 1 absolute speed about its own axis")
+        self.add_output(
+            "omega_planet", speed(3), "rad/s", "planet 1 absolute speed about its own axis"
+        )
         self.add_output("omega_engine", speed(4), "rad/s", "engine flywheel speed")
         self.add_output(
             "x",
