@@ -31,9 +31,10 @@ from .sweep import SweepConfig, run_sweep  # noqa: E402
 
 OMEGA_POINTS = (1.1, 1.2, 1.3, 1.5)  # paper Fig. 5-8, zeta = 0.035
 ZETA_POINTS = (0.03, 0.035, 0.05, 0.07)  # paper Fig. 11-15
-ZETA_SWEEP_OMEGA = (
-    1.5  # the paper does not say; from the regime map: where zeta crosses chaos, QP and P2
-)
+# the paper does not say; its Fig. 9(a) (Omega = 1.3, zeta = 0.035) and Fig. 13(b) (zeta sweep,
+# zeta = 0.035) show the same two closed Poincare curves, so the zeta sweep ran at an Omega in
+# its quasi-periodic band 1.25-1.36: 1.3 (docs/sweep.md)
+ZETA_SWEEP_OMEGA = 1.3
 TRANSIENT = 1500
 
 

@@ -158,13 +158,13 @@ class GearTrainParams(_Validated):
         23.5e-6,
         "m",
         "half backlash b (dead-zone half-width, along the line of action)",
-        "47 um total play, normal for module 4; makes the static mesh load F* = F/(k_m b) = 0.177 as in the reduced model of PHYSICS-NOTES",
+        "47 um total play, normal for module 4; static mesh load F* = F/(k_m b) = 0.18, where a reduced two-mesh model shows the paper's sequence (docs/model.md)",
     )
     te_sun: float = _p(
         6.4e-6,
         "m",
         "static transmission-error amplitude of the sun meshes",
-        "0.27 b: an ISO quality 6-7 profile error; the reduced model of PHYSICS-NOTES reproduces the paper with e_a = 0.271",
+        "0.27 b: an ISO quality 6-7 profile error; the level at which a reduced two-mesh model shows the paper's sequence",
         "nonnegative",
     )
     te_ring: float = _p(
@@ -178,7 +178,7 @@ class GearTrainParams(_Validated):
         3.094,
         "rad",
         "mesh phase of the ring meshes relative to the sun meshes",
-        "177 deg: the sun-ring phasing that reproduces the paper's sequence in the reduced model (PHYSICS-NOTES)",
+        "177 deg: the sun-ring phasing at which a reduced two-mesh model shows the paper's sequence",
         (-2 * math.pi, 2 * math.pi),
     )
     Omega: float = _p(

@@ -48,15 +48,47 @@ class FloquetError(RuntimeError):
 
 
 @numba.njit(cache=True)
-def _advance_batch(states, dt, n_steps, pg, pc):
+def _contact_code(t, y, pg):
+    """Which side of the clearance every mesh is on, as one integer (base 3 digits)."""
+    b = pg[gt.BACKLASH]
+    c, s = gt.mesh_clock(t, pg)
+    code = 0
+    for n in range(int(pg[gt.N_PLANETS])):
+        k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = gt.planet_excitation(c, s, pg, n)
+        d_s, d_r, v_s, v_r = gt.deflections(y, pg, n, e_s, e_r, de_s, de_r)
+        code = 3 * code + (0 if d_s < -b else (1 if d_s <= b else 2))
+        code = 3 * code + (0 if d_r < -b else (1 if d_r <= b else 2))
+    return code
+
+
+@numba.njit(cache=True)
+def _advance_batch(states, dt, n_steps, pg, pc, refine):
+    """RK4 at step dt; a step in which a mesh enters or leaves contact is redone with
+    ``refine`` sub-steps.  The dead zone's kink inside a step costs fixed-step RK4 an
+    O(dt) error per crossing, which makes finite-difference multipliers jitter by a few
+    per cent from one parameter value to the next; the sub-steps cut it ``refine``-fold."""
     rows, n = states.shape
     work = np.empty((5, n))
     y = np.empty(n)
+    saved = np.empty(n)
+    h = dt / refine
     for r in range(rows):
         for j in range(n):
             y[j] = states[r, j]
+        code = _contact_code(0.0, y, pg)
         for i in range(n_steps):
-            rk4_step(y, i * dt, dt, pg, pc, work)
+            t = i * dt
+            for j in range(n):
+                saved[j] = y[j]
+            rk4_step(y, t, dt, pg, pc, work)
+            new = _contact_code(t + dt, y, pg)
+            if refine > 1 and new != code:
+                for j in range(n):
+                    y[j] = saved[j]
+                for k in range(refine):
+                    rk4_step(y, t + k * h, h, pg, pc, work)
+                new = _contact_code(t + dt, y, pg)
+            code = new
         for j in range(n):
             states[r, j] = y[j]
 
@@ -86,6 +118,7 @@ class PRHTSMap:
         params: SystemParams,
         steps_per_period: int = 128,
         y_template: np.ndarray | None = None,
+        refine: int = 64,
     ):
         self.params = params
         self.pg, self.pc, y0 = prepare(params)
@@ -117,6 +150,7 @@ class PRHTSMap:
         self.basis = np.column_stack([pos] + cols)  # n x n_reduced, orthonormal columns
         self.n_rigid = kernel.shape[1]
         self.steps_per_period = steps_per_period
+        self.refine = refine
         self.dt = g.mesh_period / steps_per_period
 
     @property
@@ -137,7 +171,7 @@ class PRHTSMap:
     def __call__(self, z: np.ndarray, periods: int = 1) -> np.ndarray:
         z = np.atleast_2d(np.asarray(z, float))
         y = np.ascontiguousarray(self.expand(z))
-        _advance_batch(y, self.dt, periods * self.steps_per_period, self.pg, self.pc)
+        _advance_batch(y, self.dt, periods * self.steps_per_period, self.pg, self.pc, self.refine)
         if not np.all(np.isfinite(y)):
             raise FloquetError("trajectory diverged (non-finite state)")
         if self.stator_held and np.any(y[:, self.i_stator] != 0.0):
@@ -271,7 +305,7 @@ class BranchPoint:
     y: np.ndarray = field(repr=False, default=None)  # full state on the orbit at t = 0
 
 
-def _shoot_from(make_map, value: float, y: np.ndarray, periods: int, **kw) -> BranchPoint:
+def shoot_from(make_map, value: float, y: np.ndarray, periods: int, **kw) -> BranchPoint:
     # states travel between parameter values as full states: each map has its own scaling
     pmap = make_map(value)
     orbit = shoot(pmap, pmap.reduce(y), periods, **kw)
@@ -287,22 +321,36 @@ class Bifurcation:
     point: BranchPoint = field(repr=False, default=None)  # the nearer bracket end
 
 
-def continue_branch(make_map, values, y0: np.ndarray, periods: int = 1, **kw) -> list:
+def continue_branch(
+    make_map, values, y0: np.ndarray, periods: int = 1, min_step: float = 1e-4, **kw
+) -> list:
     """Natural-parameter continuation: the orbit at each value starts from the previous one.
 
     ``make_map(value)`` returns the period map at a parameter value; ``y0`` is a full state
-    near the orbit at the first value.  Stops (returning what it has) where Newton fails,
-    e.g. at a fold.
+    near the orbit at the first value.  Where Newton fails the step is halved (down to
+    ``min_step``) and the points in between are added; the branch ends (returning what it
+    has) where even that fails, e.g. at a fold, which is then known to ``min_step``.
     """
     points = []
     y = np.asarray(y0, float)
-    for v in values:
-        try:
-            point = _shoot_from(make_map, float(v), y, periods, **kw)
-        except FloquetError:
-            break
-        points.append(point)
-        y = point.y
+    values = [float(v) for v in values]
+    try:
+        points.append(shoot_from(make_map, values[0], y, periods, **kw))
+    except FloquetError:
+        return points
+    for target in values[1:]:
+        while points[-1].value != target:
+            v = target
+            while True:
+                try:
+                    point = shoot_from(make_map, v, points[-1].y, periods, **kw)
+                    break
+                except FloquetError:
+                    step = 0.5 * (v - points[-1].value)
+                    if abs(step) < min_step:
+                        return points
+                    v = points[-1].value + step
+            points.append(point)
     return points
 
 
@@ -312,7 +360,7 @@ def locate(make_map, a: BranchPoint, b: BranchPoint, kind: str, tol: float = 1e-
     lo, hi = a, b
     while abs(hi.value - lo.value) > tol:
         mid = 0.5 * (lo.value + hi.value)
-        point = _shoot_from(make_map, mid, lo.y, a.orbit.periods, **kw)
+        point = shoot_from(make_map, mid, lo.y, a.orbit.periods, **kw)
         if np.sign(point.orbit.test_functions[kind]) == np.sign(fa):
             lo = point
         else:
@@ -341,6 +389,44 @@ def detect(make_map, branch: list, kinds=("PD", "NS", "fold"), tol: float = 1e-4
     return found
 
 
+def _spectral_excess(point: BranchPoint) -> float:
+    return float(np.max(np.abs(point.orbit.multipliers)) - 1.0)
+
+
+def first_instability(make_map, branch: list, tol: float = 1e-4, **kw):
+    """Where a stable branch first loses stability, located by bisection on max|mu| - 1.
+
+    Unlike the sign of a test function this cannot miss two crossings inside one step
+    of the same kind.  The kind ('PD', 'fold' or 'NS') is read off the critical
+    multiplier at the located point.  Returns None if the branch stays stable (or starts
+    unstable).
+    """
+    if not branch or _spectral_excess(branch[0]) >= 0:
+        return None
+    for a, b in zip(branch[:-1], branch[1:], strict=True):
+        if _spectral_excess(b) < 0:
+            continue
+        lo, hi = a, b
+        while abs(hi.value - lo.value) > tol:
+            mid = 0.5 * (lo.value + hi.value)
+            try:
+                point = shoot_from(make_map, mid, lo.y, a.orbit.periods, **kw)
+            except FloquetError:
+                break
+            if _spectral_excess(point) < 0:
+                lo = point
+            else:
+                hi = point
+        mu = hi.orbit.multipliers
+        crit = mu[int(np.argmax(np.abs(mu)))]
+        if abs(crit.imag) > 1e-6:
+            kind = "NS"
+        else:
+            kind = "PD" if crit.real < 0 else "fold"
+        return Bifurcation(kind, 0.5 * (lo.value + hi.value), mu, a.orbit.periods, hi)
+    return None
+
+
 def switch_to_doubled(make_map, bif: Bifurcation, value: float, amplitude: float = 1e-2, **kw):
     """Start the period-2k branch born at a period doubling: Newton for F^{2k} at ``value``
     (just past the bifurcation) from the orbit displaced along the multiplier -1
@@ -350,26 +436,29 @@ def switch_to_doubled(make_map, bif: Bifurcation, value: float, amplitude: float
     v = np.real(vec[:, int(np.argmin(np.abs(mu + 1.0)))])
     v /= np.max(np.abs(v))
     pmap = make_map(value)
-    for sign in (1.0, -1.0):
-        y = at.expand(bif.point.orbit.z + sign * amplitude * v)[0]
-        try:
-            point = _shoot_from(make_map, value, y, 2 * bif.periods, **kw)
-        except FloquetError:
-            continue
-        half = pmap(point.orbit.z, bif.periods)[0]
-        if np.max(np.abs(half - point.orbit.z)) > 1e-5:  # genuinely period 2k
-            return point
+    for amp in (amplitude, 3 * amplitude, 0.3 * amplitude):
+        for sign in (1.0, -1.0):
+            y = at.expand(bif.point.orbit.z + sign * amp * v)[0]
+            try:
+                point = shoot_from(make_map, value, y, 2 * bif.periods, **kw)
+            except FloquetError:
+                continue
+            half = pmap(point.orbit.z, bif.periods)[0]
+            if np.max(np.abs(half - point.orbit.z)) > 1e-5:  # genuinely period 2k
+                return point
     raise FloquetError("no period-doubled orbit found next to the period doubling")
 
 
 # --------------------------------------------------------------------------- the PRHTS
 
 
-def prhts_map_factory(base: SystemParams, name: str, steps_per_period: int = 128, y0=None):
+def prhts_map_factory(
+    base: SystemParams, name: str, steps_per_period: int = 128, y0=None, refine: int = 64
+):
     """``make_map(value)``: the PRHTS period map with parameter ``name`` = value."""
 
     def make_map(value: float) -> PRHTSMap:
-        return PRHTSMap(base.replace(**{name: value}), steps_per_period, y0)
+        return PRHTSMap(base.replace(**{name: value}), steps_per_period, y0, refine)
 
     return make_map
 
