@@ -28,7 +28,7 @@ from prhts.analysis import detect_period
 from prhts.analysis import floquet as fq
 from prhts.monolithic import poincare_section
 
-from .calibrate import LAMBDA_CHAOS, lyapunov_full
+from .calibrate import LAMBDA_CHAOS, lyapunov_full, stable_doubled
 
 SWEEPS = {
     "Omega": {"fixed": {"zeta": 0.035}, "range": (1.10, 1.45), "lambda": (1.26, 1.50)},
@@ -74,7 +74,9 @@ def floquet_sweep(params: SystemParams, name: str, lo: float, hi: float, step: f
     }
     if first is None or first.kind != "PD":
         return out
-    p2 = fq.switch_to_doubled(make, first, first.value + 0.5 * step)
+    p2 = stable_doubled(make, params, name, first, step)
+    if p2 is None:
+        return out
     rest = [v for v in values if (v - p2.value) * step > 0]
     branch = fq.continue_branch(make, [p2.value] + rest, p2.y, 2)
     for b in branch:
@@ -136,7 +138,7 @@ def figure(results: dict, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     for ax, (name, res) in zip(axes, results.items(), strict=True):
         for v, _period, xs in res["brute_force"]:
-            ax.plot([v] * len(xs), xs, ",", color="0.55")
+            ax.plot([v] * len(xs), xs, ".", ms=1, color="0.6")
         fl = res["floquet"]
         p1 = np.array([(v, x, s) for v, x, s in fl["P1"]])
         if len(p1):
@@ -151,7 +153,10 @@ def figure(results: dict, path: Path) -> None:
                 ax.plot(
                     p2[~st, 0], p2[~st, col], "rx", ms=3, label="P2 unstable" if col == 1 else None
                 )
-        for kind, v in fl["P1_bifurcations"] + fl["P2_bifurcations"]:
+        marks = fl["P1_bifurcations"] + fl["P2_bifurcations"]
+        if fl.get("P2_branch_end") is not None:
+            marks = marks + [("fold", fl["P2_branch_end"])]
+        for kind, v in marks:
             ax.axvline(v, color={"PD": "g", "NS": "m", "fold": "k"}[kind], lw=0.8, ls="--")
             ax.text(v, ax.get_ylim()[1], kind, rotation=90, va="top", fontsize=7)
         ax.set_xlabel(name)
@@ -166,9 +171,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/calibration")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--figure-only", action="store_true", help="redraw from the JSON")
     args = ap.parse_args(argv)
-    base = SystemParams().replace(**parse_changes(args.set))
     out = Path(args.out)
+    if args.figure_only:
+        results = json.loads((out / "bifurcation_points.json").read_text())
+        figure(results, out / "floquet_bifurcation.png")
+        return 0
+    base = SystemParams().replace(**parse_changes(args.set))
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     for name, spec in SWEEPS.items():

@@ -110,7 +110,7 @@ def sequence_boundaries(
     if bif.kind != "PD":
         return out
     step = values[1] - values[0]
-    p2 = _stable_doubled(make, params, name, bif, step)
+    p2 = stable_doubled(make, params, name, bif, step)
     if p2 is None:
         out["P2_kind"] = "no stable P2"
         return out
@@ -122,13 +122,13 @@ def sequence_boundaries(
         out["P2_loss"], out["P2_kind"] = bif2.value, bif2.kind
         if bif2.kind != "fold":
             return out
-        p2 = _stable_doubled(make, params, name, bif2, step, jump_only=True)
+        p2 = stable_doubled(make, params, name, bif2, step, jump_only=True)
         if p2 is None:
             return out
     return out
 
 
-def _stable_doubled(make, params, name, bif, step, jump_only=False):
+def stable_doubled(make, params, name, bif, step, jump_only=False):
     """The stable P2 orbit just past a period doubling: from the period-doubled branch
     (supercritical case), else from the attractor reached by a run that starts on the
     now unstable P1 orbit (subcritical case: the P2 that the sweep jumps to)."""
