@@ -167,6 +167,19 @@ def figure(results: dict, path: Path) -> None:
     fig.savefig(path, dpi=120)
 
 
+def _rounded(obj):
+    """Six significant digits: the JSON stays small and loses nothing measured."""
+    if isinstance(obj, (float, np.floating)):
+        return float(f"{float(obj):.6g}")
+    if isinstance(obj, (list, tuple)):
+        return [_rounded(x) for x in obj]
+    if isinstance(obj, dict):
+        return {k: _rounded(v) for k, v in obj.items()}
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    return obj
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/calibration")
@@ -214,7 +227,9 @@ def main(argv=None) -> int:
             [round(v, 4) for v in results[name]["chaotic_values"]],
             flush=True,
         )
-    (out / "bifurcation_points.json").write_text(json.dumps(results, default=float))
+    (out / "bifurcation_points.json").write_text(
+        json.dumps(_rounded(results), separators=(",", ":"))
+    )
     figure(results, out / "floquet_bifurcation.png")
     return 0
 

@@ -546,10 +546,12 @@ class TorqueConverterParams(_Validated):
         4.0e4, "N.m/rad", "turbine-to-input-shaft torsional stiffness", "as the pump shaft"
     )
     c_turbine_shaft: float = _p(
-        8.4e-3,
+        5.0,
         "N.m.s/rad",
-        "turbine-to-input-shaft damping (viscous equivalent of the shaft's hysteresis)",
-        "as the pump shaft: loss factor 0.01 at w_n",
+        "turbine-to-input-shaft damping (torsional damper of the turbine drive)",
+        "damping ratio 0.07 of the 140 Hz turbine-shaft mode it acts on (turbine torsional "
+        "dampers 0.05..0.15); the heavy carrier keeps it out of the mesh modes: it adds < 1e-4 "
+        "to the mesh mode's damping ratio (measured, docs/model.md)",
         "nonnegative",
     )
 

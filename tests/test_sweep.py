@@ -42,7 +42,7 @@ def small(**kw):
     cfg = dict(
         parameter="Omega",
         start=1.05,
-        stop=1.25,
+        stop=1.21,  # P1 at 1.05 and 1.13, P2 at 1.21 (period doubling at 1.135)
         points=3,
         engine="monolithic",
         transient=400,
@@ -56,7 +56,7 @@ def test_monolithic_sweep_writes_a_self_describing_file(tmp_path, scheduler):
     out = run_sweep(small(), tmp_path / "s.nc", scheduler=scheduler, progress=False)
     with xr.open_dataset(out) as ds:
         assert ds.sizes["point"] == 3 and ds.sizes["section"] == 100
-        np.testing.assert_allclose(ds["value"], [1.05, 1.15, 1.25])
+        np.testing.assert_allclose(ds["value"], [1.05, 1.13, 1.21])
         assert list(ds["label"].values) == ["P1", "P1", "P2"]
         assert ds.attrs["engine"] == "monolithic" and ds.attrs["parameter"] == "Omega"
         assert ds.attrs["steps_per_period"] == 128
@@ -66,7 +66,7 @@ def test_monolithic_sweep_writes_a_self_describing_file(tmp_path, scheduler):
 
 
 def test_cosim_engine_gives_the_same_record(tmp_path, scheduler, ssp):
-    cfg = small(engine="cosim", ssp=str(ssp), points=2, stop=1.25, start=1.05)
+    cfg = small(engine="cosim", ssp=str(ssp), points=2, stop=1.21, start=1.05)
     out = run_sweep(cfg, tmp_path / "c.nc", scheduler=scheduler, progress=False)
     mono = run_sweep(small(points=2), tmp_path / "m.nc", scheduler=scheduler, progress=False)
     with xr.open_dataset(out) as c, xr.open_dataset(mono) as m:
@@ -86,8 +86,8 @@ def test_continuation_both_ways(tmp_path, scheduler):
         assert sorted(set(ds["branch"].values)) == ["down", "up"]
         up = ds.where(ds["branch"] == "up", drop=True)
         down = ds.where(ds["branch"] == "down", drop=True)
-        np.testing.assert_allclose(up["value"], [1.05, 1.15, 1.25])
-        np.testing.assert_allclose(down["value"], [1.25, 1.15, 1.05])
+        np.testing.assert_allclose(up["value"], [1.05, 1.13, 1.21])
+        np.testing.assert_allclose(down["value"], [1.21, 1.13, 1.05])
 
 
 def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, scheduler):

@@ -35,7 +35,10 @@ def test_capacity_scales_with_speed_squared():
 
 
 def _settle(omega_pump, omega_turbine, seconds=0.6, h=2e-4, y=None):
-    p = TorqueConverterParams().pack()
+    # heavily damped shafts, so that the start-up shaft oscillation dies within the run:
+    # the steady state does not depend on the shaft damping (the physical defaults damp
+    # the 110 Hz pump-shaft mode by only ~2 %, which would need several seconds)
+    p = TorqueConverterParams(c_pump_shaft=5.0, c_turbine_shaft=5.0).pack()
     y = np.array(y if y is not None else [omega_pump, omega_turbine, 0.0, 0.05, 0.0, 0.0])
     dy = np.empty(tc.N_STATES)
     f = lambda y: (tc.rhs(y, omega_pump, omega_turbine, p, dy), dy.copy())[1]  # noqa: E731
