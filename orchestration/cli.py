@@ -7,6 +7,8 @@
     prhts figures [--quick]                     the paper's figures
     prhts study                                 co-simulation convergence study
     prhts check --set Omega=1.5                 co-simulation against the monolithic reference
+    prhts calibrate                             parameters against the paper's sequence (Floquet)
+    prhts bifurcation-points                    Floquet bifurcation points vs a brute-force sweep
     prhts libcosim --out run.npz                the FMUs under libcosim
 
 ``prhts COMMAND --help`` shows each command's flags with their defaults.
@@ -29,6 +31,14 @@ COMMANDS = {
     "figures": ("orchestration.figures.paper", "every figure of the paper's section 4"),
     "study": ("orchestration.studies.convergence", "co-simulation convergence study"),
     "check": ("orchestration.studies.check", "co-simulation vs monolithic reference at a point"),
+    "calibrate": (
+        "orchestration.studies.calibrate",
+        "search parameters against the paper's sequence",
+    ),
+    "bifurcation-points": (
+        "orchestration.studies.bifurcation_points",
+        "Floquet bifurcation points against a brute-force sweep",
+    ),
     "libcosim": ("orchestration.interop.libcosim", "run the FMUs under libcosim"),
 }
 

@@ -90,6 +90,7 @@ def test_the_table_covers_every_command():
     from orchestration.cli import COMMANDS
 
     covered = {args[0] for args in BAD.values()}
-    # figures and check have their own tests; everything else is in the table
-    assert set(COMMANDS) - covered <= {"figures", "check"}
+    # figures and check have their own tests, the two studies are long runs; everything
+    # else is in the table
+    assert set(COMMANDS) - covered <= {"figures", "check", "calibrate", "bifurcation-points"}
     assert len(BAD) >= 40

@@ -1,6 +1,6 @@
 """Bifurcation points of the PRHTS from Floquet multipliers, against a brute-force sweep.
 
-``python -m orchestration.bifurcation_points [--out DIR] [--set NAME=VALUE ...]``
+``python -m orchestration.studies.bifurcation_points [--out DIR] [--set NAME=VALUE ...]``
 
 For the Omega sweep at zeta = 0.035 and the zeta sweep at Omega = 1.3 (monolithic engine):
 
@@ -130,9 +130,6 @@ def chaos_onset(params: SystemParams, name: str, values) -> list:
 
 
 def figure(results: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))

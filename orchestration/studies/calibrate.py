@@ -1,6 +1,6 @@
 """Calibration of physical parameters against the paper's regime sequence.
 
-``python -m orchestration.calibrate [--seed S] [--budget SECONDS] [--out DIR]``
+``python -m orchestration.studies.calibrate [--seed S] [--budget SECONDS] [--out DIR]``
 
 Objective (smaller is better), from the monolithic engine:
 
@@ -29,12 +29,12 @@ import sys
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from prhts import SystemParams
 from prhts.analysis import floquet as fq
-from prhts.monolithic import prepare, rk4_step, simulate
+from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.monolithic import simulate
 
 ZETA_OMEGA_SWEEP = 0.035
 OMEGA_ZETA_SWEEP = 1.3
@@ -193,41 +193,10 @@ def floquet_cost(b: dict) -> float:
 # ------------------------------------------------------------------ lambda (full state)
 
 
-@numba.njit(cache=True)
-def _benettin_full(y, z, weight, proj, dt, spp, periods, pg, pc, d0):
-    m = y.size
-    work = np.empty((5, m))
-    total = 0.0
-    for k in range(periods):
-        t0 = k * spp * dt
-        for i in range(spp):
-            rk4_step(y, t0 + i * dt, dt, pg, pc, work)
-            rk4_step(z, t0 + i * dt, dt, pg, pc, work)
-        e = (z - y) * weight
-        e = proj @ e  # drop the rigid-body directions (neutral, never grow)
-        d = np.sqrt(np.sum(e * e))
-        total += np.log(d / d0)
-        for j in range(m):
-            z[j] = y[j] + e[j] / weight[j] * (d0 / d)
-    return total
-
-
 def lyapunov_full(params: SystemParams, y0: np.ndarray, periods: int = 2000, seed: int = 1):
-    """Largest Lyapunov exponent per unit tau from a random perturbation of the full state
-    (scaled norm; the rigid-body rotations projected out)."""
-    pmap = fq.PRHTSMap(params, 128, y0)
-    pg, pc, _ = prepare(params)
-    weight = 1.0 / pmap.scale
-    proj = pmap.basis @ pmap.basis.T
-    rng = np.random.default_rng(seed)
-    d0 = 1e-8
-    e = proj @ rng.standard_normal(y0.size)
-    e *= d0 / np.linalg.norm(e)
-    y = np.array(y0, float)
-    z = y + e / weight
-    dt = params.gear.mesh_period / 128
-    total = _benettin_full(y, z, weight, proj, dt, 128, periods, pg, pc, d0)
-    return total / (periods * params.gear.omega_n * params.gear.mesh_period)
+    """Largest Lyapunov exponent per unit tau from a random full-state perturbation
+    (``prhts.analysis.lyapunov``: the one Benettin implementation of the project)."""
+    return largest_lyapunov(params, y0=y0, periods=periods, seed=seed).exponent
 
 
 def lambda_checks(params: SystemParams, transient: int = 1500, periods: int = 2000) -> list:
