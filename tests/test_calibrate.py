@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from orchestration import calibrate as cal
+from orchestration.studies import calibrate as cal
 
 
 def test_cost_is_zero_on_target_and_penalises_misses():
