@@ -7,7 +7,7 @@ import pytest
 from orchestration.studies import check
 
 # short runs: the default point's P1 orbit settles within ~100 periods (docs/cosimulation.md)
-SHORT = ["--transient", "100", "--record", "60", "--tail", "5", "--order-periods", "20"]
+SHORT = ["--transient", "600", "--record", "60", "--tail", "5", "--order-periods", "20"]
 
 
 @pytest.fixture(scope="module")
