@@ -5,36 +5,120 @@ Bundled into each FMU as ``<core package>/slave.py`` next to the physics core.
 """
 
 import dataclasses
+import json
 import math
+import sys
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-# references handed over to PythonFMU's exception path (see ModelSlave.fail)
-_REFERENCES_FOR_PYTHONFMU = []
+# Every FMI call PythonFMU forwards to Python enters through a method decorated with
+# ``guarded``; an error there is logged, balanced (see _balance_pythonfmu_release) and
+# raised, so that PythonFMU returns an error status and the instance stays usable.
+MAX_SUBSTEPS = 1000  # one doStep costs 4 model evaluations per sub-step (bounded time)
 
+# the life cycle of FMI 2.0 co-simulation (section 4.2.4 of the standard)
+INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR = (
+    "Instantiated",
+    "Initialization Mode",
+    "Step Complete",
+    "Terminated",
+    "Error",
+)
 
 RATE_UNITS = {"N.m": "N.m/s", "rad/s": "rad/s2"}
 
+# Fallback when ctypes cannot reach the interpreter's C API: references that are never
+# released (the failed instance then leaks, but nothing is freed under PythonFMU's feet).
+_REFERENCES_FOR_PYTHONFMU = []
+
 
 class FmuError(ValueError):
-    """Raised by ModelSlave.fail; PythonFMU turns it into an error status."""
+    """A refused FMI call; its text is logged at error level and reaches the host."""
+
+
+def _incref_function():
+    try:
+        import ctypes
+
+        incref = ctypes.pythonapi.Py_IncRef
+        incref.argtypes = [ctypes.py_object]
+        incref.restype = None
+        return incref
+    except Exception:  # noqa: BLE001 - no ctypes or no C API symbols: use the fallback
+        return None
+
+
+_INCREF = _incref_function()
+
+
+def _balance_pythonfmu_release(slave):
+    """Give PythonFMU the references its exception handler is about to drop.
+
+    PythonFMU 0.7's handler of a Python exception (``handle_py_exception``) releases the
+    instance's class, the instance and its log queue, and its destructor releases them
+    once more at fmi2FreeInstance (or fmi2Reset releases the instance and queue again):
+    one release too many each.  Without this the instance is freed at the next garbage
+    collection while the C++ side still points to it (host crash at the next call, at
+    fmi2FreeInstance, or in a later collection).  One unowned reference each, taken just
+    before the exception leaves Python, makes every release balanced; the instance is then
+    freed normally after fmi2FreeInstance.  See docs/pythonfmu_faults.md.
+    """
+    objects = (type(slave), slave, slave.log_queue)
+    if _INCREF is None:
+        _REFERENCES_FOR_PYTHONFMU.append(objects)
+        return
+    for obj in objects:
+        _INCREF(obj)
 
 
 def guarded(method):
-    """Route any exception of an FMI call through ModelSlave.fail (logged, balanced)."""
+    """Mark an entry point that PythonFMU calls: any exception becomes one logged,
+    balanced error.  Nested guarded calls pass errors through to the outermost one."""
+    fmi_name = method.__name__
 
     def call(self, *args):
+        outer = not self._in_call
+        self._in_call = True
         try:
             return method(self, *args)
-        except FmuError:
-            raise
-        except Exception as err:  # noqa: BLE001 - every error must reach the host as a status
-            self.fail(f"{method.__name__}: {type(err).__name__}: {err}")
+        except BaseException as err:  # noqa: BLE001 - every error must reach the host as a status
+            if not outer:
+                raise
+            message = str(err) if isinstance(err, FmuError) else f"{type(err).__name__}: {err}"
+            self.log(f"{FMI_NAMES.get(fmi_name, fmi_name)}: {message}", Fmi2Status.error)
+            _balance_pythonfmu_release(self)
+            raise FmuError(message) from None
+        finally:
+            if outer:
+                self._in_call = False
 
     call.__name__ = method.__name__
     call.__doc__ = method.__doc__
     return call
+
+
+FMI_NAMES = {
+    "setup_experiment": "fmi2SetupExperiment",
+    "enter_initialization_mode": "fmi2EnterInitializationMode",
+    "exit_initialization_mode": "fmi2ExitInitializationMode",
+    "do_step": "fmi2DoStep",
+    "terminate": "fmi2Terminate",
+    "get_real": "fmi2GetReal",
+    "get_integer": "fmi2GetInteger",
+    "get_boolean": "fmi2GetBoolean",
+    "get_string": "fmi2GetString",
+    "set_real": "fmi2SetReal",
+    "set_integer": "fmi2SetInteger",
+    "set_boolean": "fmi2SetBoolean",
+    "set_string": "fmi2SetString",
+    "_get_fmu_state": "fmi2GetFMUstate",
+    "_set_fmu_state": "fmi2SetFMUstate",
+}
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def rk4(f, t, y, h, n):
@@ -62,10 +146,13 @@ class ModelSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self._in_call = False
+        self.mode = INSTANTIATED
         self.author = "prhts developers"
         self.license = "MIT"
         self.version = "0.1.0"
         self.units = {}  # variable name -> unit, written into the XML by model_description.py
+        self.validators = {}  # variable name -> check(value) raising ValueError
         self.start_time = 0.0
         self.p = None
         self.initialized = False  # True after fmi2ExitInitializationMode
@@ -74,6 +161,8 @@ class ModelSlave(Fmi2Slave):
         self.inputs = {}
         self.substeps = 8
         defaults = self.params_class()
+        check = sys.modules[self.params_class.__module__]._check
+        owner = self.params_class.__name__
         for f in dataclasses.fields(self.params_class):
             setattr(self, f.name, getattr(defaults, f.name))
             kind = Integer if isinstance(f.default, int) else Real
@@ -86,15 +175,19 @@ class ModelSlave(Fmi2Slave):
                 ),
                 f.metadata["unit"],
             )
+            self.validators[f.name] = lambda v, name=f.name, c=f.metadata["check"]: check(
+                owner, name, v, c
+            )
         self.add(
             Integer(
                 "substeps",
                 causality=Fmi2Causality.parameter,
                 variability=Fmi2Variability.fixed,
-                description="RK4 sub-steps per communication step",
+                description=f"RK4 sub-steps per communication step (1 to {MAX_SUBSTEPS})",
             ),
             None,
         )
+        self.validators["substeps"] = self.check_substeps
 
     # --- registration ----------------------------------------------------------------
     def add(self, var, unit):
@@ -109,17 +202,16 @@ class ModelSlave(Fmi2Slave):
         Within a communication step the model sees u(t) = u + rate (t - t_set), t_set
         being when u was last set: a first-order hold, the job of FMI's
         fmi2SetRealInputDerivatives, which PythonFMU does not implement.  With the rate
-        left at 0 the input is held constant over the step, as usual.
+        left at 0 the input is held constant over the step, as usual: the rate inputs are
+        optional and need no connection.
         """
         self.inputs[name] = [start, 0.0, 0.0]  # value, rate, time it was set
 
-        @guarded
-        def set_value(self, v):
+        def set_value(v):
             self.inputs[name][0] = v
             self.inputs[name][2] = self.time
 
-        @guarded
-        def set_rate(self, v):
+        def set_rate(v):
             self.inputs[name][1] = v
 
         self.add(
@@ -129,7 +221,7 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.continuous,
                 description=description,
                 getter=lambda: self.inputs[name][0],
-                setter=lambda v: set_value(self, v),
+                setter=set_value,
             ),
             unit,
         )
@@ -138,19 +230,22 @@ class ModelSlave(Fmi2Slave):
                 name + "_rate",
                 causality=Fmi2Causality.input,
                 variability=Fmi2Variability.continuous,
-                description=f"slope of {name} within a communication step (0: held constant)",
+                description=f"optional slope of {name} within a communication step (0: held constant)",
                 getter=lambda: self.inputs[name][1],
-                setter=lambda v: set_rate(self, v),
+                setter=set_rate,
             ),
             RATE_UNITS[unit],
         )
+        self.validators[name] = lambda v: self.check_finite(name, v)
+        self.validators[name + "_rate"] = lambda v: self.check_finite(name + "_rate", v)
 
     def u(self, name, t):
         """Value of input ``name`` at time t (first-order hold)."""
         value, rate, t_set = self.inputs[name]
         return value + rate * (t - t_set)
 
-    def add_start(self, name, start, unit, description):
+    def add_start(self, name, start, unit, description, minimum=None):
+        """A start-value parameter (finite; >= ``minimum`` when given)."""
         setattr(self, name, start)
         self.add(
             Real(
@@ -162,13 +257,15 @@ class ModelSlave(Fmi2Slave):
             unit,
         )
 
+        def validate(v):
+            self.check_finite(name, v)
+            if minimum is not None and not v >= minimum:
+                raise FmuError(f"{name} must be >= {minimum} (got {v})")
+
+        self.validators[name] = validate
+
     def add_output(self, name, getter, unit, description):
         """An output computed from the current state (and inputs) whenever it is read."""
-
-        @guarded
-        def read(self):
-            return getter() if self.evaluable() else 0.0
-
         self.add(
             Real(
                 name,
@@ -176,16 +273,12 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.continuous,
                 initial=Fmi2Initial.calculated,
                 description=description,
-                getter=lambda: read(self),
+                getter=lambda: getter() if self.evaluable() else 0.0,
             ),
             unit,
         )
 
     def add_calculated(self, name, getter, unit, description):
-        @guarded
-        def read(self):
-            return getter() if self.evaluable() else 0.0
-
         self.add(
             Real(
                 name,
@@ -193,24 +286,33 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.fixed,
                 initial=Fmi2Initial.calculated,
                 description=description,
-                getter=lambda: read(self),
+                getter=lambda: getter() if self.evaluable() else 0.0,
             ),
             unit,
         )
 
-    # --- life cycle --------------------------------------------------------------------
+    # --- checks -----------------------------------------------------------------------
     def fail(self, message):
-        """Log the reason at error level, then raise so that the call returns an error.
-
-        PythonFMU 0.7's exception handler releases its references to the instance's class
-        and log queue, and its destructor releases them again at fmi2FreeInstance: double
-        releases that crash the host later (at a garbage collection, or at exit when the
-        class is freed while instances remain).  Handing it one extra reference to each
-        before raising keeps the counts balanced (measured: tests/test_bad_input.py).
-        """
-        self.log(message, Fmi2Status.error)
-        _REFERENCES_FOR_PYTHONFMU.append((type(self), self.log_queue))
+        """Refuse the current FMI call: ``guarded`` logs ``message`` and returns an error."""
         raise FmuError(message)
+
+    @staticmethod
+    def check_finite(name, value):
+        if not _finite(value):
+            raise FmuError(f"{name} must be finite (got {value})")
+
+    def check_substeps(self, value):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise FmuError(f"substeps must be an integer (got {value!r})")
+        if not 1 <= value <= MAX_SUBSTEPS:
+            raise FmuError(
+                f"substeps must be in [1, {MAX_SUBSTEPS}] (got {value}): each sub-step costs "
+                "four model evaluations; use a smaller communication step instead"
+            )
+
+    def require_mode(self, *modes):
+        if self.mode not in modes:
+            self.fail(f"not allowed in {self.mode} (allowed in: {', '.join(modes)})")
 
     def parameters(self):
         """The validated parameter set from the current parameter values."""
@@ -224,8 +326,106 @@ class ModelSlave(Fmi2Slave):
             if not math.isfinite(rate):
                 self.fail(f"input {name}_rate must be finite (got {rate})")
 
+    # --- variable access (replaces PythonFMU's, which raises inside its own code) -----
+    def variable(self, vr, kind):
+        """The variable behind value reference ``vr``, which must be of ``kind``."""
+        var = self.vars.get(vr) if isinstance(vr, int) else None
+        if var is None:
+            self.fail(f"unknown value reference {vr}")
+        if not isinstance(var, kind):
+            self.fail(
+                f"{var.name} (value reference {vr}) is a {type(var).__name__}, not a {kind.__name__}"
+            )
+        return var
+
+    def read(self, vrs, kind, convert):
+        values = []
+        for vr in vrs:
+            var = self.variable(vr, kind)
+            try:
+                value = convert(var.getter())
+            except FmuError:
+                raise
+            except Exception as err:  # noqa: BLE001 - name the variable that failed
+                self.fail(f"{var.name}: {type(err).__name__}: {err}")
+            if kind is Real and not math.isfinite(value):
+                self.fail(f"{var.name} is not finite ({value}) at t = {self.time} s")
+            values.append(value)
+        return values
+
+    def write(self, vrs, values, kind):
+        if len(vrs) != len(values):
+            self.fail(f"{len(vrs)} value references but {len(values)} values")
+        for vr, value in zip(vrs, values, strict=True):
+            var = self.variable(vr, kind)
+            name = var.name
+            if var.causality in (Fmi2Causality.output, Fmi2Causality.calculatedParameter):
+                self.fail(f"{name} is an {var.causality.name}: it cannot be set")
+            if var.causality == Fmi2Causality.parameter and self.mode not in (
+                INSTANTIATED,
+                INITIALIZATION,
+            ):
+                self.fail(
+                    f"{name} is a fixed parameter: it can be set only before "
+                    f"fmi2ExitInitializationMode (instance is in {self.mode})"
+                )
+            if self.mode in (TERMINATED, ERROR):
+                self.fail(f"{name} cannot be set in {self.mode}")
+            validate = self.validators.get(name)
+            if validate is not None:
+                try:
+                    validate(value)
+                except ValueError as err:
+                    self.fail(str(err))
+            var.setter(value)
+
+    @guarded
+    def get_real(self, vrs):
+        return self.read(vrs, Real, float)
+
+    @guarded
+    def get_integer(self, vrs):
+        return self.read(vrs, Integer, int)
+
+    @guarded
+    def get_boolean(self, vrs):
+        return self.read(vrs, Boolean, bool)
+
+    @guarded
+    def get_string(self, vrs):
+        return self.read(vrs, String, str)
+
+    @guarded
+    def set_real(self, vrs, values):
+        self.write(vrs, values, Real)
+
+    @guarded
+    def set_integer(self, vrs, values):
+        self.write(vrs, values, Integer)
+
+    @guarded
+    def set_boolean(self, vrs, values):
+        self.write(vrs, values, Boolean)
+
+    @guarded
+    def set_string(self, vrs, values):
+        self.write(vrs, values, String)
+
+    # --- life cycle --------------------------------------------------------------------
+    @guarded
     def setup_experiment(self, start_time, stop_time, tolerance):
+        self.require_mode(INSTANTIATED)
+        if not _finite(start_time):
+            self.fail(f"start time must be finite (got {start_time})")
+        if stop_time is not None and not (_finite(stop_time) and stop_time >= start_time):
+            self.fail(f"stop time must be finite and >= the start time (got {stop_time})")
         self.start_time = start_time
+        self.time = start_time
+
+    @guarded
+    def enter_initialization_mode(self):
+        self.require_mode(INSTANTIATED)
+        self.mode = INITIALIZATION
 
     def _augmented(self, t, y, dy):
         """Physical derivatives plus the port powers, whose integrals are the port work."""
@@ -243,6 +443,7 @@ class ModelSlave(Fmi2Slave):
     # time and the input holds.  Parameters are configuration, fixed at initialisation:
     # restoring a state into an instance initialised with other parameter values (a
     # continuation sweep does this) keeps that instance's parameters.
+    @guarded
     def _get_fmu_state(self):
         return {
             "y": None if self.y is None else list(self.y),
@@ -252,14 +453,55 @@ class ModelSlave(Fmi2Slave):
 
     @guarded
     def _set_fmu_state(self, state):
-        if state["y"] is not None and self.y is not None and len(state["y"]) != len(self.y):
-            self.fail(f"FMU state has {len(state['y'])} states, this instance {len(self.y)}")
-        self.y = None if state["y"] is None else list(state["y"])
-        self.time = state["time"]
-        self.inputs = {k: list(v) for k, v in state["inputs"].items()}
+        if not isinstance(state, dict):
+            self.fail(f"not an FMU state of this FMU ({type(state).__name__})")
+        if "invalid" in state:
+            self.fail(f"the FMU state is invalid: {state['invalid']}")
+        y, t, inputs = state.get("y"), state.get("time"), state.get("inputs")
+        if y is not None:
+            if not (isinstance(y, list) and all(_finite(v) for v in y)):
+                self.fail("FMU state: y must be a list of finite numbers")
+            if self.y is not None and len(y) != len(self.y):
+                self.fail(f"FMU state has {len(y)} states, this instance {len(self.y)}")
+        if not _finite(t):
+            self.fail(f"FMU state: time must be finite (got {t!r})")
+        if not (
+            isinstance(inputs, dict)
+            and set(inputs) == set(self.inputs)
+            and all(
+                isinstance(v, list) and len(v) == 3 and all(_finite(x) for x in v)
+                for v in inputs.values()
+            )
+        ):
+            self.fail(f"FMU state: inputs must hold {sorted(self.inputs)} as [value, rate, time]")
+        self.y = None if y is None else [float(v) for v in y]
+        self.time = float(t)
+        self.inputs = {k: [float(x) for x in v] for k, v in inputs.items()}
+        if self.mode == ERROR and self.initialized:
+            self.mode = STEP_COMPLETE  # FMI 2.0: a stored state is the way out of Error
+
+    # PythonFMU calls these two on the class, not on an instance: an exception here cannot
+    # be balanced (whose instance?), so they never raise.  Bytes that do not hold a state
+    # deserialize to a marker that fmi2SetFMUstate refuses with the reason.
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        try:
+            return json.dumps(state).encode("utf-8")
+        except Exception as err:  # noqa: BLE001
+            return json.dumps({"invalid": f"could not serialize: {err}"}).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        try:
+            state = json.loads(bytes(data).decode("utf-8"))
+            if not (isinstance(state, dict) and {"y", "time", "inputs"} <= set(state)):
+                raise ValueError("not an FMU state of prhts")
+            return state
+        except Exception as err:  # noqa: BLE001
+            return {"invalid": f"deserialization failed: {type(err).__name__}: {err}"}
 
     def start(self, params):
-        """Put the instance on its start state for ``params`` and the current inputs."""
+        """Put the instance on its start state for ``params`` and the start parameters."""
         self.time = self.start_time
         for entry in self.inputs.values():
             entry[2] = self.time
@@ -271,42 +513,59 @@ class ModelSlave(Fmi2Slave):
 
         Before fmi2ExitInitializationMode there is no integrated state yet, but hosts
         such as libcosim and ecos read outputs in Initialization Mode to pass them on as
-        start inputs.  They get the start state implied by the parameters and inputs as
-        set so far (recomputed at each read, as both may still change); 0.0 if those do
-        not define one yet.
+        start inputs.  They get the start state implied by the parameters as set so far
+        (recomputed at each read, as they may still change); if those do not define one
+        the read is an error that says why.
         """
         if self.initialized:
             return True
         try:
             self.start(self.parameters())
-        except (ValueError, ArithmeticError):
+        except (ValueError, ArithmeticError) as err:
             self.y = None
-            return False
+            self.fail(f"no start state for these parameters: {err}")
         return True
 
     @guarded
     def exit_initialization_mode(self):
-        if not (isinstance(self.substeps, int) and self.substeps >= 1):
-            self.fail(f"substeps must be an integer >= 1 (got {self.substeps})")
-        self.check_inputs()
+        self.require_mode(INITIALIZATION)
         try:
+            self.check_substeps(self.substeps)
+            self.check_inputs()
             self.start(self.parameters())
-        except ValueError as err:
+            if not all(math.isfinite(v) for v in self.y):
+                self.fail("the start state is not finite")
+        except (ValueError, ArithmeticError) as err:
+            self.mode = ERROR
             self.fail(str(err))
         self.initialized = True
+        self.mode = STEP_COMPLETE
 
     @guarded
     def do_step(self, current_time, step_size):
-        if not step_size > 0:
-            self.fail(f"communication step size must be > 0 (got {step_size})")
+        self.require_mode(STEP_COMPLETE)
+        if not (_finite(step_size) and step_size > 0):
+            self.fail(f"communication step size must be finite and > 0 (got {step_size})")
+        if not _finite(current_time):
+            self.fail(f"communication point must be finite (got {current_time})")
         self.check_inputs()
         if current_time != self.time:  # the master restarted time (e.g. after a restore):
             for entry in self.inputs.values():  # keep each input hold where it was
                 entry[2] += current_time - self.time
             self.time = current_time
-        y = rk4(self._augmented, current_time, self.y, step_size / self.substeps, self.substeps)
+        try:
+            y = rk4(self._augmented, current_time, self.y, step_size / self.substeps, self.substeps)
+        except (ArithmeticError, ValueError) as err:
+            self.mode = ERROR
+            self.fail(f"step from t = {current_time} s failed: {type(err).__name__}: {err}")
         if not all(math.isfinite(v) for v in y):
+            self.mode = ERROR
             self.fail(f"state became non-finite at t = {current_time + step_size} s")
         self.y = y
         self.time = current_time + step_size
         return True
+
+    @guarded
+    def terminate(self):
+        self.require_mode(STEP_COMPLETE, ERROR)
+        self.mode = TERMINATED

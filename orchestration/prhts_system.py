@@ -32,11 +32,13 @@ def component_values(params: SystemParams | None = None) -> dict:
     gear.update(
         omega_carrier_start=op.omega_carrier,
         omega_ring_start=op.omega_ring,
+        tau_sun_start=op.tau_sun,
         tau_sun=op.tau_sun,
         tau_input=op.tau_input,
     )
     conv = {f.name: getattr(params.converter, f.name) for f in dataclasses.fields(params.converter)}
     conv.update(omega_pump=op.omega_sun, omega_turbine=op.omega_carrier)
+    conv.update(omega_pump_start=op.omega_sun, omega_turbine_start=op.omega_carrier)
     return {GEAR: gear, CONVERTER: conv}
 
 

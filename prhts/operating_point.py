@@ -17,6 +17,9 @@ from . import gear_train as gt
 from . import torque_converter as tc
 from .parameters import SystemParams
 
+MAX_NEWTON = 100  # Newton iterations (converges in < 10 from the start guess)
+MAX_HALVINGS = 60  # step halvings per iteration: 2^-60 of a step is below rounding
+
 
 @dataclass(frozen=True)
 class OperatingPoint:
@@ -67,7 +70,7 @@ def solve_operating_point(params: SystemParams, tol: float = 1e-11) -> Operating
     g = params.gear
     w_c = 0.9 * g.omega_high_idle
     w_r = 0.7 * w_c
-    for _ in range(100):
+    for _ in range(MAX_NEWTON):
         r1, r2, _info = _residual(params, w_c, w_r)
         h_c = 1e-6 * w_c
         h_r = 1e-6 * max(w_r, 1.0)
@@ -76,20 +79,31 @@ def solve_operating_point(params: SystemParams, tol: float = 1e-11) -> Operating
         j11, j21 = (a1 - r1) / h_c, (a2 - r2) / h_c
         j12, j22 = (b1 - r1) / h_r, (b2 - r2) / h_r
         det = j11 * j22 - j12 * j21
+        if not (math.isfinite(det) and det != 0.0):
+            raise ValueError(f"operating point: singular Newton Jacobian at w_c = {w_c} rad/s")
         dc = (-r1 * j22 + r2 * j12) / det
         dr = (-r2 * j11 + r1 * j21) / det
+        if not (math.isfinite(dc) and math.isfinite(dr)):
+            raise ValueError(f"operating point: non-finite Newton step at w_c = {w_c} rad/s")
         # keep the pump faster than the turbine (converter range) and the ring turning
-        while True:
+        for _ in range(MAX_HALVINGS):
             nc, nr = w_c + dc, w_r + dr
             if nc > 0.0 and 0.0 <= nr < nc:
                 break
             dc *= 0.5
             dr *= 0.5
+        else:
+            raise ValueError(
+                f"operating point: no Newton step keeps the converter range after "
+                f"{MAX_HALVINGS} halvings (w_c = {w_c} rad/s, w_r = {w_r} rad/s)"
+            )
         w_c, w_r = nc, nr
         if abs(dc) <= tol * w_c and abs(dr) <= tol * max(w_r, 1.0):
             break
     else:
-        raise ValueError("operating point: Newton iteration did not converge")
+        raise ValueError(
+            f"operating point: Newton iteration did not converge in {MAX_NEWTON} iterations"
+        )
     r1, r2, (w_s, t_p, t_t, t_st, q) = _residual(params, w_c, w_r)
     if max(abs(r1), abs(r2)) > 1e-6 * t_p:
         raise ValueError(f"operating point: torque balance not met (residuals {r1}, {r2} N m)")

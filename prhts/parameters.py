@@ -22,7 +22,12 @@ def _p(default, unit, description, reason, check="positive"):
 
 
 def _check(owner: str, name: str, value, check) -> None:
-    """Raise ValueError naming the parameter when ``value`` breaks ``check``."""
+    """Raise ValueError naming the parameter when ``value`` breaks ``check``.
+
+    ``check`` is a physical range ``(lo, hi)``, lo <= value < hi (docs/model.md gives
+    the reason for each); with integer bounds the value must be an integer.  The ranges
+    keep every solver and integrator finite and bounded in time.
+    """
     label = f"{owner}.{name}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{label} must be a number (got {value!r})")
@@ -36,8 +41,12 @@ def _check(owner: str, name: str, value, check) -> None:
         raise ValueError(f"{label} must be an integer >= 1 (got {value})")
     if isinstance(check, tuple):
         lo, hi = check
+        integer = isinstance(lo, int) and isinstance(hi, int)
+        if integer and value != int(value):
+            raise ValueError(f"{label} must be an integer (got {value})")
         if not lo <= value < hi:
-            raise ValueError(f"{label} must be in [{lo}, {hi}) (got {value})")
+            bounds = f"an integer in [{lo}, {hi - 1}]" if integer else f"in [{lo:g}, {hi:g})"
+            raise ValueError(f"{label} must be {bounds} (got {value})")
 
 
 class _Validated:
@@ -71,73 +80,84 @@ class GearTrainParams(_Validated):
         "1",
         "number of planets N",
         "three equally spaced planets, as in the paper's Fig. 2",
-        "integer",
+        (1, 13),
     )
     z_sun: int = _p(
         18,
         "1",
         "sun tooth count",
         "smallest count free of undercut at 20 deg; divisible by N so that the sun meshes are in phase",
-        "integer",
+        (12, 201),
     )
     z_planet: int = _p(
         27,
         "1",
         "planet tooth count",
         "ring/sun ratio k = z_r/z_s = 4 keeps the reflux pump speed within 2x engine speed at 75 % output speed",
-        "integer",
+        (12, 201),
     )
     module: float = _p(
         4.0e-3,
         "m",
         "normal module",
         "a 4 mm module carries the ~1 kN m ring torque at 40 mm face width",
+        (0.5e-3, 0.05),
     )
     pressure_angle: float = _p(
         math.radians(20.0),
         "rad",
         "pressure angle alpha (sun and ring meshes)",
         "standard 20 deg involute, no profile shift",
-        (0.0, math.pi / 4),
+        (math.radians(10.0), math.radians(35.0)),
     )
     J_sun: float = _p(
         1.1e-3,
         "kg.m2",
         "sun gear and its shaft stub to the pump-shaft spline",
         "solid steel gear at the pitch radius (36 mm, 40 mm wide) plus the stub",
+        (1e-6, 10.0),
     )
     J_planet: float = _p(
         4.2e-3,
         "kg.m2",
         "planet inertia about its own axis",
         "steel gear, 54 mm pitch radius, 40 mm wide, 30 mm bearing bore",
+        (1e-6, 10.0),
     )
     m_planet: float = _p(
-        2.7, "kg", "planet mass (orbits with the carrier)", "same planet body as J_planet"
+        2.7,
+        "kg",
+        "planet mass (orbits with the carrier)",
+        "same planet body as J_planet",
+        (0.01, 1000.0),
     )
     J_carrier: float = _p(
         0.25,
         "kg.m2",
         "carrier with input shaft and turbine-drive hub",
         "two carrier plates and the hollow input shaft of a 190 kW transmission",
+        (1e-4, 100.0),
     )
     J_ring: float = _p(
         30.0,
         "kg.m2",
         "ring, output shaft and vehicle inertia reflected to the ring",
         "16 t wheel loader, 0.78 m tyre radius, 17:1 ring-to-wheel reduction: 16000*0.78^2/17^2",
+        (1e-3, 1e5),
     )
     k_sp: float = _p(
         6.0e8,
         "N/m",
         "mean sun-planet mesh stiffness k_m",
         "ISO 6336 mesh stiffness ~15 N/(mm um) times 40 mm face width",
+        (1e6, 1e11),
     )
     k_rp: float = _p(
         6.0e8,
         "N/m",
         "mean ring-planet mesh stiffness",
         "same face width; internal mesh taken as stiff as the external one (kappa = 1)",
+        (1e6, 1e11),
     )
     epsilon: float = _p(
         0.22,
@@ -151,20 +171,21 @@ class GearTrainParams(_Validated):
         "m",
         "half backlash b (dead-zone half-width, along the line of action)",
         "47 um total play, normal for module 4; makes the static mesh load F* = F/(k_m b) = 0.177 as in the reduced model of PHYSICS-NOTES",
+        (1e-7, 1e-3),
     )
     te_sun: float = _p(
         6.4e-6,
         "m",
         "static transmission-error amplitude of the sun meshes",
         "0.27 b: an ISO quality 6-7 profile error; the reduced model of PHYSICS-NOTES reproduces the paper with e_a = 0.271",
-        "nonnegative",
+        (0.0, 1e-3),
     )
     te_ring: float = _p(
         6.4e-6,
         "m",
         "static transmission-error amplitude of the ring meshes",
         "as te_sun",
-        "nonnegative",
+        (0.0, 1e-3),
     )
     phase_ring: float = _p(
         3.094,
@@ -178,50 +199,59 @@ class GearTrainParams(_Validated):
         "1",
         "dimensionless mesh frequency Omega = w_m / w_n",
         "paper sample point 1.1 (period-1 in the paper)",
+        (0.01, 10.0),
     )
     zeta: float = _p(
         0.035,
         "1",
         "mesh damping ratio zeta, c = 2 zeta k_m / w_n",
         "inside the paper's quasi-periodic band at the Omega sweep",
-        "nonnegative",
+        (0.0, 1.0),
     )
-    J_engine: float = _p(1.6, "kg.m2", "engine crankshaft and flywheel", "9 L six-cylinder diesel")
+    J_engine: float = _p(
+        1.6, "kg.m2", "engine crankshaft and flywheel", "9 L six-cylinder diesel", (0.01, 100.0)
+    )
     omega_high_idle: float = _p(
         240.86,
         "rad/s",
         "governor high-idle speed (2300 rpm)",
         "typical construction-machine diesel",
+        (10.0, 1000.0),
     )
     governor_gain: float = _p(
         33.0,
         "N.m.s/rad",
         "governor droop slope D, T_e = D (w_hi - w_e)",
         "about 700 N m of droop over 200 rpm",
+        (0.1, 1e4),
     )
     k_damper: float = _p(
-        2.0e4, "N.m/rad", "engine torsional damper stiffness", "heavy-duty flywheel damper"
+        2.0e4,
+        "N.m/rad",
+        "engine torsional damper stiffness",
+        "heavy-duty flywheel damper",
+        (100.0, 1e7),
     )
     c_damper: float = _p(
         30.0,
         "N.m.s/rad",
         "engine torsional damper damping",
         "damper friction linearised",
-        "nonnegative",
+        (0.0, 1e4),
     )
     load_torque: float = _p(
         500.0,
         "N.m",
         "constant part of the vehicle load on the ring",
         "rolling resistance and grade of a loaded wheel loader reflected to the ring",
-        "nonnegative",
+        (0.0, 1e5),
     )
     load_damping: float = _p(
         3.2,
         "N.m.s/rad",
         "speed-proportional part of the vehicle load on the ring",
         "linearised tyre and driveline losses; places the operating point at ~75 % output speed",
-        "nonnegative",
+        (0.0, 1e3),
     )
 
     def _check_consistency(self):
@@ -345,15 +375,22 @@ class TorqueConverterParams(_Validated):
         "kg.m2",
         "pump (impeller) with its share of fluid",
         "0.24 m converter of a 190 kW wheel loader",
+        (1e-3, 100.0),
     )
-    J_turbine: float = _p(0.05, "kg.m2", "turbine with its share of fluid", "same converter")
-    J_stator: float = _p(0.006, "kg.m2", "stator (reactor)", "same converter")
-    rho: float = _p(860.0, "kg/m3", "oil density", "transmission oil at 80 degC")
+    J_turbine: float = _p(
+        0.05, "kg.m2", "turbine with its share of fluid", "same converter", (1e-3, 100.0)
+    )
+    J_stator: float = _p(0.006, "kg.m2", "stator (reactor)", "same converter", (1e-4, 10.0))
+    rho: float = _p(860.0, "kg/m3", "oil density", "transmission oil at 80 degC", (500.0, 2000.0))
     R_pump: float = _p(
-        0.12, "m", "pump exit radius R_p", "converter outer torus radius (D = 0.24 m)"
+        0.12, "m", "pump exit radius R_p", "converter outer torus radius (D = 0.24 m)", (0.02, 2.0)
     )
-    R_turbine: float = _p(0.09, "m", "turbine exit radius R_t", "inner torus radius, 0.75 R_p")
-    R_stator: float = _p(0.09, "m", "stator exit radius R_st", "inner torus radius, 0.75 R_p")
+    R_turbine: float = _p(
+        0.09, "m", "turbine exit radius R_t", "inner torus radius, 0.75 R_p", (0.02, 2.0)
+    )
+    R_stator: float = _p(
+        0.09, "m", "stator exit radius R_st", "inner torus radius, 0.75 R_p", (0.02, 2.0)
+    )
     alpha_pump: float = _p(
         0.0, "rad", "pump blade exit angle alpha_p", "radial pump blades", (-1.5, 1.5)
     )
@@ -397,56 +434,65 @@ class TorqueConverterParams(_Validated):
         "m2",
         "torus flow area A",
         "sets the capacity: ~235 N m pump torque at 420 rad/s, speed ratio 0.5",
+        (1e-5, 1.0),
     )
     fluid_length: float = _p(
         0.25,
         "m",
         "torus fluid inertia length L_f",
         "torus centre-line length of a 0.24 m converter",
+        (0.01, 10.0),
     )
     S_pump: float = _p(
         -7.5e-3,
         "m2",
         "pump shape factor S_p (fluid angular momentum per unit flow)",
         "r_mean * mean(tan beta, tan alpha) * blade length = 0.105 * -0.89 * 0.08",
-        "finite",
+        (-1.0, 1.0),
     )
     S_turbine: float = _p(
         -2.0e-4,
         "m2",
         "turbine shape factor S_t",
         "inlet and exit angles nearly cancel: 0.105 * -0.02 * 0.08",
-        "finite",
+        (-1.0, 1.0),
     )
-    S_stator: float = _p(3.2e-3, "m2", "stator shape factor S_st", "0.09 * 1.18 * 0.03", "finite")
+    S_stator: float = _p(
+        3.2e-3, "m2", "stator shape factor S_st", "0.09 * 1.18 * 0.03", (-1.0, 1.0)
+    )
     C_shock: float = _p(
         1.0,
         "1",
         "shock loss coefficient C_sh (eq. 9)",
         "full loss of the tangential velocity mismatch (Hrovat & Tobler)",
-        "nonnegative",
+        (0.0, 10.0),
     )
     C_friction: float = _p(
         0.5,
         "1",
         "friction loss coefficient C_f (eq. 10)",
         "gives a peak efficiency of 0.86, typical of loader converters",
-        "nonnegative",
+        (0.0, 10.0),
     )
     k_pump_shaft: float = _p(
         4.0e4,
         "N.m/rad",
         "sun-to-pump shaft torsional stiffness",
         "hollow 40 mm shaft, 0.5 m long, G J / L",
+        (100.0, 1e8),
     )
     c_pump_shaft: float = _p(
-        5.0, "N.m.s/rad", "sun-to-pump shaft damping", "about 3 % modal damping", "nonnegative"
+        5.0, "N.m.s/rad", "sun-to-pump shaft damping", "about 3 % modal damping", (0.0, 1e4)
     )
     k_turbine_shaft: float = _p(
-        4.0e4, "N.m/rad", "turbine-to-input-shaft torsional stiffness", "as the pump shaft"
+        4.0e4,
+        "N.m/rad",
+        "turbine-to-input-shaft torsional stiffness",
+        "as the pump shaft",
+        (100.0, 1e8),
     )
     c_turbine_shaft: float = _p(
-        5.0, "N.m.s/rad", "turbine-to-input-shaft damping", "as the pump shaft", "nonnegative"
+        5.0, "N.m.s/rad", "turbine-to-input-shaft damping", "as the pump shaft", (0.0, 1e4)
     )
 
     def _check_consistency(self):

@@ -58,6 +58,8 @@ K_TS = 22
 C_TS = 23
 N_PARAMS = 24
 
+MAX_BRACKET = 200  # doublings of the flow bracket in steady_flow (2^200: any finite head)
+
 
 @kernel
 def loss_pressure(n_p, n_t, n_st, q, p):
@@ -210,8 +212,17 @@ def steady_flow(n_p: float, n_t: float, p, n_st: float = 0.0) -> float:
 
     lo = 1e-12
     hi = p[AREA] * p[R_P] * n_p  # flow velocity of the pump tip speed: far beyond
-    while head(hi) > 0.0:
+    for _ in range(MAX_BRACKET):
+        if not head(hi) > 0.0:
+            break
         hi *= 2.0
+    else:
+        raise ValueError(
+            f"steady flow: no upper bound on Q found in {MAX_BRACKET} doublings "
+            f"(pump {n_p} rad/s, turbine {n_t} rad/s, flow area {p[AREA]} m2)"
+        )
+    if not (hi > lo and math.isfinite(hi)):
+        raise ValueError(f"steady flow: no flow range to search (upper bound {hi} m3/s)")
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if head(mid) > 0.0:

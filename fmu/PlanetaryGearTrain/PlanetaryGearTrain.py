@@ -34,12 +34,22 @@ class PlanetaryGearTrain(ModelSlave):
             op.omega_carrier,
             "rad/s",
             "carrier (input shaft) speed at the start; default: operating point",
+            minimum=0.0,
         )
         self.add_start(
             "omega_ring_start",
             op.omega_ring,
             "rad/s",
             "ring (output) speed at the start; default: operating point",
+            minimum=0.0,
+        )
+        self.add_start(
+            "tau_sun_start",
+            op.tau_sun,
+            "N.m",
+            "pump-shaft torque on the sun that the start state carries (static mesh "
+            "deflection); default: operating point.  The inputs at initialization do not "
+            "enter the start state",
         )
         self.add_input("tau_sun", op.tau_sun, "N.m", "torque applied to the sun by the pump shaft")
         self.add_input(
@@ -138,7 +148,9 @@ class PlanetaryGearTrain(ModelSlave):
                 f"(got {self.omega_carrier_start}, {self.omega_ring_start})"
             )
         self.p = params.pack(self.omega_carrier_start, self.omega_ring_start)
-        self.y = gt.static_state(self.p, self.u("tau_sun", self.time))
+        # the start state comes from the parameters alone, not from the inputs present at
+        # fmi2ExitInitializationMode (hosts that zero every connector would kick it)
+        self.y = gt.static_state(self.p, self.tau_sun_start)
 
     def derivatives(self, t, y, dy):
         gt.rhs(t, y, self.u("tau_sun", t), self.u("tau_input", t), self.p, dy)

@@ -37,6 +37,21 @@ class TorqueConverter(ModelSlave):
             "rad/s",
             "speed of the gear-train end of the turbine shaft (the input shaft)",
         )
+        self.add_start(
+            "omega_pump_start",
+            op.omega_sun,
+            "rad/s",
+            "pump-shaft (sun) speed of the start state; default: operating point.  The "
+            "inputs at initialization do not enter the start state",
+            minimum=0.0,
+        )
+        self.add_start(
+            "omega_turbine_start",
+            op.omega_carrier,
+            "rad/s",
+            "turbine-shaft (input shaft) speed of the start state; default: operating point",
+            minimum=0.0,
+        )
         self.add_output(
             "tau_pump",
             lambda: -self.shafts()[0],
@@ -99,11 +114,10 @@ class TorqueConverter(ModelSlave):
     def initialize(self, params):
         self.p = params.pack()
         try:
-            self.y = converter_static_state(
-                self.p, self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
-            )
+            # from the parameters alone, not from the inputs present at exit init
+            self.y = converter_static_state(self.p, self.omega_pump_start, self.omega_turbine_start)
         except ValueError as err:
-            raise ValueError(f"start inputs omega_pump / omega_turbine: {err}") from None
+            raise ValueError(f"omega_pump_start / omega_turbine_start: {err}") from None
 
     def derivatives(self, t, y, dy):
         tc.rhs(y, self.u("omega_pump", t), self.u("omega_turbine", t), self.p, dy)
