@@ -72,6 +72,35 @@ def _balance_pythonfmu_release(slave):
         _INCREF(obj)
 
 
+def model_class(module_globals: dict, module_locals: dict, cls: type) -> type:
+    """The FMU's slave class, to be bound at the end of the FMU script.
+
+    PythonFMU 0.7 runs the FMU script again at every fmi2Instantiate (``findClass``:
+    the module code is evaluated with the module's dict as globals and a fresh dict as
+    locals), leaks the class that run defines (it never releases the list of its MRO)
+    and releases the module's dict, a borrowed reference, once: after enough instances
+    the dict is freed while the module still uses it (heap corruption at exit).  On such
+    a run this returns the class of the imported module instead of the new one (which is
+    then collected) and takes the reference that PythonFMU is about to drop.  See
+    docs/pythonfmu_faults.md.
+    """
+    if module_locals is module_globals:  # a normal import
+        return cls
+    if _INCREF is None:
+        _REFERENCES_FOR_PYTHONFMU.append(module_globals)
+    else:
+        _INCREF(module_globals)
+    return module_globals.get(cls.__name__, cls)
+
+
+def _drop_repeated_path(resources) -> None:
+    """PythonFMU 0.7 puts the resources folder in front of sys.path at every
+    fmi2Instantiate: keep one entry, or sys.path (and every later import) grows."""
+    if resources and sys.path.count(resources) > 1:
+        first = sys.path.index(resources)
+        sys.path[first + 1 :] = [p for p in sys.path[first + 1 :] if p != resources]
+
+
 def guarded(method):
     """Mark an entry point that PythonFMU calls: any exception becomes one logged,
     balanced error.  Nested guarded calls pass errors through to the outermost one."""
@@ -146,6 +175,7 @@ class ModelSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _drop_repeated_path(kwargs.get("resources"))
         self._in_call = False
         self.mode = INSTANTIATED
         self.author = "prhts developers"

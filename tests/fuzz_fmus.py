@@ -383,67 +383,82 @@ def _tail(err_file, n: int = 600) -> str:
     return err_file.read().decode("utf-8", "replace")[-n:].replace("\n", " | ")
 
 
-def run_cases(cases: list, fmu_dir: Path, batch: int = 20, timeout: float = 30.0) -> list:
-    """Outcome of each case: ("ok", results) | ("crash", returncode) | ("hang", None).
+class Child:
+    """A child process running cases; replaced by a new one after a crash or a hang."""
 
-    Cases run ``batch`` at a time in one child; a crash or a hang ends that child, and
-    the cases after it go to a new one."""
-    outcomes = []
-    pending = list(cases)
-    while pending:
-        chunk, pending = pending[:batch], pending[batch:]
-        err_file = tempfile.TemporaryFile()
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-X",
-                "faulthandler",
-                str(Path(__file__).resolve()),
-                "--child",
-                str(fmu_dir),
-            ],
+    def __init__(self, fmu_dir: Path, timeout: float = 30.0):
+        self.fmu_dir, self.timeout = fmu_dir, timeout
+        self.proc = None
+
+    def _start(self):
+        self.err = tempfile.TemporaryFile()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-X", "faulthandler", str(Path(__file__).resolve())]
+            + ["--child", str(self.fmu_dir)],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
-            stderr=err_file,
+            stderr=self.err,
             text=True,
         )
-        done = 0
+
+    def run(self, case: dict):
+        """("ok", results) | ("crash", why) | ("hang", None) for one case."""
+        if self.proc is None:
+            self._start()
+        deadline = time.monotonic() + self.timeout
+        line = ""
         try:
-            for case in chunk:
-                proc.stdin.write(json.dumps(case) + "\n")
-                proc.stdin.flush()
-                deadline = time.monotonic() + timeout
-                line = ""
-                while time.monotonic() < deadline:
-                    ready, _, _ = select.select([proc.stdout], [], [], deadline - time.monotonic())
-                    if ready:
-                        line = proc.stdout.readline()
-                        break
-                if line:
-                    outcomes.append(("ok", json.loads(line)))
-                    done += 1
-                    continue
-                if proc.poll() is None and time.monotonic() >= deadline:
-                    outcomes.append(("hang", None))
-                else:
-                    proc.wait()
-                    outcomes.append(("crash", f"{proc.returncode}; {_tail(err_file)}"))
-                done += 1
-                break
-            else:
-                proc.stdin.close()
-                if proc.wait(timeout=timeout) != 0:  # crashed while exiting
-                    outcomes[-1] = ("crash", f"{proc.returncode} at exit; {_tail(err_file)}")
+            self.proc.stdin.write(json.dumps(case) + "\n")
+            self.proc.stdin.flush()
+            while not line and time.monotonic() < deadline:
+                ready, _, _ = select.select([self.proc.stdout], [], [], deadline - time.monotonic())
+                if ready:
+                    line = self.proc.stdout.readline()
+                    break
         except BrokenPipeError:
-            proc.wait()
-            outcomes.append(("crash", proc.returncode))
-            done += 1
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-            err_file.close()
-        pending = chunk[done:] + pending
+            pass
+        if line:
+            return "ok", json.loads(line)
+        hung = self.proc.poll() is None
+        if hung:
+            self.proc.kill()
+        self.close()
+        return ("hang", None) if hung else ("crash", self.why)
+
+    def close(self):
+        """End the child; its exit status (nonzero: crashed at exit) goes to self.why."""
+        self.why = None
+        if self.proc is None:
+            return 0
+        try:
+            self.proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        try:
+            code = self.proc.wait(timeout=self.timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            code = self.proc.wait()
+        if code != 0:
+            self.why = f"exit status {code}; {_tail(self.err)}"
+        self.err.close()
+        self.proc = None
+        return code
+
+
+def run_cases(cases: list, fmu_dir: Path, batch: int = 20, timeout: float = 30.0) -> list:
+    """Outcome of each case: ("ok", results) | ("crash", why) | ("hang", None).
+
+    Cases run ``batch`` at a time in one child; a crash or a hang ends that child, and
+    the cases after it go to a new one.  A child that crashes while exiting counts as a
+    crash of its last case."""
+    outcomes = []
+    child = Child(fmu_dir, timeout)
+    for i, case in enumerate(cases):
+        outcomes.append(child.run(case))
+        if (i + 1) % batch == 0 or i + 1 == len(cases):
+            if child.close() != 0 and outcomes[-1][0] == "ok":
+                outcomes[-1] = ("crash", f"at exit: {child.why}")
     return outcomes
 
 

@@ -52,11 +52,11 @@ def test_non_finite_input_during_run(fmu_paths, model, name, value):
     host = Host(fmu_paths[model])
     host.init()
     host.fmu.doStep(0.0, 1e-5)
-    host.set(**{name: value})
     with pytest.raises(FMICallException) as fmi_error:
-        host.fmu.doStep(1e-5, 1e-5)
+        host.set(**{name: value})
     assert fmi_error.value.status >= 3
-    assert any(status == 3 and f"input {name} must be finite" in text for status, text in host.log)
+    assert any(status == 3 and f"{name} must be finite" in text for status, text in host.log)
+    host.fmu.doStep(1e-5, 1e-5)  # refused, not taken: the instance steps on
     host.close()
     _still_works(fmu_paths[model])
 
@@ -64,8 +64,8 @@ def test_non_finite_input_during_run(fmu_paths, model, name, value):
 def test_converter_rejects_start_speeds_outside_the_converter_range(fmu_paths):
     host = Host(fmu_paths["TorqueConverter"])
     with pytest.raises(FMICallException):
-        host.init(omega_pump=100.0, omega_turbine=200.0)
-    assert "omega_pump" in host.messages()
+        host.init(omega_pump_start=100.0, omega_turbine_start=200.0)
+    assert "omega_pump_start" in host.messages()
     host.close()
 
 
