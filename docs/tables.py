@@ -4,6 +4,7 @@ python docs/tables.py          rewrite the tables in docs/model.md
 python docs/tables.py --check  exit 1 if docs/model.md is out of date
 """
 
+import dataclasses
 import math
 import re
 import sys
@@ -112,7 +113,87 @@ def derived_table() -> str:
     return "\n".join(out)
 
 
+# Why each physical range of prhts/parameters.py (``check=(lo, hi)``) is what it is.
+# The ranges keep every solver and integrator finite and bounded in time; values
+# outside are refused with a message naming the parameter.
+RANGE_REASONS = {
+    "n_planets": "at least one planet; the overlap check limits real designs to far fewer than 12",
+    "z_sun": "12 teeth is the least without undercut even with profile shift; 200 is a ring-sized gear",
+    "z_planet": "as z_sun",
+    "module": "ISO 54 series: 0.5 to 50 mm",
+    "pressure_angle": "standard involutes use 14.5 to 30 deg; beyond 35 deg the tooth tip becomes pointed",
+    "J_sun": "from a small gear to a ring-sized one (about 1e-6 to 10 kg.m2)",
+    "J_planet": "as J_sun",
+    "m_planet": "10 g to 1 t",
+    "J_carrier": "from a small carrier to 400 times the default",
+    "J_ring": "down to the ring alone, up to 3000 times the default vehicle",
+    "k_sp": "mesh stiffness of 1 mm to 5 m of face width (about 15 N/(mm um) each); the explicit RK4 stays stable with the default sub-steps",
+    "k_rp": "as k_sp",
+    "epsilon": "k(t) = k_m (1 + eps cos w_m t) must stay positive",
+    "backlash": "0.1 um to 1 mm: the displacement x = delta / b needs b > 0, and below 0.1 um it is lost in rounding",
+    "te_sun": "profile errors up to 1 mm",
+    "te_ring": "as te_sun",
+    "phase_ring": "a phase: one turn either way",
+    "Omega": "0.01 to 10 times the natural frequency: below, one mesh period takes more than 100 natural periods",
+    "zeta": "light to critical mesh damping",
+    "J_engine": "from a small engine to 60 times the default flywheel",
+    "omega_high_idle": "10 to 1000 rad/s (about 100 to 9500 rpm): larger speeds overflow the operating-point Newton iteration",
+    "governor_gain": "a droop slope from nearly flat to 300 times the default",
+    "k_damper": "from a soft coupling to nearly rigid (1e7 N.m/rad)",
+    "c_damper": "up to 300 times the default",
+    "load_torque": "up to 100 kN.m at the ring; beyond the converter's capacity the operating point fails with a message",
+    "load_damping": "up to 300 times the default",
+    "J_pump": "from a small converter to one of about 1 m diameter",
+    "J_turbine": "as J_pump",
+    "J_stator": "as J_pump, tenfold smaller",
+    "rho": "hydraulic fluids: oils about 800 to 950 kg/m3, water-glycol about 1100",
+    "R_pump": "torus radii of 2 cm to 2 m",
+    "R_turbine": "as R_pump",
+    "R_stator": "as R_pump",
+    "alpha_pump": "blade angles within +-86 deg: tan stays below 15",
+    "alpha_turbine": "as alpha_pump",
+    "alpha_stator": "as alpha_pump",
+    "beta_pump": "as alpha_pump",
+    "beta_turbine": "as alpha_pump",
+    "beta_stator": "as alpha_pump",
+    "flow_area": "10 mm2 to 1 m2; smaller areas underflow the flow search (5e-324 used to hang it)",
+    "fluid_length": "1 cm to 10 m of torus centre line",
+    "S_pump": "shape factors (radius times blade length times tan) within 1 m2; the consistency check bounds them further",
+    "S_turbine": "as S_pump",
+    "S_stator": "as S_pump",
+    "C_shock": "loss coefficients: 1 is a full loss of the velocity mismatch; 10 covers any measured fit",
+    "C_friction": "as C_shock",
+    "k_pump_shaft": "from a soft coupling to nearly rigid (1e8 N.m/rad)",
+    "c_pump_shaft": "up to 2000 times the default",
+    "k_turbine_shaft": "as k_pump_shaft",
+    "c_turbine_shaft": "as c_pump_shaft",
+}
+
+
+def _bound(value, unit) -> str:
+    return _value(value, unit) if value != 0 else "0"
+
+
+def range_table() -> str:
+    rows = ["| symbol in code | allowed values | unit | why these bounds |", "|---|---|---|---|"]
+    for cls in (GearTrainParams, TorqueConverterParams):
+        for f in dataclasses.fields(cls):
+            lo, hi = f.metadata["check"]
+            unit = f.metadata["unit"]
+            if isinstance(lo, int) and isinstance(hi, int):
+                allowed = f"integer {lo} to {hi - 1}"
+            else:
+                allowed = f"{_bound(lo, unit)} <= value < {_bound(hi, unit)}"
+            rows.append(f"| `{f.name}` | {allowed} | {unit} | {RANGE_REASONS[f.name]} |")
+    rows.append(
+        "| `substeps` | integer 1 to 1000 | 1 | one doStep costs 4 model evaluations per sub-step:"
+        " bounded time; finer steps come from a smaller communication step |"
+    )
+    return "\n".join(rows)
+
+
 TABLES = {
+    "ranges": range_table,
     "gear-parameters": lambda: parameter_table(GearTrainParams),
     "converter-parameters": lambda: parameter_table(TorqueConverterParams),
     "derived": derived_table,

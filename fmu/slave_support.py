@@ -29,7 +29,7 @@ INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR = (
 RATE_UNITS = {"N.m": "N.m/s", "rad/s": "rad/s2"}
 
 # Fallback when ctypes cannot reach the interpreter's C API: references that are never
-# released (the failed instance then leaks, but nothing is freed under PythonFMU's feet).
+# released (best effort: the failed instance then leaks instead of being freed early).
 _REFERENCES_FOR_PYTHONFMU = []
 
 
@@ -41,10 +41,8 @@ def _incref_function():
     try:
         import ctypes
 
-        incref = ctypes.pythonapi.Py_IncRef
-        incref.argtypes = [ctypes.py_object]
-        incref.restype = None
-        return incref
+        # a private prototype: ctypes.pythonapi's own function objects are shared
+        return ctypes.PYFUNCTYPE(None, ctypes.py_object)(("Py_IncRef", ctypes.pythonapi))
     except Exception:  # noqa: BLE001 - no ctypes or no C API symbols: use the fallback
         return None
 

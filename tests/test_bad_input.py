@@ -120,3 +120,26 @@ def test_many_failures_do_not_corrupt_the_host(fmu_paths):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip().endswith("survived")
+
+
+def _fields():
+    import dataclasses
+
+    return [
+        (cls, f)
+        for cls in (GearTrainParams, TorqueConverterParams)
+        for f in dataclasses.fields(cls)
+    ]
+
+
+@pytest.mark.parametrize("cls,field", _fields(), ids=lambda x: getattr(x, "name", ""))
+def test_every_parameter_has_a_physical_range(cls, field):
+    """Each parameter is bounded on both sides (no solver sees 5e-324 or 1e300), the
+    default lies inside, and both bounds are enforced with a message naming it."""
+    lo, hi = field.metadata["check"]
+    assert lo <= field.default < hi
+    assert math.isfinite(lo) and math.isfinite(hi)
+    below = lo - 1 if isinstance(lo, int) else lo - max(abs(lo), 1e-300) * 1e-3
+    for bad in (below, hi):
+        with pytest.raises(ValueError, match=rf"{cls.__name__}\.{field.name} must be"):
+            cls(**{field.name: bad})

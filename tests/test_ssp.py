@@ -135,7 +135,7 @@ def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
     "args,expected",
     [
         (["--param", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'"),
-        (["--param", "zeta=-0.1"], "error: GearTrainParams.zeta must be >= 0 (got -0.1)"),
+        (["--param", "zeta=-0.1"], "error: GearTrainParams.zeta must be in [0, 1) (got -0.1)"),
         (["--steps-per-period", "7"], "error: --steps-per-period must divide 128 (got 7)"),
         (["--record", "gear.nothing"], "error: gear: no variable named 'nothing'"),
         (["--ssp", "missing.ssp"], "error: SSP file not found: missing.ssp"),
