@@ -2,8 +2,8 @@
 
     python bench/fmu_instances.py [--cycles 1000] [--fmu-dir build/fmu] [--every 100]
 
-Every tenth cycle fails on purpose (a parameter out of range at initialisation, then a
-refused doStep), so failed instances are freed too.  Prints the RSS every ``--every``
+Every tenth cycle (``--fail-every``; 0: none) fails on purpose (a parameter out of range
+at initialisation, then a refused doStep), so failed instances are freed too.  Prints the RSS every ``--every``
 cycles and the mean growth per cycle over the second half of the run (the first cycles
 fill caches: imports, the extracted FMU, compiled code).
 """
@@ -56,6 +56,7 @@ def main(argv=None) -> int:
     parser.add_argument("--cycles", type=int, default=1000)
     parser.add_argument("--fmu-dir", type=Path, default=ROOT / "build" / "fmu")
     parser.add_argument("--every", type=int, default=100)
+    parser.add_argument("--fail-every", type=int, default=10)
     args = parser.parse_args(argv)
     for model in ("PlanetaryGearTrain", "TorqueConverter"):
         path = str(args.fmu_dir / f"{model}.fmu")
@@ -63,7 +64,7 @@ def main(argv=None) -> int:
         samples = []
         start = time.perf_counter()
         for i in range(1, args.cycles + 1):
-            cycle(md, directory, model, fail=i % 10 == 0)
+            cycle(md, directory, model, fail=args.fail_every > 0 and i % args.fail_every == 0)
             if i % args.every == 0 or i == 1:
                 gc.collect()
                 samples.append((i, rss_kib()))

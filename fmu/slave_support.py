@@ -79,11 +79,15 @@ def model_class(module_globals: dict, module_locals: dict, cls: type) -> type:
     and releases the module's dict, a borrowed reference, once: after enough instances
     the dict is freed while the module still uses it (heap corruption at exit).  On such
     a run this returns the class of the imported module instead of the new one (which is
-    then collected) and takes the reference that PythonFMU is about to drop.  See
+    then collected), empties that run's locals of the other classes it bound (imports) and
+    takes the reference that PythonFMU is about to drop.  See
     docs/pythonfmu_faults.md.
     """
     if module_locals is module_globals:  # a normal import
         return cls
+    # findClass leaks the MRO list and reprs of every class it finds in these locals:
+    # leave it only the one it needs (bound to the name when this returns)
+    module_locals.clear()
     if _INCREF is None:
         _REFERENCES_FOR_PYTHONFMU.append(module_globals)
     else:
