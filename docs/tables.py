@@ -141,7 +141,7 @@ RANGE_REASONS = {
     "governor_gain": "a droop slope from nearly flat to 300 times the default",
     "k_damper": "from a soft coupling to nearly rigid (1e7 N.m/rad)",
     "c_damper": "up to 300 times the default",
-    "load_torque": "up to 100 kN.m at the ring; beyond the converter's capacity the operating point fails with a message",
+    "load_torque": "up to 1 MN.m at the ring; beyond what the default drive can carry (2 kN.m runs, 20 kN.m does not) the operating point fails with a message",
     "load_damping": "up to 300 times the default",
     "J_pump": "from a small converter to one of about 1 m diameter",
     "J_turbine": "as J_pump",

@@ -376,8 +376,8 @@ class ModelSlave(Fmi2Slave):
             var = self.variable(vr, kind)
             try:
                 value = convert(var.getter())
-            except FmuError:
-                raise
+            except FmuError as err:
+                self.fail(f"{var.name}: {err}")
             except Exception as err:  # noqa: BLE001 - name the variable that failed
                 self.fail(f"{var.name}: {type(err).__name__}: {err}")
             if kind is Real and not math.isfinite(value):

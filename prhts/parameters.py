@@ -244,7 +244,7 @@ class GearTrainParams(_Validated):
         "N.m",
         "constant part of the vehicle load on the ring",
         "rolling resistance and grade of a loaded wheel loader reflected to the ring",
-        (0.0, 1e5),
+        (0.0, 1e6),
     )
     load_damping: float = _p(
         3.2,

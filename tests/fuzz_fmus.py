@@ -547,8 +547,14 @@ def violations(case: dict, results: list, vars_by_model: dict) -> list:
         reason = expect.must_fail(op) if op[0] not in ("setstate", "freestate") else None
         if reason and status in (OK, WARNING):
             out.append(f"accepted: {reason}: {op}")
-        if status >= ERROR and not any(s == ERROR and text for s, text in log):
+        errors = [text for s, text in log if s == ERROR and text]
+        if status >= ERROR and not errors:
             out.append(f"status {status} without an error log line: {op}")
+        if status >= ERROR and errors and op[0] in ("set", "get"):
+            var = expect.vars.get(op[2])
+            names = [f"value reference {op[2]}"] + ([var[0]] if var else [])
+            if not any(n in text for n in names for text in errors):
+                out.append(f"refused without naming the variable: {op}: {errors}")
         if op[0] == "get" and status == OK and isinstance(value, str) and op[1] == "Real":
             out.append(f"getReal returned {value} with OK: {op}")
         expect.after(op, status)

@@ -124,8 +124,9 @@ def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
                 recorder=Recorder(["gear.x"]),
             )
     message = str(err.value)
-    assert message.startswith("gear: fmi2DoStep returned FATAL at t = 0.000298976853 s")
-    assert message.endswith("input tau_sun must be finite (got nan)")
+    # the converter refuses the non-finite speed as it is set, before any step uses it
+    assert message.startswith("converter: fmi2SetReal returned FATAL at t = 0.000298976853 s")
+    assert message.endswith("omega_pump must be finite (got nan)")
     partial = err.value.partial
     assert partial is not None and partial.steps == 40
     assert len(partial["gear.x"]) == 41 and np.all(np.isfinite(partial["gear.x"]))

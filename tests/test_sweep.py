@@ -187,7 +187,10 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
             ["--param", "zeta", "--range", "-0.01", "0.05"],
             "error: GearTrainParams.zeta must be in [0, 1) (got -0.01)",
         ),
-        (["--set", "backlash=0"], "error: GearTrainParams.backlash must be in [1e-07, 0.001) (got 0.0)"),
+        (
+            ["--set", "backlash=0"],
+            "error: GearTrainParams.backlash must be in [1e-07, 0.001) (got 0.0)",
+        ),
         (["--set", "Omega=1.2"], "error: --set Omega conflicts with the swept parameter Omega"),
         (
             ["--record", "50"],
