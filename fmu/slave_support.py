@@ -362,8 +362,9 @@ class ModelSlave(Fmi2Slave):
     def variable(self, vr, kind):
         """The variable behind value reference ``vr``, which must be of ``kind``."""
         var = self.vars.get(vr) if isinstance(vr, int) else None
-        if var is None:
-            self.fail(f"unknown value reference {vr}")
+        if var is None:  # PythonFMU hands references over as signed ints: show them unsigned
+            shown = vr % 2**32 if isinstance(vr, int) else vr
+            self.fail(f"unknown value reference {shown}")
         if not isinstance(var, kind):
             self.fail(
                 f"{var.name} (value reference {vr}) is a {type(var).__name__}, not a {kind.__name__}"
