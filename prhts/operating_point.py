@@ -17,7 +17,7 @@ from . import gear_train as gt
 from . import torque_converter as tc
 from .parameters import SystemParams
 
-MAX_NEWTON = 100  # Newton iterations (converges in < 10 from the start guess)
+MAX_NEWTON = 100  # Newton iterations (4 to 6 needed for the parameter sets tried)
 MAX_HALVINGS = 60  # step halvings per iteration: 2^-60 of a step is below rounding
 
 
