@@ -52,11 +52,11 @@ def test_non_finite_input_during_run(fmu_paths, model, name, value):
     host = Host(fmu_paths[model])
     host.init()
     host.fmu.doStep(0.0, 1e-5)
-    host.set(**{name: value})
     with pytest.raises(FMICallException) as fmi_error:
-        host.fmu.doStep(1e-5, 1e-5)
+        host.set(**{name: value})
     assert fmi_error.value.status >= 3
-    assert any(status == 3 and f"input {name} must be finite" in text for status, text in host.log)
+    assert any(status == 3 and f"{name} must be finite" in text for status, text in host.log)
+    host.fmu.doStep(1e-5, 1e-5)  # refused, not taken: the instance steps on
     host.close()
     _still_works(fmu_paths[model])
 
@@ -64,8 +64,8 @@ def test_non_finite_input_during_run(fmu_paths, model, name, value):
 def test_converter_rejects_start_speeds_outside_the_converter_range(fmu_paths):
     host = Host(fmu_paths["TorqueConverter"])
     with pytest.raises(FMICallException):
-        host.init(omega_pump=100.0, omega_turbine=200.0)
-    assert "omega_pump" in host.messages()
+        host.init(omega_pump_start=100.0, omega_turbine_start=200.0)
+    assert "omega_pump_start" in host.messages()
     host.close()
 
 
@@ -120,3 +120,26 @@ def test_many_failures_do_not_corrupt_the_host(fmu_paths):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip().endswith("survived")
+
+
+def _fields():
+    import dataclasses
+
+    return [
+        (cls, f)
+        for cls in (GearTrainParams, TorqueConverterParams)
+        for f in dataclasses.fields(cls)
+    ]
+
+
+@pytest.mark.parametrize("cls,field", _fields(), ids=lambda x: getattr(x, "name", ""))
+def test_every_parameter_has_a_physical_range(cls, field):
+    """Each parameter is bounded on both sides (no solver sees 5e-324 or 1e300), the
+    default lies inside, and both bounds are enforced with a message naming it."""
+    lo, hi = field.metadata["check"]
+    assert lo <= field.default < hi
+    assert math.isfinite(lo) and math.isfinite(hi)
+    below = lo - 1 if isinstance(lo, int) else lo - max(abs(lo), 1e-300) * 1e-3
+    for bad in (below, hi):
+        with pytest.raises(ValueError, match=rf"{cls.__name__}\.{field.name} must be"):
+            cls(**{field.name: bad})

@@ -11,7 +11,7 @@ import math
 from prhts_pgt import gear_train as gt
 from prhts_pgt.operating_point import solve_operating_point
 from prhts_pgt.parameters import GearTrainParams, SystemParams
-from prhts_pgt.slave import ModelSlave
+from prhts_pgt.slave import ModelSlave, model_class
 from pythonfmu import DefaultExperiment
 
 
@@ -34,12 +34,22 @@ class PlanetaryGearTrain(ModelSlave):
             op.omega_carrier,
             "rad/s",
             "carrier (input shaft) speed at the start; default: operating point",
+            minimum=0.0,
         )
         self.add_start(
             "omega_ring_start",
             op.omega_ring,
             "rad/s",
             "ring (output) speed at the start; default: operating point",
+            minimum=0.0,
+        )
+        self.add_start(
+            "tau_sun_start",
+            op.tau_sun,
+            "N.m",
+            "pump-shaft torque on the sun that the start state carries (static mesh "
+            "deflection); default: operating point.  The inputs at initialization do not "
+            "enter the start state",
         )
         self.add_input("tau_sun", op.tau_sun, "N.m", "torque applied to the sun by the pump shaft")
         self.add_input(
@@ -140,7 +150,9 @@ class PlanetaryGearTrain(ModelSlave):
                 f"(got {self.omega_carrier_start}, {self.omega_ring_start})"
             )
         self.p = params.pack(self.omega_carrier_start, self.omega_ring_start)
-        self.y = gt.static_state(self.p, self.u("tau_sun", self.time))
+        # the start state comes from the parameters alone, not from the inputs present at
+        # fmi2ExitInitializationMode (hosts that zero every connector would kick it)
+        self.y = gt.static_state(self.p, self.tau_sun_start)
 
     def derivatives(self, t, y, dy):
         gt.rhs(t, y, self.u("tau_sun", t), self.u("tau_input", t), self.p, dy)
@@ -170,3 +182,7 @@ class PlanetaryGearTrain(ModelSlave):
         forces = self.sun_forces()
         mean = sum(forces) / len(forces)
         return max(abs(f) for f in forces) / abs(mean) if mean != 0.0 else 0.0
+
+
+# PythonFMU re-runs this file at each fmi2Instantiate: keep one class (fmu/slave_support.py)
+PlanetaryGearTrain = model_class(globals(), locals(), PlanetaryGearTrain)

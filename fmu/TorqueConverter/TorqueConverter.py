@@ -9,7 +9,7 @@ reactions on the gear train and the converter's state.
 from prhts_tc import torque_converter as tc
 from prhts_tc.operating_point import converter_static_state, solve_operating_point
 from prhts_tc.parameters import SystemParams, TorqueConverterParams
-from prhts_tc.slave import ModelSlave
+from prhts_tc.slave import ModelSlave, model_class
 from pythonfmu import DefaultExperiment
 
 
@@ -36,6 +36,21 @@ class TorqueConverter(ModelSlave):
             op.omega_carrier,
             "rad/s",
             "speed of the gear-train end of the turbine shaft (the input shaft)",
+        )
+        self.add_start(
+            "omega_pump_start",
+            op.omega_sun,
+            "rad/s",
+            "pump-shaft (sun) speed of the start state; default: operating point.  The "
+            "inputs at initialization do not enter the start state",
+            minimum=0.0,
+        )
+        self.add_start(
+            "omega_turbine_start",
+            op.omega_carrier,
+            "rad/s",
+            "turbine-shaft (input shaft) speed of the start state; default: operating point",
+            minimum=0.0,
         )
         self.add_output(
             "tau_pump",
@@ -102,11 +117,10 @@ class TorqueConverter(ModelSlave):
     def initialize(self, params):
         self.p = params.pack()
         try:
-            self.y = converter_static_state(
-                self.p, self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
-            )
+            # from the parameters alone, not from the inputs present at exit init
+            self.y = converter_static_state(self.p, self.omega_pump_start, self.omega_turbine_start)
         except ValueError as err:
-            raise ValueError(f"start inputs omega_pump / omega_turbine: {err}") from None
+            raise ValueError(f"omega_pump_start / omega_turbine_start: {err}") from None
 
     def derivatives(self, t, y, dy):
         tc.rhs(y, self.u("omega_pump", t), self.u("omega_turbine", t), self.p, dy)
@@ -131,3 +145,7 @@ class TorqueConverter(ModelSlave):
         dy = [0.0] * tc.N_STATES
         w_p, w_t = self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
         return tc.rhs(self.y, w_p, w_t, self.p, dy)
+
+
+# PythonFMU re-runs this file at each fmi2Instantiate: keep one class (fmu/slave_support.py)
+TorqueConverter = model_class(globals(), locals(), TorqueConverter)
