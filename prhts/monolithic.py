@@ -30,7 +30,14 @@ def outputs_compiled(t, y, pg, pc):
     return out
 
 
-@numba.njit(cache=True)
+# The hot loop runs without numba's reference counting (``_nrt=False``): it allocates
+# nothing (callers pass one preallocated work buffer) and passes no array slices between
+# functions, so there is nothing to count; a counted loop spends most of its time on
+# NRT_incref / NRT_decref.  tests/test_kernels.py checks the compiled code for NRT calls.
+HOT = {"cache": True, "_nrt": False}
+
+
+@numba.njit(**HOT)
 def rk4_step(y, t, dt, pg, pc, work):
     """One classical RK4 step of the monolithic model, in place; ``work``: (5, n) scratch."""
     n = y.size
@@ -49,25 +56,34 @@ def rk4_step(y, t, dt, pg, pc, work):
         y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-@numba.njit(cache=True)
-def _rk4(y, t0, dt, n_steps, record_every, pg, pc, out):
-    """Advance ``y`` in place by n_steps RK4 steps; record outputs every record_every."""
-    n = y.size
-    work = np.empty((5, n))
-    row = np.empty(system.N_OUTPUTS)
+@numba.njit(**HOT)
+def _record(t, y, pg, pc, row, out, rec):
+    system.outputs(t, y, pg, pc, row)
+    for j in range(row.size):
+        out[rec, j] = row[j]
+
+
+@numba.njit(**HOT)
+def advance(y, t0, dt, n_steps, record_every, pg, pc, work, row, out):
+    """Advance ``y`` in place by n_steps RK4 steps; record outputs every record_every.
+
+    ``work``: (5, y.size) scratch, ``row``: N_OUTPUTS scratch, ``out``: the record
+    (n_steps // record_every + 1 rows; unused if record_every is 0).
+    """
     rec = 0
     if record_every > 0:
-        system.outputs(t0, y, pg, pc, row)
-        out[0, :] = row
+        _record(t0, y, pg, pc, row, out, rec)
         rec = 1
     for i in range(n_steps):
-        t = t0 + i * dt
-        rk4_step(y, t, dt, pg, pc, work)
+        rk4_step(y, t0 + i * dt, dt, pg, pc, work)
         if record_every > 0 and (i + 1) % record_every == 0:
-            system.outputs(t0 + (i + 1) * dt, y, pg, pc, row)
-            out[rec, :] = row
+            _record(t0 + (i + 1) * dt, y, pg, pc, row, out, rec)
             rec += 1
-    return y
+
+
+def work_buffer(n: int) -> np.ndarray:
+    """The scratch that rk4_step needs for a state of n entries."""
+    return np.empty((5, n))
 
 
 @dataclass
@@ -120,7 +136,18 @@ def simulate(
     n_steps = int(round(periods * steps_per_period))
     n_rec = n_steps // record_every + 1
     out = np.empty((n_rec, system.N_OUTPUTS))
-    _rk4(y, t0, dt, n_steps, record_every, pg, pc, out)
+    advance(
+        y,
+        t0,
+        dt,
+        n_steps,
+        record_every,
+        pg,
+        pc,
+        work_buffer(y.size),
+        np.empty(system.N_OUTPUTS),
+        out,
+    )
     t = t0 + dt * record_every * np.arange(n_rec)
     data = {name: out[:, i].copy() for i, name in enumerate(system.OUTPUT_NAMES)}
     return Trajectory(t, data, y, t0 + n_steps * dt, period)

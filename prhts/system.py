@@ -2,8 +2,9 @@
 
 Exactly the equations of the two FMUs, composed: the converter sees the sun speed at
 the pump shaft and the carrier speed at the turbine shaft; the gear train sees the
-shaft reactions.  ``y`` is the gear-train state followed by the converter state, and
-must support slicing views (NumPy arrays).
+shaft reactions.  ``y`` is the gear-train state followed by the converter state; the
+converter functions get the offset of their block (no array views in the hot loop), so
+``y`` may be any indexable sequence.
 """
 
 from . import gear_train as gt
@@ -39,7 +40,7 @@ def interface_torques(y, pg, pc):
     """(tau_sun, tau_input): shaft reactions on the sun and the carrier, N m."""
     n = n_gear_states(pg)
     w_c, w_r, w_s, w_p, w_e = gt.speeds(y, pg)
-    t_p, t_t = tc.shaft_torques(y[n:], w_s, w_c, pc)
+    t_p, t_t = tc.shaft_torques_at(y, n, w_s, w_c, pc)
     return -t_p, -t_t
 
 
@@ -48,9 +49,9 @@ def rhs(t, y, pg, pc, dy):
     """Time derivative of the monolithic state."""
     n = n_gear_states(pg)
     w_c, w_r, w_s, w_p, w_e = gt.speeds(y, pg)
-    tau_sun, tau_input = interface_torques(y, pg, pc)
-    gt.rhs(t, y, tau_sun, tau_input, pg, dy)
-    tc.rhs(y[n:], w_s, w_c, pc, dy[n:])
+    t_p, t_t = tc.shaft_torques_at(y, n, w_s, w_c, pc)
+    gt.rhs(t, y, -t_p, -t_t, pg, dy)
+    tc.rhs_at(y, n, w_s, w_c, pc, dy, n)
 
 
 @kernel
@@ -80,7 +81,7 @@ def outputs(t, y, pg, pc, out):
 def energy(t, y, pg, pc):
     """Total stored energy of the system, J."""
     n = n_gear_states(pg)
-    return gt.stored_energy(t, y, pg) + tc.stored_energy(y[n:], pc)
+    return gt.stored_energy(t, y, pg) + tc.stored_energy_at(y, n, pc)
 
 
 @kernel
@@ -90,5 +91,5 @@ def power_balance(t, y, pg, pc):
     w_c, w_r, w_s, w_p, w_e = gt.speeds(y, pg)
     tau_sun, tau_input = interface_torques(y, pg, pc)
     p_e, p_l, p_d, p_x, p_sun, p_in = gt.power_flows(t, y, tau_sun, tau_input, pg)
-    p_d += tc.dissipation(y[n:], w_s, w_c, pc)
+    p_d += tc.dissipation_at(y, n, w_s, w_c, pc)
     return p_e, p_l, p_d, p_x

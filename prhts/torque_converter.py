@@ -113,15 +113,23 @@ def hydraulic_terms(n_p, n_t, n_st, q, p):
 
 
 @kernel
-def shaft_torques(y, omega_pump, omega_turbine, p):
+def shaft_torques_at(y, o, omega_pump, omega_turbine, p):
     """Torques (N m) that the pump shaft and the turbine shaft apply to pump and turbine.
 
-    ``omega_pump`` is the speed of the gear-train end of the pump shaft (the sun),
-    ``omega_turbine`` that of the turbine shaft (the carrier / input shaft).
+    The converter state is ``y[o:o + N_STATES]`` (an offset, not a slice: no array
+    views in the compiled hot loop).  ``omega_pump`` is the speed of the gear-train end
+    of the pump shaft (the sun), ``omega_turbine`` that of the turbine shaft (the
+    carrier / input shaft).
     """
-    t_p = p[K_PS] * y[PHI_P] + p[C_PS] * (omega_pump - y[N_P])
-    t_t = p[K_TS] * y[PHI_T] + p[C_TS] * (omega_turbine - y[N_T])
+    t_p = p[K_PS] * y[o + PHI_P] + p[C_PS] * (omega_pump - y[o + N_P])
+    t_t = p[K_TS] * y[o + PHI_T] + p[C_TS] * (omega_turbine - y[o + N_T])
     return t_p, t_t
+
+
+@kernel
+def shaft_torques(y, omega_pump, omega_turbine, p):
+    """:func:`shaft_torques_at` of a converter state ``y`` of its own."""
+    return shaft_torques_at(y, 0, omega_pump, omega_turbine, p)
 
 
 @kernel
@@ -159,41 +167,67 @@ def accelerations(n_p, n_t, n_st, q, t_p, t_t, p):
 
 
 @kernel
-def rhs(y, omega_pump, omega_turbine, p, dy):
-    """Time derivative of the torque-converter state; returns the stator torque (N m)."""
-    t_p, t_t = shaft_torques(y, omega_pump, omega_turbine, p)
-    dn_p, dn_t, dn_st, dq, t_st = accelerations(y[N_P], y[N_T], y[N_ST], y[Q], t_p, t_t, p)
-    dy[N_P] = dn_p
-    dy[N_T] = dn_t
-    dy[N_ST] = dn_st
-    dy[Q] = dq
-    dy[PHI_P] = omega_pump - y[N_P]
-    dy[PHI_T] = omega_turbine - y[N_T]
+def rhs_at(y, o, omega_pump, omega_turbine, p, dy, od):
+    """Time derivative of the converter state ``y[o:]`` into ``dy[od:]``.
+
+    Returns the stator torque (N m).
+    """
+    t_p, t_t = shaft_torques_at(y, o, omega_pump, omega_turbine, p)
+    n_p = y[o + N_P]
+    n_t = y[o + N_T]
+    dn_p, dn_t, dn_st, dq, t_st = accelerations(n_p, n_t, y[o + N_ST], y[o + Q], t_p, t_t, p)
+    dy[od + N_P] = dn_p
+    dy[od + N_T] = dn_t
+    dy[od + N_ST] = dn_st
+    dy[od + Q] = dq
+    dy[od + PHI_P] = omega_pump - n_p
+    dy[od + PHI_T] = omega_turbine - n_t
     return t_st
 
 
 @kernel
-def dissipation(y, omega_pump, omega_turbine, p):
+def rhs(y, omega_pump, omega_turbine, p, dy):
+    """Time derivative of the torque-converter state; returns the stator torque (N m)."""
+    return rhs_at(y, 0, omega_pump, omega_turbine, p, dy, 0)
+
+
+@kernel
+def dissipation_at(y, o, omega_pump, omega_turbine, p):
     """Power (W, >= 0) dissipated by the torus-flow losses and the two shaft dampers."""
-    hydraulic = abs(y[Q]) * loss_pressure(y[N_P], y[N_T], y[N_ST], y[Q], p)
-    wp = omega_pump - y[N_P]
-    wt = omega_turbine - y[N_T]
+    q = y[o + Q]
+    hydraulic = abs(q) * loss_pressure(y[o + N_P], y[o + N_T], y[o + N_ST], q, p)
+    wp = omega_pump - y[o + N_P]
+    wt = omega_turbine - y[o + N_T]
     return hydraulic + p[C_PS] * wp * wp + p[C_TS] * wt * wt
 
 
 @kernel
-def stored_energy(y, p):
+def dissipation(y, omega_pump, omega_turbine, p):
+    """:func:`dissipation_at` of a converter state ``y`` of its own."""
+    return dissipation_at(y, 0, omega_pump, omega_turbine, p)
+
+
+@kernel
+def stored_energy_at(y, o, p):
     """Kinetic energy of impellers and torus fluid plus shaft strain energy, J."""
     rho = p[RHO]
-    n_p = y[N_P]
-    n_t = y[N_T]
-    n_st = y[N_ST]
-    q = y[Q]
+    n_p = y[o + N_P]
+    n_t = y[o + N_T]
+    n_st = y[o + N_ST]
+    q = y[o + Q]
+    phi_p = y[o + PHI_P]
+    phi_t = y[o + PHI_T]
     kinetic = 0.5 * (p[J_P] * n_p * n_p + p[J_T] * n_t * n_t + p[J_ST] * n_st * n_st)
     kinetic += rho * q * (p[S_P] * n_p + p[S_T] * n_t + p[S_ST] * n_st)
     kinetic += 0.5 * rho * p[L_F] / p[AREA] * q * q
-    strain = 0.5 * (p[K_PS] * y[PHI_P] * y[PHI_P] + p[K_TS] * y[PHI_T] * y[PHI_T])
+    strain = 0.5 * (p[K_PS] * phi_p * phi_p + p[K_TS] * phi_t * phi_t)
     return kinetic + strain
+
+
+@kernel
+def stored_energy(y, p):
+    """:func:`stored_energy_at` of a converter state ``y`` of its own."""
+    return stored_energy_at(y, 0, p)
 
 
 def steady_flow(n_p: float, n_t: float, p, n_st: float = 0.0) -> float:

@@ -61,3 +61,41 @@ def test_system_pure_equals_compiled():
         pure = np.empty_like(y)
         system.rhs(t, y, pg, pc, pure)  # plain Python on NumPy views
         np.testing.assert_allclose(pure, rhs_compiled(t, y, pg, pc), rtol=1e-13, atol=0)
+
+
+def test_hot_loop_counts_no_references():
+    """The RK4 hot loop is compiled without reference counting (its cost dominated)."""
+    from prhts import monolithic as mono
+
+    for kernel in (mono.rk4_step, mono.advance):
+        assert kernel.targetoptions.get("_nrt") is False, kernel
+    pg, pc, y0 = prepare()
+    fresh = numba.njit(**{k: v for k, v in mono.HOT.items() if k != "cache"})(mono.advance.py_func)
+    out = np.empty((3, system.N_OUTPUTS))
+    fresh(y0.copy(), 0.0, 1e-6, 4, 2, pg, pc, mono.work_buffer(y0.size), out[0], out)
+    llvm = "".join(fresh.inspect_llvm().values())
+    assert "NRT_incref" not in llvm and "NRT_decref" not in llvm
+
+
+def test_compiled_rk4_equals_plain_python_rk4():
+    """mono.advance against a plain-Python RK4 of the plain-Python equations, 200 steps."""
+    from prhts import monolithic as mono
+
+    pg, pc, y0 = prepare()
+    dt = 1e-5
+    y = y0.copy()
+    out = np.empty((1, system.N_OUTPUTS))
+    mono.advance(y, 0.0, dt, 200, 0, pg, pc, mono.work_buffer(y.size), out[0], out)
+    yp, pgl, pcl = y0.tolist(), pg.tolist(), pc.tolist()
+    n = len(yp)
+    k = [[0.0] * n for _ in range(4)]
+    for i in range(200):
+        t = i * dt
+        system.rhs(t, yp, pgl, pcl, k[0])
+        system.rhs(t + 0.5 * dt, [yp[j] + 0.5 * dt * k[0][j] for j in range(n)], pgl, pcl, k[1])
+        system.rhs(t + 0.5 * dt, [yp[j] + 0.5 * dt * k[1][j] for j in range(n)], pgl, pcl, k[2])
+        system.rhs(t + dt, [yp[j] + dt * k[2][j] for j in range(n)], pgl, pcl, k[3])
+        yp = [
+            yp[j] + dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]) for j in range(n)
+        ]
+    np.testing.assert_allclose(y, yp, rtol=1e-12, atol=0)
