@@ -155,8 +155,15 @@ def rhs(t, y, tau_sun, tau_input, p, dy):
     ca = p[COS_A]
     sum_s = 0.0
     sum_r = 0.0
+    k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = excitation(t, p)
+    b = p[BACKLASH]
     for n in range(n_pl):
-        f_s, f_r = mesh_forces(t, y, p, n)
+        d_s = y[S] - y[C] * ca + y[P1 + n] + e_s
+        d_r = y[R] - y[C] * ca - y[P1 + n] + e_r
+        v_s = y[m + S] - y[m + C] * ca + y[m + P1 + n] + de_s
+        v_r = y[m + R] - y[m + C] * ca - y[m + P1 + n] + de_r
+        f_s = k_s * dead_zone(d_s, b) + p[C_S] * v_s
+        f_r = k_r * dead_zone(d_r, b) + p[C_R] * v_r
         sum_s += f_s
         sum_r += f_r
         dy[m + P1 + n] = (f_r - f_s) / p[M_P]
