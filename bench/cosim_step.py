@@ -1,12 +1,17 @@
-"""Cost of one co-simulation macro step, next to its floor and the monolithic model.
+"""Cost of one co-simulation macro step against its floor, and against the monolithic RK4.
 
-    python bench/cosim_step.py [--periods 40] [--repeats 5]
+    python bench/cosim_step.py [--periods 100] [--repeats 5] [--ssp build/PRHTS.ssp]
 
-* co-simulation: both FMUs, all FMI calls of a macro step (outputs, inputs, two doSteps)
-  through our master at H = T_m/16, for 8 RK4 sub-steps (default) and for 1;
-* floor: two trivial PythonFMU FMUs (do_step does nothing) driven the same way;
+* co-simulation at the master's default (extrapolation, H = T_m/16, 8 RK4 sub-steps per
+  FMU), the FMUs' RK4 compiled by numba (the default when numba is importable) and
+  forced to plain Python (FMU parameter ``compiled = false``);
+* floor: two trivial PythonFMU FMUs with the same interface (the real FMUs' input,
+  input-rate and output variables, by name), the same connections and the same recorded
+  output, run by the same master the same way: the same FMI calls per macro step
+  (2 fmi2GetReal, 8 fmi2SetReal, 2 fmi2DoStep), with do_step doing nothing;
 * monolithic: the numba RK4 reference over the same interval (8 steps per macro step).
-Medians over repeats, measured side by side in one run; ratios to the floor.
+Each round runs every contender once (interleaved); medians over the rounds, ratios to
+the floor.
 """
 
 import argparse
@@ -20,110 +25,145 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
+
 from orchestration.master import CoSimulation  # noqa: E402
-from orchestration.prhts_system import write_prhts_ssp  # noqa: E402
 from orchestration.recorder import Recorder  # noqa: E402
-from orchestration.ssp import Component, Connection, SystemDescription  # noqa: E402
+from orchestration.ssp import Component, SystemDescription, read_ssp  # noqa: E402
 from orchestration.study import run_values  # noqa: E402
-from prhts import SystemParams  # noqa: E402
+from prhts import SystemParams, system  # noqa: E402
 from prhts import monolithic as mono  # noqa: E402
+
+M = 16  # macro steps per mesh period: the master's default H = T_m/16
 
 TRIVIAL = """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 
 class {name}(Fmi2Slave):
-    description = "does nothing: the cost floor of a PythonFMU step"
+    description = "interface of {model} with a do_step that does nothing: the floor"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.a = 0.0
-        self.b = 0.0
-        self.y1 = 0.0
-        self.y2 = 0.0
-        for n in ("a", "b"):
-            self.register_variable(Real(n, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, description=n))
-        for n in ("y1", "y2"):
-            self.register_variable(Real(n, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous, description=n))
+        for n in {inputs!r}:
+            setattr(self, n, 0.0)
+            self.register_variable(Real(n, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+        for n in {outputs!r}:
+            setattr(self, n, 0.0)
+            self.register_variable(Real(n, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
 
     def do_step(self, t, h):
         return True
 """
 
 
-def trivial_system(tmp: Path) -> SystemDescription:
+def floor_system(real: SystemDescription, tmp: Path) -> SystemDescription:
+    """Trivial FMUs with the interface of each component of ``real``, same connections."""
     from pythonfmu.builder import FmuBuilder
 
     components = {}
-    for name in ("TrivialA", "TrivialB"):
-        script = tmp / f"{name}.py"
-        script.write_text(textwrap.dedent(TRIVIAL.format(name=name)))
+    for name, comp in real.components.items():
+        md = read_model_description(comp.source)
+        model = md.coSimulation.modelIdentifier
+        by_causality = {
+            c: [v.name for v in md.modelVariables if v.causality == c] for c in ("input", "output")
+        }
+        script = tmp / f"Floor{model}.py"
+        script.write_text(
+            textwrap.dedent(
+                TRIVIAL.format(
+                    name=f"Floor{model}",
+                    model=model,
+                    inputs=by_causality["input"],
+                    outputs=by_causality["output"],
+                )
+            )
+        )
         fmu = FmuBuilder.build_FMU(script, dest=tmp, needsExecutionTool=False)
         components[name] = Component(name, str(fmu))
-    conns = [
-        Connection("TrivialA", "y1", "TrivialB", "a"),
-        Connection("TrivialA", "y2", "TrivialB", "b"),
-        Connection("TrivialB", "y1", "TrivialA", "a"),
-        Connection("TrivialB", "y2", "TrivialA", "b"),
-    ]
-    return SystemDescription("floor", components, conns)
+    return SystemDescription("floor", components, list(real.connections))
 
 
-def median_us_per_step(run, steps, repeats):
-    samples = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        run()
-        samples.append((time.perf_counter() - t0) / steps * 1e6)
-    return statistics.median(samples)
+def monolithic(params: SystemParams, macro_steps: int):
+    """The reference RK4 over the same interval, from the operating point."""
+    pg, pc, y0 = mono.prepare(params)
+    dt = params.gear.mesh_period / (8 * M)
+    work, row, out = (
+        mono.work_buffer(y0.size),
+        np.empty(system.N_OUTPUTS),
+        np.empty((1, system.N_OUTPUTS)),
+    )
+
+    def run():
+        mono.advance(y0.copy(), 0.0, dt, 8 * macro_steps, 0, pg, pc, work, row, out)
+
+    return run
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--periods", type=int, default=40)
+    parser.add_argument("--periods", type=int, default=100)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--ssp", type=Path, default=ROOT / "build" / "PRHTS.ssp")
     args = parser.parse_args()
     params = SystemParams()
     period = params.gear.mesh_period
-    m = 16
-    steps = args.periods * m
-    results = {}
+    steps = args.periods * M
+    stop = args.periods * period
+    compiled_values = run_values(params, M)
+    plain_values = {c: {**v, "compiled": False} for c, v in compiled_values.items()}
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        with CoSimulation(trivial_system(tmp)) as floor:
-            results["floor: two trivial PythonFMU FMUs"] = median_us_per_step(
-                lambda: floor.run(steps * 1e-3, 1e-3, recorder=Recorder([])), steps, args.repeats
-            )
-        ssp = write_prhts_ssp(tmp / "PRHTS.ssp", ROOT / "build" / "fmu")
-        with CoSimulation.from_ssp(ssp) as sim:
-            for algorithm in ("jacobi", "extrapolation"):
-                for sub in (8, 1):
-                    values = run_values(params, m)
-                    for comp in values.values():
-                        comp["substeps"] = sub
-                    results[f"co-simulation {algorithm}, {sub} RK4 sub-steps"] = median_us_per_step(
-                        lambda values=values, algorithm=algorithm: sim.run(
-                            args.periods * period,
-                            period / m,
-                            algorithm=algorithm,
-                            values=values,
-                            recorder=Recorder(["gear.x"], every=m),
-                        ),
-                        steps,
-                        args.repeats,
+        real = read_ssp(args.ssp, Path(tmp) / "ssp")
+        with (
+            CoSimulation(floor_system(real, Path(tmp))) as floor,
+            CoSimulation(real) as sim,
+        ):
+
+            def cosim(values):
+                def run():
+                    rec = Recorder(["gear.x"], every=M)
+                    sim.run(
+                        stop, period / M, algorithm="extrapolation", values=values, recorder=rec
                     )
-    mono.simulate(params, periods=1)  # compile first
-    results["monolithic numba RK4 (8 steps)"] = median_us_per_step(
-        lambda: mono.simulate(
-            params, periods=args.periods * 10, steps_per_period=128, record_every=128
-        ),
-        steps * 10,
-        args.repeats,
+
+                return run
+
+            contenders = {
+                "floor: two trivial PythonFMU FMUs": lambda: floor.run(
+                    stop,
+                    period / M,
+                    algorithm="extrapolation",
+                    recorder=Recorder(["gear.x"], every=M),
+                ),
+                "co-simulation, compiled RK4 in the FMUs": cosim(compiled_values),
+                "co-simulation, plain-Python RK4 in the FMUs": cosim(plain_values),
+                "monolithic numba RK4 (8 steps per macro step)": monolithic(params, steps),
+            }
+            logs = {}
+            for label, run in contenders.items():  # warm up: FMU loading, numba compile/load
+                run()
+                if label.startswith("co-simulation"):
+                    logs[label] = [
+                        text for u in sim.units.values() for _, text in u.log if "do_step:" in text
+                    ]
+            samples = {label: [] for label in contenders}
+            for _ in range(args.repeats):
+                for label, run in contenders.items():
+                    t0 = time.perf_counter()
+                    run()
+                    samples[label].append((time.perf_counter() - t0) / steps * 1e6)
+    med = {label: statistics.median(s) for label, s in samples.items()}
+    floor_us = med["floor: two trivial PythonFMU FMUs"]
+    print(
+        f"macro step H = T_m/{M}, extrapolation, {steps} macro steps; medians of {args.repeats} interleaved rounds"
     )
-    floor_us = results["floor: two trivial PythonFMU FMUs"]
-    print(f"macro step H = T_m/{m}, {steps} macro steps, median of {args.repeats}")
-    for label, us in results.items():
-        print(f"{label:48s} {us:9.2f} us per macro step   {us / floor_us:7.2f} x floor")
+    for label, us in med.items():
+        print(f"  {label:48s} {us:9.2f} us per macro step   {us / floor_us:6.2f} x floor")
+    for label, texts in logs.items():
+        print(f"  FMU logs, {label}:")
+        for text in texts:
+            print(f"    {text}")
 
 
 if __name__ == "__main__":

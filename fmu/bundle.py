@@ -2,8 +2,9 @@
 
 Each FMU carries the core under its own package name (``prhts_pgt``, ``prhts_tc``) so
 both FMUs, and the installed ``prhts``, load side by side in one process.  The copy is
-the same source except ``_kernel.py``, which becomes the identity decorator: an FMU
-runs on a bare interpreter and never imports numba.
+the same source except ``_kernel.py``, which becomes the identity decorator that records
+the equation functions: an FMU runs on a bare interpreter; when numba is importable in
+the host process, ``compiled.py`` compiles the recorded functions from this same source.
 """
 
 import shutil
@@ -11,12 +12,21 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 CORE = ROOT / "prhts"
-CORE_MODULES = ("gear_train.py", "torque_converter.py", "parameters.py", "operating_point.py")
+CORE_MODULES = (
+    "gear_train.py",
+    "torque_converter.py",
+    "fmu_ode.py",
+    "parameters.py",
+    "operating_point.py",
+)
 
-IDENTITY_KERNEL = '''"""FMU copy: equations stay plain Python (no numba inside an FMU)."""
+IDENTITY_KERNEL = '''"""FMU copy: equations stay plain Python; compiled.py may compile the recorded ones."""
+
+KERNELS = []  # every equation function, for compiled.py
 
 
 def kernel(function):
+    KERNELS.append(function)
     return function
 '''
 
@@ -35,6 +45,7 @@ def stage(model: str, dest: Path) -> Path:
     (package / "_kernel.py").write_text(IDENTITY_KERNEL)
     (package / "__init__.py").write_text(f'"""Physics core of prhts, bundled for {model}."""\n')
     shutil.copy2(ROOT / "fmu" / "slave_support.py", package / "slave.py")
+    shutil.copy2(ROOT / "fmu" / "compiled.py", package / "compiled.py")
     script = dest / f"{model}.py"
     shutil.copy2(ROOT / "fmu" / model / f"{model}.py", script)
     return script

@@ -1,5 +1,6 @@
-"""What both PythonFMU slaves share: parameters from the dataclasses, RK4 sub-stepping,
-input checks and outputs that are computed when read.
+"""What both PythonFMU slaves share: parameters from the dataclasses, RK4 sub-stepping
+(fmu_ode.rk4, compiled when numba is importable: compiled.py), input checks and outputs
+that are computed when read.
 
 Bundled into each FMU as ``<core package>/slave.py`` next to the physics core.
 """
@@ -7,8 +8,10 @@ Bundled into each FMU as ``<core package>/slave.py`` next to the physics core.
 import dataclasses
 import math
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from . import compiled as compiled_rk4
 
 # references handed over to PythonFMU's exception path (see ModelSlave.fail)
 _REFERENCES_FOR_PYTHONFMU = []
@@ -37,28 +40,13 @@ def guarded(method):
     return call
 
 
-def rk4(f, t, y, h, n):
-    """Advance list ``y`` by n classical RK4 steps of size h; f(t, y, dy) fills dy."""
-    m = len(y)
-    k1 = [0.0] * m
-    k2 = [0.0] * m
-    k3 = [0.0] * m
-    k4 = [0.0] * m
-    for i in range(n):
-        ti = t + i * h
-        f(ti, y, k1)
-        f(ti + 0.5 * h, [y[j] + 0.5 * h * k1[j] for j in range(m)], k2)
-        f(ti + 0.5 * h, [y[j] + 0.5 * h * k2[j] for j in range(m)], k3)
-        f(ti + h, [y[j] + h * k3[j] for j in range(m)], k4)
-        y = [y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]) for j in range(m)]
-    return y
-
-
 class ModelSlave(Fmi2Slave):
-    """Base of the two FMUs.  Subclasses set ``params_class`` and implement
-    ``initial_state``, ``derivatives`` and register their inputs and outputs."""
+    """Base of the two FMUs.  Subclasses set ``params_class`` and ``ode_model`` (which
+    fmu_ode model they integrate), implement ``initialize`` and register their inputs (in
+    fmu_ode's order) and outputs."""
 
     params_class = None
+    ode_model = None
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -92,6 +80,18 @@ class ModelSlave(Fmi2Slave):
                 causality=Fmi2Causality.parameter,
                 variability=Fmi2Variability.fixed,
                 description="RK4 sub-steps per communication step",
+            ),
+            None,
+        )
+        self.compiled = True
+        self._rk4 = None  # chosen at the first do_step (compiled.stepper)
+        self.add(
+            Boolean(
+                "compiled",
+                causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed,
+                description="run do_step's RK4 compiled by numba if the host process can import "
+                "it (same equations and results); false: always the plain-Python RK4",
             ),
             None,
         )
@@ -227,12 +227,14 @@ class ModelSlave(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.start_time = start_time
 
-    def _augmented(self, t, y, dy):
-        """Physical derivatives plus the port powers, whose integrals are the port work."""
-        self.derivatives(t, y, dy)
-        n = len(y) - len(self.port_names)
-        for i, power in enumerate(self.port_powers(t, y)):
-            dy[n + i] = power
+    def _advance(self, t, step):
+        """The state after one communication step from t: substeps RK4 steps of the
+        physics plus the port work (fmu_ode), compiled when possible (compiled.py)."""
+        if self._rk4 is None:
+            self._rk4, message, warn = compiled_rk4.stepper(bool(self.compiled), len(self.y))
+            self.log(message, Fmi2Status.warning if warn else Fmi2Status.ok)
+        u = [x for hold in self.inputs.values() for x in hold]
+        return self._rk4(self.ode_model, t, self.y, step / self.substeps, self.substeps, u, self.p)
 
     def port_work(self, i):
         """Work (J) done on this FMU through port i since the start."""
@@ -304,7 +306,7 @@ class ModelSlave(Fmi2Slave):
             for entry in self.inputs.values():  # keep each input hold where it was
                 entry[2] += current_time - self.time
             self.time = current_time
-        y = rk4(self._augmented, current_time, self.y, step_size / self.substeps, self.substeps)
+        y = self._advance(current_time, step_size)
         if not all(math.isfinite(v) for v in y):
             self.fail(f"state became non-finite at t = {current_time + step_size} s")
         self.y = y

@@ -8,6 +8,7 @@ input shaft; outputs are the speeds those shafts need, and the mesh response.
 
 import math
 
+from prhts_pgt import fmu_ode
 from prhts_pgt import gear_train as gt
 from prhts_pgt.operating_point import solve_operating_point
 from prhts_pgt.parameters import GearTrainParams, SystemParams
@@ -17,6 +18,7 @@ from pythonfmu import DefaultExperiment
 
 class PlanetaryGearTrain(ModelSlave):
     params_class = GearTrainParams
+    ode_model = fmu_ode.GEAR_TRAIN  # derivatives and port powers: fmu_ode.augmented
     port_names = ("sun", "input")
     description = (
         "PRHTS planetary gear train (purely torsional, Lin & Parker) with engine and vehicle load"
@@ -139,13 +141,6 @@ class PlanetaryGearTrain(ModelSlave):
             )
         self.p = params.pack(self.omega_carrier_start, self.omega_ring_start)
         self.y = gt.static_state(self.p, self.u("tau_sun", self.time))
-
-    def derivatives(self, t, y, dy):
-        gt.rhs(t, y, self.u("tau_sun", t), self.u("tau_input", t), self.p, dy)
-
-    def port_powers(self, t, y):
-        w_c, w_r, w_s, w_p, w_e = gt.speeds(y, self.p)
-        return self.u("tau_sun", t) * w_s, self.u("tau_input", t) * w_c
 
     def displacement(self):
         return gt.dimensionless_displacement(self.time, self.y, self.p)

@@ -6,6 +6,7 @@ Inputs are the speeds of the gear-train ends of the two shafts; outputs are the 
 reactions on the gear train and the converter's state.
 """
 
+from prhts_tc import fmu_ode
 from prhts_tc import torque_converter as tc
 from prhts_tc.operating_point import converter_static_state, solve_operating_point
 from prhts_tc.parameters import SystemParams, TorqueConverterParams
@@ -15,6 +16,7 @@ from pythonfmu import DefaultExperiment
 
 class TorqueConverter(ModelSlave):
     params_class = TorqueConverterParams
+    ode_model = fmu_ode.TORQUE_CONVERTER  # derivatives and port powers: fmu_ode.augmented
     port_names = ("pump", "turbine")
     description = "PRHTS torque converter (Hrovat & Tobler) with compliant pump and turbine shafts"
 
@@ -104,14 +106,6 @@ class TorqueConverter(ModelSlave):
             )
         except ValueError as err:
             raise ValueError(f"start inputs omega_pump / omega_turbine: {err}") from None
-
-    def derivatives(self, t, y, dy):
-        tc.rhs(y, self.u("omega_pump", t), self.u("omega_turbine", t), self.p, dy)
-
-    def port_powers(self, t, y):
-        w_p, w_t = self.u("omega_pump", t), self.u("omega_turbine", t)
-        t_p, t_t = tc.shaft_torques(y, w_p, w_t, self.p)
-        return t_p * w_p, t_t * w_t
 
     def shafts(self):
         return tc.shaft_torques(

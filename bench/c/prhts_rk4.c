@@ -1,0 +1,146 @@
+/* Bench-only C transcription of the monolithic PRHTS derivative (prhts/system.py,
+ * prhts/gear_train.py, prhts/torque_converter.py) and of the reference RK4 loop
+ * (prhts/monolithic.py), operation for operation, for bench/kernel_speed.py.
+ *
+ * Parameter and state indices come from prhts_index.h, which the bench writes from the
+ * Python modules' constants at run time; the bench checks this file's derivative and
+ * end states against the Python source before timing it.  Compile with
+ * -ffp-contract=off so that no multiply-add is fused (Python rounds every operation).
+ */
+#include <math.h>
+
+#include "prhts_index.h"
+
+static double dead_zone(double delta, double b)
+{
+    if (delta > b)
+        return delta - b;
+    if (delta < -b)
+        return delta + b;
+    return 0.0;
+}
+
+void prhts_rhs(double t, const double *y, const double *pg, const double *pc, double *dy)
+{
+    const int n_pl = (int)pg[GT_N_PLANETS];
+    const int m = 3 + n_pl;
+    const int n = 2 * m + 2; /* converter state offset */
+    const double *yc = y + n;
+    double *dc = dy + n;
+
+    /* interface: shaft torques on the pump and the turbine (tc.shaft_torques) */
+    const double w_c = y[m + GT_C] / pg[GT_R_C];
+    const double w_s = y[m + GT_S] / pg[GT_R_BS];
+    const double t_p = pc[TC_K_PS] * yc[TC_PHI_P] + pc[TC_C_PS] * (w_s - yc[TC_N_P]);
+    const double t_t = pc[TC_K_TS] * yc[TC_PHI_T] + pc[TC_C_TS] * (w_c - yc[TC_N_T]);
+    const double tau_sun = -t_p, tau_input = -t_t;
+
+    /* gear train (gt.rhs): excitation */
+    const double w = pg[GT_OMEGA_M];
+    const double a_s = w * t;
+    const double a_r = a_s + pg[GT_PHI_R];
+    const double cs = cos(a_s), cr = cos(a_r), ss = sin(a_s), sr = sin(a_r);
+    const double k_s = pg[GT_K_SP] * (1.0 + pg[GT_EPS] * cs);
+    const double k_r = pg[GT_K_RP] * (1.0 + pg[GT_EPS] * cr);
+    const double e_s = pg[GT_E_S] * cs, e_r = pg[GT_E_R] * cr;
+    const double de_s = -pg[GT_E_S] * w * ss, de_r = -pg[GT_E_R] * w * sr;
+    const double ca = pg[GT_COS_A];
+    const double b = pg[GT_BACKLASH];
+    double sum_s = 0.0, sum_r = 0.0;
+    for (int i = 0; i < n_pl; i++) {
+        const double d_s = y[GT_S] - y[GT_C] * ca + y[GT_P1 + i] + e_s;
+        const double d_r = y[GT_R] - y[GT_C] * ca - y[GT_P1 + i] + e_r;
+        const double v_s = y[m + GT_S] - y[m + GT_C] * ca + y[m + GT_P1 + i] + de_s;
+        const double v_r = y[m + GT_R] - y[m + GT_C] * ca - y[m + GT_P1 + i] + de_r;
+        const double f_s = k_s * dead_zone(d_s, b) + pg[GT_C_S] * v_s;
+        const double f_r = k_r * dead_zone(d_r, b) + pg[GT_C_R] * v_r;
+        sum_s += f_s;
+        sum_r += f_r;
+        dy[m + GT_P1 + i] = (f_r - f_s) / pg[GT_M_P];
+    }
+    const double w_e = y[2 * m];
+    const double w_r = y[m + GT_R] / pg[GT_R_BR];
+    const double t_gov = pg[GT_D_GOV] * (pg[GT_W_HI] - w_e);
+    const double t_damper = pg[GT_K_D] * y[2 * m + 1] + pg[GT_C_D] * (w_e - w_c);
+    const double t_load = pg[GT_T_L0] + pg[GT_C_L] * w_r;
+    dy[m + GT_C] = ((sum_s + sum_r) * ca + (tau_input + t_damper) / pg[GT_R_C]) / pg[GT_M_C];
+    dy[m + GT_R] = (-sum_r - t_load / pg[GT_R_BR]) / pg[GT_M_R];
+    dy[m + GT_S] = (-sum_s + tau_sun / pg[GT_R_BS]) / pg[GT_M_S];
+    dy[GT_C] = y[m + GT_C] - pg[GT_V_C];
+    dy[GT_R] = y[m + GT_R] - pg[GT_V_R];
+    dy[GT_S] = y[m + GT_S] - pg[GT_V_S];
+    for (int i = 0; i < n_pl; i++)
+        dy[GT_P1 + i] = y[m + GT_P1 + i] - pg[GT_V_P];
+    dy[2 * m] = (t_gov - t_damper) / pg[GT_J_E];
+    dy[2 * m + 1] = w_e - y[m + GT_C] / pg[GT_R_C];
+
+    /* torque converter (tc.rhs): hydraulic terms, loss pressure, clutch */
+    const double n_p = yc[TC_N_P], n_t = yc[TC_N_T], n_st = yc[TC_N_ST], q = yc[TC_Q];
+    const double rho = pc[TC_RHO];
+    const double v = q / pc[TC_AREA];
+    const double sp = n_p * pc[TC_R_P] * pc[TC_R_P] + pc[TC_R_P] * v * pc[TC_TA_P];
+    const double st = n_t * pc[TC_R_T] * pc[TC_R_T] + pc[TC_R_T] * v * pc[TC_TA_T];
+    const double sst = n_st * pc[TC_R_ST] * pc[TC_R_ST] + pc[TC_R_ST] * v * pc[TC_TA_ST];
+    const double h_p = -rho * (sp - sst) * q;
+    const double h_t = -rho * (st - sp) * q;
+    const double h_st = -rho * (sst - st) * q;
+    const double rp2 = pc[TC_R_P] * pc[TC_R_P];
+    const double rt2 = pc[TC_R_T] * pc[TC_R_T];
+    const double rs2 = pc[TC_R_ST] * pc[TC_R_ST];
+    double head = rho * (rp2 * n_p * n_p + rt2 * n_t * n_t + rs2 * n_st * n_st - rs2 * n_p * n_st
+                         - rp2 * n_t * n_p - rt2 * n_st * n_t);
+    head += rho * v
+            * (n_p * (pc[TC_R_P] * pc[TC_TA_P] - pc[TC_R_ST] * pc[TC_TA_ST])
+               + n_t * (pc[TC_R_T] * pc[TC_TA_T] - pc[TC_R_P] * pc[TC_TA_P])
+               + n_st * (pc[TC_R_ST] * pc[TC_TA_ST] - pc[TC_R_T] * pc[TC_TA_T]));
+    const double la = pc[TC_R_ST] * (n_st - n_p) + v * (pc[TC_TA_ST] - pc[TC_TB_P]);
+    const double lb = pc[TC_R_P] * (n_p - n_t) + v * (pc[TC_TA_P] - pc[TC_TB_T]);
+    const double lc = pc[TC_R_T] * (n_t - n_st) + v * (pc[TC_TA_T] - pc[TC_TB_ST]);
+    const double shock = 0.5 * rho * pc[TC_C_SH] * (la * la + lb * lb + lc * lc);
+    const double tan_sq = pc[TC_TA_P] * pc[TC_TA_P] + pc[TC_TA_T] * pc[TC_TA_T]
+                          + pc[TC_TA_ST] * pc[TC_TA_ST];
+    const double friction = 0.5 * rho * pc[TC_C_F] * v * v * (3.0 + tan_sq);
+    const double h_q = head - copysign(1.0, q) * (shock + friction);
+    const double m_p = rho * pc[TC_S_P], m_t = rho * pc[TC_S_T], m_s = rho * pc[TC_S_ST];
+    const double m_q = rho * pc[TC_L_F] / pc[TC_AREA];
+    const double r_p = h_p + t_p, r_t = h_t + t_t;
+    double num = h_q - m_p * r_p / pc[TC_J_P] - m_t * r_t / pc[TC_J_T] - m_s * h_st / pc[TC_J_ST];
+    double den = m_q - m_p * m_p / pc[TC_J_P] - m_t * m_t / pc[TC_J_T] - m_s * m_s / pc[TC_J_ST];
+    double dq = num / den;
+    double dn_st = (h_st - m_s * dq) / pc[TC_J_ST];
+    if (n_st <= 0.0 && dn_st < 0.0) {
+        num = h_q - m_p * r_p / pc[TC_J_P] - m_t * r_t / pc[TC_J_T];
+        den = m_q - m_p * m_p / pc[TC_J_P] - m_t * m_t / pc[TC_J_T];
+        dq = num / den;
+        dn_st = 0.0;
+    }
+    dc[TC_N_P] = (r_p - m_p * dq) / pc[TC_J_P];
+    dc[TC_N_T] = (r_t - m_t * dq) / pc[TC_J_T];
+    dc[TC_N_ST] = dn_st;
+    dc[TC_Q] = dq;
+    dc[TC_PHI_P] = w_s - yc[TC_N_P];
+    dc[TC_PHI_T] = w_c - yc[TC_N_T];
+}
+
+/* n_steps classical RK4 steps from t0, in place; work: 5 * size doubles. */
+void prhts_rk4(double *y, int size, double t0, double dt, long n_steps, const double *pg,
+               const double *pc, double *work)
+{
+    double *k1 = work, *k2 = work + size, *k3 = work + 2 * size, *k4 = work + 3 * size;
+    double *tmp = work + 4 * size;
+    for (long i = 0; i < n_steps; i++) {
+        const double t = t0 + i * dt;
+        prhts_rhs(t, y, pg, pc, k1);
+        for (int j = 0; j < size; j++)
+            tmp[j] = y[j] + 0.5 * dt * k1[j];
+        prhts_rhs(t + 0.5 * dt, tmp, pg, pc, k2);
+        for (int j = 0; j < size; j++)
+            tmp[j] = y[j] + 0.5 * dt * k2[j];
+        prhts_rhs(t + 0.5 * dt, tmp, pg, pc, k3);
+        for (int j = 0; j < size; j++)
+            tmp[j] = y[j] + dt * k3[j];
+        prhts_rhs(t + dt, tmp, pg, pc, k4);
+        for (int j = 0; j < size; j++)
+            y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    }
+}
