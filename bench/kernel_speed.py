@@ -7,8 +7,9 @@ Over the same interval from the operating point (RK4 at T_m/128):
 * the same RK4 and derivative transcribed to C (bench/c/prhts_rk4.c), compiled here with
   gcc -O2 -ffp-contract=off; before timing, its derivative is compared with the Python
   source at random states and its end state with numba's, so it cannot drift silently;
-* SciPy solve_ivp RK45 at rtol 1e-8 and 1e-6 with the plain-Python derivative (the
-  equations as the FMUs run them, on lists), and at rtol 1e-8 with the compiled one.
+* SciPy solve_ivp RK45 at rtol 1e-8 and 1e-6 (atol = rtol / 1000) with the plain-Python
+  derivative (the equations as the FMUs run them, on lists; also on NumPy arrays, slower),
+  and at rtol 1e-8 with the compiled one.
 Each round runs every contender once (interleaved); medians over the rounds and ratios.
 """
 
@@ -89,6 +90,11 @@ def main() -> None:
         system.rhs(t, y.tolist(), pg_l, pc_l, dy)
         return dy
 
+    def plain_rhs_numpy(t, y):  # the same on NumPy arrays (indexing them is slower)
+        dy = np.empty_like(y)
+        system.rhs(t, y, pg, pc, dy)
+        return dy
+
     def compiled_rhs(t, y):
         return mono.rhs_compiled(t, y, pg, pc)
 
@@ -114,6 +120,10 @@ def main() -> None:
         "solve_ivp RK45 rtol 1e-8, compiled rhs": (ivp(compiled_rhs, 1e-8), args.repeats),
         "solve_ivp RK45 rtol 1e-8, plain-Python rhs": (ivp(plain_rhs, 1e-8), args.scipy_repeats),
         "solve_ivp RK45 rtol 1e-6, plain-Python rhs": (ivp(plain_rhs, 1e-6), args.scipy_repeats),
+        "solve_ivp RK45 rtol 1e-8, plain-Python rhs on arrays": (
+            ivp(plain_rhs_numpy, 1e-8),
+            args.scipy_repeats,
+        ),
     }
     samples = {label: [] for label in contenders}
     calls = {}
@@ -135,7 +145,7 @@ def main() -> None:
             if "solve_ivp" not in label
             else f"{calls[label]} rhs calls"
         )
-        print(f"  {label:44s} {t * 1e3:9.1f} ms  {extra:18s}  {t / nb:7.2f} x numba RK4")
+        print(f"  {label:52s} {t * 1e3:9.1f} ms  {extra:18s}  {t / nb:7.2f} x numba RK4")
     print(f"numba RK4 / C speed: {med['C RK4 (gcc -O2 -ffp-contract=off)'] / nb:.2f}")
 
 

@@ -20,6 +20,21 @@ static double dead_zone(double delta, double b)
     return 0.0;
 }
 
+/* gt.stiffness_wave without the derivative (the right-hand side needs k only):
+ * k = k_mean + sum_h a_h cos(h theta), harmonics by the angle-addition recurrence */
+static double stiffness(double c1, double s1, double k_mean, const double *pg, int first, int n_h)
+{
+    double k = k_mean + pg[first] * c1;
+    double ch = c1, sh = s1;
+    for (int h = 2; h <= n_h; h++) {
+        const double ch_next = ch * c1 - sh * s1;
+        sh = sh * c1 + ch * s1;
+        ch = ch_next;
+        k += pg[first + h - 1] * ch;
+    }
+    return k;
+}
+
 void prhts_rhs(double t, const double *y, const double *pg, const double *pc, double *dy)
 {
     const int n_pl = (int)pg[GT_N_PLANETS];
@@ -35,19 +50,24 @@ void prhts_rhs(double t, const double *y, const double *pg, const double *pc, do
     const double t_t = pc[TC_K_TS] * yc[TC_PHI_T] + pc[TC_C_TS] * (w_c - yc[TC_N_T]);
     const double tau_sun = -t_p, tau_input = -t_t;
 
-    /* gear train (gt.rhs): excitation */
+    /* gear train (gt.rhs): the mesh clock once, then each planet's phased excitation */
     const double w = pg[GT_OMEGA_M];
-    const double a_s = w * t;
-    const double a_r = a_s + pg[GT_PHI_R];
-    const double cs = cos(a_s), cr = cos(a_r), ss = sin(a_s), sr = sin(a_r);
-    const double k_s = pg[GT_K_SP] * (1.0 + pg[GT_EPS] * cs);
-    const double k_r = pg[GT_K_RP] * (1.0 + pg[GT_EPS] * cr);
-    const double e_s = pg[GT_E_S] * cs, e_r = pg[GT_E_R] * cr;
-    const double de_s = -pg[GT_E_S] * w * ss, de_r = -pg[GT_E_R] * w * sr;
+    const double a = w * t;
+    const double c = cos(a), s = sin(a);
     const double ca = pg[GT_COS_A];
     const double b = pg[GT_BACKLASH];
+    const int n_h = (int)pg[GT_HARMONICS];
     double sum_s = 0.0, sum_r = 0.0;
     for (int i = 0; i < n_pl; i++) {
+        const int j = GT_PHASES + 4 * i;
+        const double cs = c * pg[j] - s * pg[j + 1];
+        const double ss = s * pg[j] + c * pg[j + 1];
+        const double cr = c * pg[j + 2] - s * pg[j + 3];
+        const double sr = s * pg[j + 2] + c * pg[j + 3];
+        double k_s = stiffness(cs, ss, pg[GT_K_SP], pg, GT_KH_S, n_h);
+        double k_r = stiffness(cr, sr, pg[GT_K_RP], pg, GT_KH_R, n_h);
+        const double e_s = pg[GT_E_S] * cs, e_r = pg[GT_E_R] * cr;
+        const double de_s = -pg[GT_E_S] * w * ss, de_r = -pg[GT_E_R] * w * sr;
         const double d_s = y[GT_S] - y[GT_C] * ca + y[GT_P1 + i] + e_s;
         const double d_r = y[GT_R] - y[GT_C] * ca - y[GT_P1 + i] + e_r;
         const double v_s = y[m + GT_S] - y[m + GT_C] * ca + y[m + GT_P1 + i] + de_s;
