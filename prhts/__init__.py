@@ -1,5 +1,6 @@
 """prhts: nonlinear dynamics of a power reflux hydraulic transmission system."""
 
+from . import _jit_cache  # noqa: F401 - first: numba caches follow all of prhts' sources
 from .operating_point import OperatingPoint, initial_state, solve_operating_point
 from .parameters import GearTrainParams, SystemParams, TorqueConverterParams
 

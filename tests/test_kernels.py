@@ -99,3 +99,13 @@ def test_compiled_rk4_equals_plain_python_rk4():
             yp[j] + dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]) for j in range(n)
         ]
     np.testing.assert_allclose(y, yp, rtol=1e-12, atol=0)
+
+
+def test_numba_cache_of_prhts_follows_every_prhts_source():
+    """A cached function embeds equations of other files: its stamp covers them all."""
+    from prhts import _jit_cache
+    from prhts import monolithic as mono
+
+    locator = mono.rhs_compiled._cache._impl.locator
+    assert type(locator).__name__.startswith("Prhts"), type(locator)
+    assert locator.get_source_stamp()[1] == _jit_cache.sources_digest()
