@@ -54,15 +54,19 @@ def test_compiled_and_plain_rk4_agree_over_1000_steps(fmu_paths, model):
     np.testing.assert_allclose(compiled, plain, rtol=1e-12, atol=0)
 
 
+# The child leaves with os._exit: PythonFMU 0.7 releases the FMU module's dict once per
+# instantiation (findClass), which can corrupt the heap at interpreter exit; that fault
+# is not what this test is about (the FMU-side workaround is issue 10's).
 CACHE_SCRIPT = """
-import sys
+import os, sys
 sys.path.insert(0, {tests!r})
 from fmu_host import Host
 host = Host({path!r}, "cache")
 host.init()
 host.fmu.doStep(0.0, {h!r})
-print(host.messages())
+print(host.messages(), flush=True)
 host.close()
+os._exit(0)
 """
 
 
