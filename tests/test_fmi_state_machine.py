@@ -5,7 +5,6 @@ instance stays usable afterwards (PythonFMU's references stay balanced)."""
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2FMUstate
-
 from fmu_host import Host
 
 GEAR, CONV = "PlanetaryGearTrain", "TorqueConverter"
