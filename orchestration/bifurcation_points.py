@@ -185,6 +185,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="docs/calibration")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--figure-only", action="store_true", help="redraw from the JSON")
+    ap.add_argument(
+        "--sweeps", nargs="*", default=list(SWEEPS), help="recompute only these (others: JSON)"
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     if args.figure_only:
@@ -194,7 +197,11 @@ def main(argv=None) -> int:
     base = SystemParams().replace(**parse_changes(args.set))
     out.mkdir(parents=True, exist_ok=True)
     results = {}
+    if set(args.sweeps) != set(SWEEPS):
+        results = json.loads((out / "bifurcation_points.json").read_text())
     for name, spec in SWEEPS.items():
+        if name not in args.sweeps:
+            continue
         params = base.replace(**spec["fixed"])
         lo, hi = spec["range"]
         step = 0.01 if name == "Omega" else 0.0025

@@ -360,7 +360,10 @@ def locate(make_map, a: BranchPoint, b: BranchPoint, kind: str, tol: float = 1e-
     lo, hi = a, b
     while abs(hi.value - lo.value) > tol:
         mid = 0.5 * (lo.value + hi.value)
-        point = shoot_from(make_map, mid, lo.y, a.orbit.periods, **kw)
+        try:
+            point = shoot_from(make_map, mid, lo.y, a.orbit.periods, **kw)
+        except FloquetError:
+            break  # Newton fails inside the bracket: report the bracket reached so far
         if np.sign(point.orbit.test_functions[kind]) == np.sign(fa):
             lo = point
         else:
