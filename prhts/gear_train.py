@@ -73,9 +73,10 @@ V_C = 28  # reference velocities, m/s
 V_R = 29
 V_S = 30
 V_P = 31
-HARMONICS = 32  # number of stiffness harmonics H (1 = the pure cosine of the paper)
+CLEARANCE_DAMPING = 32  # fraction of the mesh damping that acts while the teeth are apart
+HARMONICS = 33  # number of stiffness harmonics H (1 = the pure cosine of the paper)
 MAX_HARMONICS = 8
-KH_S = 33  # stiffness harmonic amplitudes of the sun meshes, N/m (MAX_HARMONICS slots)
+KH_S = 34  # stiffness harmonic amplitudes of the sun meshes, N/m (MAX_HARMONICS slots)
 KH_R = KH_S + MAX_HARMONICS  # the same for the ring meshes
 PHASES = KH_R + MAX_HARMONICS  # per planet: cos, sin of its sun and ring mesh phase offsets
 N_PARAMS = PHASES  # length of the fixed head; the packed vector has n_params(N) entries
@@ -158,6 +159,15 @@ def planet_excitation(c, s, p, n):
 
 
 @kernel
+def mesh_damping(delta, c, p):
+    """Damping coefficient of a mesh at deflection delta: c in contact, the packed fraction
+    of it inside the clearance (1: the oil film damps as much as the contact)."""
+    if delta > p[BACKLASH] or delta < -p[BACKLASH]:
+        return c
+    return c * p[CLEARANCE_DAMPING]
+
+
+@kernel
 def excitation(t, p, n):
     """:func:`planet_excitation` of planet n at time t (convenience for single calls)."""
     c, s = mesh_clock(t, p)
@@ -183,8 +193,8 @@ def forces(y, p, n, exc):
     k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = exc
     d_s, d_r, v_s, v_r = deflections(y, p, n, e_s, e_r, de_s, de_r)
     b = p[BACKLASH]
-    f_s = k_s * dead_zone(d_s, b) + p[C_S] * v_s
-    f_r = k_r * dead_zone(d_r, b) + p[C_R] * v_r
+    f_s = k_s * dead_zone(d_s, b) + mesh_damping(d_s, p[C_S], p) * v_s
+    f_r = k_r * dead_zone(d_r, b) + mesh_damping(d_r, p[C_R], p) * v_r
     return f_s, f_r
 
 
@@ -304,9 +314,11 @@ def power_flows(t, y, tau_sun, tau_input, p):
         d_s, d_r, v_s, v_r = deflections(y, p, n, e_s, e_r, de_s, de_r)
         f_s = dead_zone(d_s, b)
         f_r = dead_zone(d_r, b)
-        force_s = k_s * f_s + p[C_S] * v_s
-        force_r = k_r * f_r + p[C_R] * v_r
-        dissipated += p[C_S] * v_s * v_s + p[C_R] * v_r * v_r
+        c_s = mesh_damping(d_s, p[C_S], p)
+        c_r = mesh_damping(d_r, p[C_R], p)
+        force_s = k_s * f_s + c_s * v_s
+        force_r = k_r * f_r + c_r * v_r
+        dissipated += c_s * v_s * v_s + c_r * v_r * v_r
         excitation_power += de_s * force_s + de_r * force_r
         excitation_power += 0.5 * (dk_s * f_s * f_s + dk_r * f_r * f_r)
     w_c, w_r, w_s, w_p, w_e = speeds(y, p)

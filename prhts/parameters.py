@@ -154,6 +154,14 @@ class GearTrainParams(_Validated):
         "rectangular wave of each mesh's contact ratio (Lanczos-smoothed), fundamental kept at eps",
         (1, 9),
     )
+    clearance_damping: float = _p(
+        1.0,
+        "1",
+        "fraction of the mesh damping that acts while the teeth are apart (inside the backlash)",
+        "1: the oil film damps across the clearance as in contact (Kahraman & Singh's choice); "
+        "0 would be damping in contact only",
+        "nonnegative",
+    )
     backlash: float = _p(
         23.5e-6,
         "m",
@@ -235,6 +243,10 @@ class GearTrainParams(_Validated):
     )
 
     def _check_consistency(self):
+        if self.clearance_damping > 1.0:
+            raise ValueError(
+                f"GearTrainParams.clearance_damping must be <= 1 (got {self.clearance_damping})"
+            )
         if self.mesh_harmonics != int(self.mesh_harmonics):
             raise ValueError(
                 f"GearTrainParams.mesh_harmonics must be an integer (got {self.mesh_harmonics})"
@@ -415,6 +427,7 @@ class GearTrainParams(_Validated):
         p[gt.V_C], p[gt.V_R], p[gt.V_S], p[gt.V_P] = self.reference_velocities(
             omega_carrier, omega_ring
         )
+        p[gt.CLEARANCE_DAMPING] = self.clearance_damping
         p[gt.HARMONICS] = float(self.mesh_harmonics)
         amp_s, amp_r = self.stiffness_harmonics()
         for h in range(len(amp_s)):

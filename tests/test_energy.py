@@ -34,3 +34,11 @@ def test_every_power_term_matters():
     }
     # leaving any one term out would break the balance by far more than its residual
     assert min(work.values()) > 1e3 * abs(audit.residual()), work
+
+
+def test_energy_balance_with_damping_in_contact_only():
+    """The clearance-damping option dissipates exactly what its forces do work against."""
+    params = SystemParams().replace(Omega=1.1, clearance_damping=0.0)
+    audit = energy_audit(params, periods=50, steps_per_period=256)
+    assert abs(audit.residual()) < 1e-6 * audit.throughput()
+    assert np.all(audit.dissipated >= 0.0)
