@@ -130,6 +130,8 @@ RANGE_REASONS = {
     "k_sp": "mesh stiffness of 1 mm to 5 m of face width (about 15 N/(mm um) each); the explicit RK4 stays stable with the default sub-steps",
     "k_rp": "as k_sp",
     "epsilon": "k(t) = k_m (1 + eps cos w_m t) must stay positive",
+    "mesh_harmonics": "1 is the paper's cosine; 8 harmonics resolve a contact-ratio wave (more only cost time)",
+    "clearance_damping": "a fraction of the mesh damping, 0 to 1 (values above 1 are refused)",
     "backlash": "0.1 um to 1 mm: the displacement x = delta / b needs b > 0, and below 0.1 um it is lost in rounding",
     "te_sun": "profile errors up to 1 mm",
     "te_ring": "as te_sun",

@@ -180,7 +180,7 @@ class GearTrainParams(_Validated):
         "fraction of the mesh damping that acts while the teeth are apart (inside the backlash)",
         "1: the oil film damps across the clearance as in contact (Kahraman & Singh's choice); "
         "0 would be damping in contact only",
-        "nonnegative",
+        (0.0, 1.01),  # a fraction; _check_consistency refuses anything above 1
     )
     backlash: float = _p(
         23.5e-6,
