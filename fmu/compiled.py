@@ -85,12 +85,18 @@ def _build():
     for function in _kernel.KERNELS:
         register_jitable(function)
     rk4 = numba.njit(_nrt=False)(fmu_ode.rk4)  # allocation-free: no reference counting
-    directory = cache_root() / f"{PACKAGE}-{numba.__version__}-{_sources_digest()}"
-    try:
-        rk4._cache = _cache_for(rk4.py_func, directory)
-        where = f"cache {directory}"
-    except Exception as err:  # noqa: BLE001 - numba internals differ: compile uncached
-        where = f"not cached ({type(err).__name__}: {err})"
+    # Loading this cache corrupts the heap at interpreter exit (measured: "corrupted
+    # double-linked list", 3 of 5 runs of one instantiate/step/free; 0 of 10 when compiled
+    # afresh), so it is opt-in (PRHTS_FMU_CACHE=1) until that is understood: a process
+    # compiles once (2-5 s per FMU), every instance after the first reuses it.
+    where = "compiled in this process (PRHTS_FMU_CACHE=1: per-user disk cache)"
+    if os.environ.get("PRHTS_FMU_CACHE") == "1":
+        directory = cache_root() / f"{PACKAGE}-{numba.__version__}-{_sources_digest()}"
+        try:
+            rk4._cache = _cache_for(rk4.py_func, directory)
+            where = f"cache {directory}"
+        except Exception as err:  # noqa: BLE001 - numba internals differ: compile uncached
+            where = f"not cached ({type(err).__name__}: {err})"
     signature = "void(int64, float64, float64[::1], float64, int64, float64[::1], float64[::1], float64[:, ::1])"
     t0 = time.perf_counter()
     rk4.compile(signature)

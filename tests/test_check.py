@@ -43,7 +43,7 @@ def test_chaotic_point_compares_statistics(ssp, tmp_path):
 
     out = tmp_path / "check"
     argv = ["--ssp", ssp, "--set", "Omega=1.5", "--set", "zeta=0.025", "--out", str(out)]
-    argv += ["--transient", "100", "--record", "300", "--lle", "150", "--tail", "5"]
+    argv += ["--transient", "300", "--record", "1000", "--lle", "600", "--tail", "5"]
     assert check.main(argv) == 0
     report = json.loads((out / "check.json").read_text())
     assert report["regime"] == "irregular"

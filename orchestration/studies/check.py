@@ -135,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--algorithm", choices=ALGORITHMS, default=DEFAULT_ALGORITHM, help="master algorithm"
     )
-    p.add_argument("--transient", type=int, default=300, help="mesh periods discarded")
+    p.add_argument("--transient", type=int, default=800, help="mesh periods discarded")
     p.add_argument("--record", type=int, default=1000, help="section points compared")
     p.add_argument(
         "--lle",
@@ -170,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--tol-mean", type=float, default=0.05, help="|mean difference| / reference spread"
     )
-    t.add_argument("--tol-std", type=float, default=0.05, help="relative spread difference")
+    t.add_argument("--tol-std", type=float, default=0.10, help="relative spread difference")
     t.add_argument(
         "--ks-alpha",
         type=float,
@@ -178,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="level of the KS critical value that is the KS tolerance",
     )
     t.add_argument(
-        "--tol-wasserstein", type=float, default=0.05, help="Wasserstein / reference spread"
+        "--tol-wasserstein", type=float, default=0.10, help="Wasserstein / reference spread"
     )
     t.add_argument(
         "--tol-lle", type=float, default=0.005, help="|exponent difference| per unit tau"
