@@ -56,7 +56,7 @@ def test_chaotic_point_compares_statistics(ssp, tmp_path):
     from scipy.stats import kstwobign
 
     alpha = report["settings"]["ks_alpha"]
-    expected = kstwobign.isf(alpha) * (2 / 300) ** 0.5
+    expected = kstwobign.isf(alpha) * (2 / 1000) ** 0.5
     assert report["numbers"]["ks_critical"] == pytest.approx(expected, rel=1e-3)
 
 
