@@ -271,3 +271,25 @@ def test_lyapunov_exponent_with_the_cosimulation_engine(ssp, tmp_path, scheduler
     for engine, (labels, lle) in rows.items():
         assert labels[1] == "chaos" and lle[1] > 0.004, (engine, labels, lle)
         assert lle[0] < 0.0005, (engine, labels, lle)
+
+
+def test_resume_moves_aside_a_part_of_another_point_or_with_a_wrong_value(tmp_path, scheduler):
+    """Each stored point carries its identity and a checksum: a part copied over another
+    point's, or whose stored numbers were changed, is not taken as finished."""
+    out = tmp_path / "i.nc"
+    run_sweep(small(), out, scheduler=scheduler, progress=False)
+    parts = tmp_path / "i.nc.parts"
+    with xr.open_dataset(out) as ds:
+        reference = ds["x"].values.copy()
+    first, second = parts / "fresh-00000.npz", parts / "fresh-00001.npz"
+    second.write_bytes(first.read_bytes())  # another point's (valid) part
+    with np.load(parts / "fresh-00002.npz") as z:  # a part whose stored x was altered
+        arrays = {k: z[k] for k in z.files}
+    arrays["x"] = arrays["x"] + 1e-3
+    np.savez(parts / "fresh-00002.npz", **arrays)
+    (parts / "fresh-00001.npz.tmp.npz").write_bytes(b"left by a killed writer")
+    run_sweep(small(), out, scheduler=scheduler, progress=False)
+    assert (parts / "fresh-00001.corrupt").exists() and (parts / "fresh-00002.corrupt").exists()
+    assert not list(parts.glob("*.tmp*"))
+    with xr.open_dataset(out) as ds:
+        np.testing.assert_array_equal(ds["x"].values, reference)  # redone, bit-identical
