@@ -293,3 +293,23 @@ def test_resume_moves_aside_a_part_of_another_point_or_with_a_wrong_value(tmp_pa
     assert not list(parts.glob("*.tmp*"))
     with xr.open_dataset(out) as ds:
         np.testing.assert_array_equal(ds["x"].values, reference)  # redone, bit-identical
+
+
+def test_a_sweep_whose_workers_are_all_gone_says_so(tmp_path, monkeypatch):
+    """All workers lost mid-sweep: after WORKER_TIMEOUT a one-line error, not a silent wait."""
+    import threading
+
+    from dask.distributed import LocalCluster
+
+    from orchestration.sweeps import runner
+
+    monkeypatch.setattr(runner, "WORKER_TIMEOUT", 3)
+    cfg = small(points=6, transient=60000)  # seconds per point: still running at the loss
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        threading.Timer(4.0, lambda: cluster.scale(0)).start()
+        began = time.monotonic()
+        with pytest.raises(CoSimulationError, match="no Dask worker for 3 s"):
+            run_sweep(cfg, tmp_path / "g.nc", scheduler=cluster.scheduler_address, progress=False)
+        assert time.monotonic() - began < 60

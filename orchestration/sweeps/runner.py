@@ -2,6 +2,7 @@
 
 import logging
 import os
+import time
 from pathlib import Path
 
 from ..errors import CoSimulationError
@@ -92,7 +93,7 @@ def run_sweep(
         else:
             for branch in branches:
                 advance(branch, 0, None)
-        for future in futures:
+        for future in _finished(futures, client):
             branch, index = meta.pop(future.key)
             try:
                 result = future.result()
@@ -124,6 +125,32 @@ def run_sweep(
         "section": "stroboscopic, once per mesh period, at t = k T_m",
     }
     return store.assemble(branches, attrs)
+
+
+def _finished(futures, client, poll: float = 0.1, check_every: float = 2.0):
+    """The futures of ``futures`` as they finish; if the cluster has had no worker for
+    WORKER_TIMEOUT seconds while points are pending, a CoSimulationError (the points
+    saved so far stay saved: re-running the same command resumes)."""
+    idle_since, last_check = None, 0.0
+    while not futures.is_empty():
+        if futures.has_ready():
+            yield from futures.next_batch(block=False)
+            idle_since = None
+            continue
+        now = time.monotonic()
+        if now - last_check >= check_every:
+            last_check = now
+            if client.scheduler_info().get("workers"):
+                idle_since = None
+            elif idle_since is None:
+                idle_since = now
+                log.warning("no live Dask worker; waiting up to %d s for one", WORKER_TIMEOUT)
+            elif now - idle_since > WORKER_TIMEOUT:
+                raise CoSimulationError(
+                    f"no Dask worker for {WORKER_TIMEOUT} s with {futures.count()} points pending; "
+                    "the finished points are saved: re-run the same command to resume"
+                )
+        time.sleep(poll)
 
 
 def summary(path: Path) -> tuple[int, int, str]:
