@@ -210,15 +210,16 @@ class ModelSlave(Fmi2Slave):
             None,
         )
         self.validators["substeps"] = self.check_substeps
-        self.compiled = True
+        self.compiled = False  # opt-in (docs/speed.md): see the description below
         self._rk4 = None  # chosen at the first do_step (compiled.stepper)
         self.add(
             Boolean(
                 "compiled",
                 causality=Fmi2Causality.parameter,
                 variability=Fmi2Variability.fixed,
-                description="run do_step's RK4 compiled by numba if the host process can import "
-                "it (same equations and results); false: always the plain-Python RK4",
+                description="true: run do_step's RK4 compiled by numba if the host process can "
+                "import it (same equations and results, 18-30x faster); false (default): the "
+                "plain-Python RK4",
             ),
             None,
         )

@@ -41,7 +41,9 @@ class Host:
 
     def set(self, **values):
         for name, value in values.items():
-            if isinstance(value, int) and not isinstance(value, bool):
+            if isinstance(value, bool):
+                self.fmu.setBoolean([self.vr[name]], [value])
+            elif isinstance(value, int):
                 self.fmu.setInteger([self.vr[name]], [value])
             else:
                 self.fmu.setReal([self.vr[name]], [float(value)])

@@ -62,7 +62,7 @@ import os, sys
 sys.path.insert(0, {tests!r})
 from fmu_host import Host
 host = Host({path!r}, "cache")
-host.init()
+host.init(compiled=True)
 host.fmu.doStep(0.0, {h!r})
 print(host.messages(), flush=True)
 host.close()
@@ -101,7 +101,7 @@ def test_compiled_code_is_cached_per_user_not_in_the_fmu(fmu_paths, tmp_path):
 def test_unpacked_fmu_holds_no_compiled_code(fmu_paths):
     """numba's own locators would cache next to the bundled source: not there."""
     host = Host(fmu_paths["PlanetaryGearTrain"], "where")
-    host.init()
+    host.init(compiled=True)
     host.fmu.doStep(0.0, H)
     assert "compiled RK4" in host.messages()
     resources = host.fmu.unzipDirectory

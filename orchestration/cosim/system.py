@@ -51,6 +51,7 @@ def run_values(params: SystemParams, macro_per_period: int) -> dict:
     values = component_values(params)
     for comp in values.values():
         comp["substeps"] = REFERENCE_STEPS // macro_per_period
+        comp["compiled"] = True  # numba in this process: the FMUs' RK4 compiled (opt-in)
     return values
 
 

@@ -185,6 +185,8 @@ def run_libcosim(
 
     for comp, vals in values.items():
         for name, value in vals.items():
+            if isinstance(value, bool):  # the FMUs' Boolean "compiled": libcosim's own default
+                continue
             if isinstance(value, int) and not isinstance(value, bool):
                 ok = execution.integer_initial_value(index[comp], ref(comp, name), value)
             else:
