@@ -132,46 +132,43 @@ def libcosim_fixed(fmu_dir, tmp_path_factory):
 
 
 # --- a. libcosim fixed-step --------------------------------------------------------------
-@pytest.mark.skip(
-    reason="figures measured with the former pump-shaft damper (5 N.m.s/rad), whose feedthrough made the lag 0.0435 in x; with the physical damper (8.4e-3) the lag is 1.4e-4 (measured): re-measure the bands (issue 7)"
-)
 def test_libcosim_fixed_step_is_our_units_with_libcosims_transfer_order(
     libcosim_fixed, master_lagged, master_jacobi, x_ref
 ):
     """libcosim's fixed-step run of the shipped FMUs, connected from the start, equals to
-    round-off (x: 5.3e-14) our FMU units driven with its data flow: all outputs read after
-    the step before any input is set, so the converter's feedthrough torque lags one step.
-    Against our master's Jacobi that lag is the whole difference: 0.0435 in x (x spans
-    -1.75 .. -0.39), and the error against the monolithic reference triples (0.0655
-    against 0.0223).  Bands: +-8 % around the measured figures."""
+    round-off our FMU units driven with its data flow: all outputs read after the step
+    before any input is set, so the converter's feedthrough torque lags one step.  Against
+    our master's Jacobi that lag is the whole difference; with the physical shaft damping
+    the feedthrough is small, so it is 1.39e-4 in x (x spans about -1.75 .. -0.39; it was
+    0.0435 with the former 5 N.m.s/rad pump-shaft damper), and both errors against the
+    monolithic reference are 0.020 (libcosim 0.4 % larger).  Bands: +-8 % around the
+    measured figures."""
     lc = libcosim_fixed
     assert lc.step_ns == STEP_NS and len(lc.time) == N
     np.testing.assert_allclose(lc.time, H * np.arange(1, N + 1), rtol=0, atol=1e-15)
     assert_round_off(lc, master_lagged, "libcosim fixed-step vs lagged units")
 
     x, x_jacobi = lc["gear.x"], master_jacobi["gear.x"]
-    assert 0.040 < max_diff(x, x_jacobi) < 0.047  # measured 0.0435
+    assert 1.28e-4 < max_diff(x, x_jacobi) < 1.50e-4  # measured 1.39e-4
     err_lc, err_ours = max_diff(x, x_ref(lc.time)), max_diff(x_jacobi, x_ref(lc.time))
-    assert 0.060 < err_lc < 0.071  # measured 0.0655
-    assert 0.0205 < err_ours < 0.0241  # measured 0.0223
-    assert err_lc > 2.7 * err_ours  # measured 2.94
+    assert 0.0185 < err_lc < 0.0217  # measured 0.0201
+    assert 0.0184 < err_ours < 0.0216  # measured 0.0200
+    assert 1.0 < err_lc / err_ours < 1.02  # measured 1.0038: the lag costs a little
 
 
 # --- b. libcosim ECCO --------------------------------------------------------------------
-@pytest.mark.skip(
-    reason="figures measured with the former pump-shaft damper (5 N.m.s/rad), whose feedthrough made the lag 0.0435 in x; with the physical damper (8.4e-3) the lag is 1.4e-4 (measured): re-measure the bands (issue 7)"
-)
 def test_libcosim_ecco_adapts_the_step_to_the_bond_power_residual(
     fmu_dir, tmp_path, x_ref, libcosim_fixed, master_jacobi
 ):
     """ECCO (abs = rel tolerance 1e-3, steps H/32 .. 8H, power bonds sun/pump and
     input-shaft/turbine, declared with the connections before initialisation) keeps
-    H = 7.47 us for the first two steps, then within ~15 steps shrinks it to about 0.82 us
-    and stays near it (5-95 %: 0.62 .. 1.40 us, median H/9.1; 2717 steps instead of 320):
-    the bond power fluctuates at the mesh frequency all the time.  Its x error against the
-    monolithic reference, 0.0078, is what libcosim's lagged Jacobi gives at that mean step
-    (first order: 0.0655 x 0.880 us / H = 0.0077; ratio 1.01), about a third of our Jacobi
-    at H (0.0223).  Bands: about +-10 % around the measured figures."""
+    H = 7.47 us for the first two steps, then shrinks it and keeps adapting it (5-95 %:
+    1.31 .. 3.56 us, median H/4.27; 1189 steps instead of 320): the bond power fluctuates
+    at the mesh frequency all the time.  Its x error against the monolithic reference,
+    0.0058, is about what libcosim's lagged Jacobi gives at that mean step (first order:
+    0.0201 x 2.01 us / H = 0.0054; ratio 1.08), 0.29 of our Jacobi at H (0.0200).
+    Measured with the physical shaft damping of docs/model.md.  Bands: about +-10 % around
+    the measured figures."""
     out = tmp_path / "ecco.npz"
     run = run_in_subprocess(
         out,
@@ -189,21 +186,21 @@ def test_libcosim_ecco_adapts_the_step_to_the_bond_power_residual(
     np.testing.assert_allclose(h[:2], H, rtol=0, atol=1e-12)  # the start: H twice
     assert h.min() >= H / 32 - 1e-9 and h.max() <= 8 * H + 1e-9
     settled = h[20:]  # after the start-up transient
-    assert settled.min() > 2 * H / 32 and settled.max() < H  # measured 0.553 .. 3.72 us
-    assert np.ptp(settled) > 2 * np.median(h)  # adaptive: ptp 3.17 us, median 0.821 us
-    assert 0.56e-6 < p5 < 0.68e-6 and 1.26e-6 < p95 < 1.54e-6  # measured 0.62, 1.40 us
-    assert 2450 < len(h) < 2990  # measured 2717
-    assert H / 10 < np.median(h) < H / 8.2  # measured H / 9.10
+    assert settled.min() > 2 * H / 32 and settled.max() < H  # measured 1.12 .. 5.90 us
+    assert np.ptp(settled) > 2 * np.median(h)  # adaptive: ptp 4.78 us, median 1.75 us
+    assert 1.18e-6 < p5 < 1.44e-6 and 3.2e-6 < p95 < 3.9e-6  # measured 1.31, 3.56 us
+    assert 1070 < len(h) < 1310  # measured 1189
+    assert H / 4.7 < np.median(h) < H / 3.9  # measured H / 4.27
 
     err = max_diff(run["gear.x"], x_ref(run.time))
     err_fixed = max_diff(libcosim_fixed["gear.x"], x_ref(libcosim_fixed.time))
     err_ours = max_diff(master_jacobi["gear.x"], x_ref(libcosim_fixed.time))
-    assert 0.0070 < err < 0.0086  # measured 0.0078
-    assert err < 0.4 * err_ours  # measured 0.35
-    assert 0.9 < err / (err_fixed * np.mean(h) / H) < 1.12  # measured 1.013
+    assert 0.0052 < err < 0.0064  # measured 0.0058
+    assert err < 0.35 * err_ours  # measured 0.29
+    assert 0.95 < err / (err_fixed * np.mean(h) / H) < 1.2  # measured 1.078
     for (a, b), (low, high) in (
-        (("gear.work_sun", "converter.work_pump"), (-3.3e-4, -2.5e-4)),  # measured -2.9e-4
-        (("gear.work_input", "converter.work_turbine"), (2.9e-6, 3.9e-6)),  # measured 3.4e-6
+        (("gear.work_sun", "converter.work_pump"), (1.9e-6, 2.9e-6)),  # measured 2.43e-6
+        (("gear.work_input", "converter.work_turbine"), (-2.2e-6, -1.4e-6)),  # measured -1.82e-6
     ):
         residual = (run[a][-1] + run[b][-1]) / abs(run[a][-1])
         assert low < residual < high, (a, residual)
