@@ -217,26 +217,12 @@ class _Instance:
     """One FMU instance whose log lines land in self.log as (status, text)."""
 
     def __init__(self, md, directory, name):
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            calloc,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-            free,
-        )
+        from fmpy.fmi2 import FMU2Slave
+
+        from orchestration.cosim.fmu_unit import make_callbacks
 
         self.log = []
-
-        def logger(component, instance, status, category, message):
-            self.log.append((status, message.decode("utf-8", "replace") if message else ""))
-
-        self.callbacks = fmi2CallbackFunctions()
-        self.logger = fmi2CallbackLoggerTYPE(logger)
-        self.callbacks.logger = self.logger
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.callbacks = make_callbacks(self.log)
         self.fmu = FMU2Slave(
             guid=md.guid,
             unzipDirectory=directory,
@@ -345,7 +331,7 @@ def _child() -> None:
             unpacked[model] = (read_model_description(path), extract(path))
         md, directory = unpacked[model]
         inst = _Instance(md, directory, "fuzz")
-        _KEEP.append((inst.callbacks, inst.logger))
+        _KEEP.append(inst.callbacks)
         results = []
         t = 0.0
         for op in case["ops"]:
@@ -353,7 +339,7 @@ def _child() -> None:
                 inst.free()
                 gc.collect()
                 inst = _Instance(md, directory, "fuzz")
-                _KEEP.append((inst.callbacks, inst.logger))
+                _KEEP.append(inst.callbacks)
                 t = 0.0
                 results.append([OK, None, []])
                 continue

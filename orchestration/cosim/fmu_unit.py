@@ -34,7 +34,7 @@ def make_callbacks(log) -> fmi2CallbackFunctions:
     the life of the process (see ``_CALLBACKS``)."""
 
     def logger(component, instance, status, category, message):
-        log.append((status, message.decode("utf-8", "replace")))
+        log.append((status, message.decode("utf-8", "replace") if message else ""))
 
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
