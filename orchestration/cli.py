@@ -43,6 +43,18 @@ COMMANDS = {
 }
 
 
+def _log_warnings_of(*packages: str) -> None:
+    """Our warnings to stderr, one line each; other libraries' logging left as it is (a root
+    handler would print every INFO line Dask's loggers emit)."""
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    for name in packages:
+        logger = logging.getLogger(name)
+        if not logger.handlers:
+            logger.addHandler(handler)
+            logger.setLevel(logging.WARNING)
+
+
 def _usage() -> str:
     from prhts import __version__
 
@@ -55,7 +67,7 @@ def _usage() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    _log_warnings_of("orchestration", "prhts", "fmu")
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage())
         return 0 if argv else 2

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import atexit
 import dataclasses
-import shutil
 import threading
 import time
 from dataclasses import dataclass, field
@@ -82,15 +81,9 @@ def _simulation(ssp: str):
     cache = _LOCAL.__dict__.setdefault("simulations", {})
     if ssp not in cache:
         sim = cache[ssp] = CoSimulation.from_ssp(ssp)
-        # kept for the worker's life; its extracted files go when the worker exits
-        folders = [sim.system.workdir, *(u.directory for u in sim.units.values())]
-        atexit.register(_remove, [f for f in folders if f is not None])
+        # kept for the worker's life; freed (instances, extracted files) when it exits
+        atexit.register(sim.close)
     return cache[ssp]
-
-
-def _remove(folders: list) -> None:
-    for folder in folders:
-        shutil.rmtree(folder, ignore_errors=True)
 
 
 def make_engine(spec: PointSpec, params: SystemParams) -> Engine:
