@@ -28,6 +28,7 @@ import stat
 import subprocess
 import sys
 import sysconfig
+import textwrap
 import warnings
 import zipfile
 from pathlib import Path
@@ -307,3 +308,25 @@ def test_ecos_runs_our_ssp(ecos, ssp, tmp_path, master_lagged, master_jacobi):
     # the feedthrough lag of the physical shaft dampers: measured 1.396e-4 (+-8 %); it was
     # 0.0435 with the former 5 N.m.s/rad pump-shaft damper
     assert 1.28e-4 < max_diff(out["gear::x[REAL]"][1:], master_jacobi["gear.x"]) < 1.51e-4
+
+
+def test_libcosim_ssp_loader_takes_the_default_step_from_our_ssp(ssp):
+    """The SSP's default experiment carries libcosim's fixed-step algorithm and the default
+    macro step T_m/16, so libcosim's loader needs no step size (without it libcosim had no
+    algorithm and crashed).  In a child process: a crash there fails only this test."""
+    script = textwrap.dedent(
+        f"""
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        log_output_level(CosimLogLevel.WARNING)
+        execution = CosimExecution.from_ssp_file({str(ssp)!r})
+        for _ in range(3):
+            assert execution.step()
+        print(execution.status().current_time)
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert int(proc.stdout.split()[-1]) == 3 * STEP_NS

@@ -23,8 +23,12 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "prhts": "https://github.com/prhts/prhts/ssp",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 BOND_ANNOTATION = "org.prhts.powerbonds"
+# the default experiment's fixed step, as libcosim's SSP loader reads it (without one, and
+# without a step handed to the loader, libcosim has no algorithm and crashes)
+OSP_ANNOTATION = "com.opensimulationplatform"
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
@@ -134,7 +138,16 @@ def write_ssp(path: str | Path, system: SystemDescription, fmu_files: dict) -> P
         u = ET.SubElement(units_el, _q("ssc:Unit"), name=unit)
         ET.SubElement(u, _q("ssc:BaseUnit"), {k: str(v) for k, v in BASE_UNITS[unit].items()})
     exp = {"startTime": repr(system.start_time), "stopTime": repr(system.stop_time)}
-    ET.SubElement(root, _q("ssd:DefaultExperiment"), exp)
+    exp_el = ET.SubElement(root, _q("ssd:DefaultExperiment"), exp)
+    if system.step_size:
+        ann = ET.SubElement(
+            ET.SubElement(exp_el, _q("ssd:Annotations")), _q("ssc:Annotation"), type=OSP_ANNOTATION
+        )
+        ET.SubElement(
+            ET.SubElement(ann, _q("osp:Algorithm")),
+            _q("osp:FixedStepAlgorithm"),
+            baseStepSize=repr(system.step_size),
+        )
     ET.indent(root)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -223,4 +236,16 @@ def _read(path: Path, workdir: Path) -> SystemDescription:
     exp = root.find("ssd:DefaultExperiment", NS)
     start = float(exp.get("startTime", 0.0)) if exp is not None else 0.0
     stop = float(exp.get("stopTime", 1.0)) if exp is not None else 1.0
-    return SystemDescription(root.get("name"), components, connections, bonds, start, stop)
+    fixed = (
+        None
+        if exp is None
+        else exp.find(
+            f"ssd:Annotations/ssc:Annotation[@type='{OSP_ANNOTATION}']/osp:Algorithm/"
+            "osp:FixedStepAlgorithm",
+            NS,
+        )
+    )
+    step_size = float(fixed.get("baseStepSize")) if fixed is not None else None
+    return SystemDescription(
+        root.get("name"), components, connections, bonds, start, stop, step_size
+    )

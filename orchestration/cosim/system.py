@@ -8,7 +8,7 @@ from fmpy import read_model_description
 from prhts import SystemParams, solve_operating_point
 
 from ..cliutil import Parser
-from ..defaults import DEFAULT_FMU_DIR, DEFAULT_SSP, REFERENCE_STEPS
+from ..defaults import DEFAULT_FMU_DIR, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from .ssp import Bond, Component, Connection, SystemDescription, write_ssp
 
 GEAR = "gear"
@@ -74,8 +74,15 @@ def prhts_system(
             values[name],
             {v: units[v] for v in sorted(used)},
         )
+    period = params.gear.mesh_period
     return SystemDescription(
-        "PRHTS", components, list(CONNECTIONS), list(BONDS), 0.0, periods * params.gear.mesh_period
+        "PRHTS",
+        components,
+        list(CONNECTIONS),
+        list(BONDS),
+        0.0,
+        periods * period,
+        period / DEFAULT_STEPS_PER_PERIOD,  # the default macro step, for hosts that read one
     )
 
 
