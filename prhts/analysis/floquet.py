@@ -354,9 +354,10 @@ def continue_branch(
     return points
 
 
-def locate(make_map, a: BranchPoint, b: BranchPoint, kind: str, tol: float = 1e-4, **kw):
-    """Bisection of the test function ``kind`` between two branch points with opposite signs."""
-    fa = a.orbit.test_functions[kind]
+def _bisect(make_map, a: BranchPoint, b: BranchPoint, on_a_side, tol: float, **kw):
+    """Bisect the parameter between branch points a and b (orbits continued by shooting
+    from the a side) until the bracket is below ``tol``; ``on_a_side(point)`` says which
+    half a midpoint belongs to.  Returns the final (lo, hi) bracket points."""
     lo, hi = a, b
     while abs(hi.value - lo.value) > tol:
         mid = 0.5 * (lo.value + hi.value)
@@ -364,10 +365,19 @@ def locate(make_map, a: BranchPoint, b: BranchPoint, kind: str, tol: float = 1e-
             point = shoot_from(make_map, mid, lo.y, a.orbit.periods, **kw)
         except FloquetError:
             break  # Newton fails inside the bracket: report the bracket reached so far
-        if np.sign(point.orbit.test_functions[kind]) == np.sign(fa):
+        if on_a_side(point):
             lo = point
         else:
             hi = point
+    return lo, hi
+
+
+def locate(make_map, a: BranchPoint, b: BranchPoint, kind: str, tol: float = 1e-4, **kw):
+    """Bisection of the test function ``kind`` between two branch points with opposite signs."""
+    side = np.sign(a.orbit.test_functions[kind])
+    lo, hi = _bisect(
+        make_map, a, b, lambda p: np.sign(p.orbit.test_functions[kind]) == side, tol, **kw
+    )
     best = lo if abs(lo.orbit.test_functions[kind]) < abs(hi.orbit.test_functions[kind]) else hi
     return Bifurcation(
         kind, 0.5 * (lo.value + hi.value), best.orbit.multipliers, a.orbit.periods, best
@@ -409,17 +419,7 @@ def first_instability(make_map, branch: list, tol: float = 1e-4, **kw):
     for a, b in zip(branch[:-1], branch[1:], strict=True):
         if _spectral_excess(b) < 0:
             continue
-        lo, hi = a, b
-        while abs(hi.value - lo.value) > tol:
-            mid = 0.5 * (lo.value + hi.value)
-            try:
-                point = shoot_from(make_map, mid, lo.y, a.orbit.periods, **kw)
-            except FloquetError:
-                break
-            if _spectral_excess(point) < 0:
-                lo = point
-            else:
-                hi = point
+        lo, hi = _bisect(make_map, a, b, lambda p: _spectral_excess(p) < 0, tol, **kw)
         mu = hi.orbit.multipliers
         crit = mu[int(np.argmax(np.abs(mu)))]
         if abs(crit.imag) > 1e-6:
