@@ -98,14 +98,14 @@ class CoSimEngine:
         total = sum(self._sizes.values())
         if y.shape != (total,):
             raise ValueError(f"state must have {total} entries (got {y.size})")
-        docs, i = self._documents(), 0
+        docs, blobs, i = self._documents(), {}, 0
         for name in (GEAR, CONVERTER):
             n = self._sizes[name]
             doc = docs[name]
             doc["y"] = [float(v) for v in y[i : i + n]] + doc["y"][n:]
-            self.sim.units[name].restore(json.dumps(doc).encode("utf-8"), self.sim.time)
+            blobs[name] = json.dumps(doc).encode("utf-8")
             i += n
-        self.sim.restart_exchange()
+        self.restore(blobs)
 
     def snapshots(self) -> dict:
         """The FMUs' own serialized states (for an exact continuation)."""
@@ -123,9 +123,7 @@ class CoSimEngine:
             steps_per_period=self.steps_per_period,
             algorithm=self.algorithm,
         )
-        other.sim.time = self.sim.time
-        for unit in other.sim.units.values():
-            unit.time = self.sim.time
+        other.sim.time = self.sim.time  # restore puts each FMU at the master's time
         other.restore(self.snapshots())
         return other
 
