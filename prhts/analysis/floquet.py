@@ -38,6 +38,7 @@ from .. import gear_train as gt
 from .. import torque_converter as tc
 from ..monolithic import prepare, rk4_step
 from ..parameters import SystemParams
+from .modes import state_scales
 
 
 class FloquetError(RuntimeError):
@@ -126,10 +127,7 @@ class PRHTSMap:
         g = params.gear
         m = 3 + g.n_planets
         n = self.y_template.size
-        scale = np.maximum(np.abs(self.y_template), 1e-3)
-        scale[:m] = g.backlash
-        scale[m : 2 * m] = g.backlash * g.omega_n
-        self.scale = scale
+        self.scale = state_scales(params, self.y_template)
         keep = np.ones(n, bool)
         self.i_stator = gt.n_states(g.n_planets) + tc.N_ST
         self.stator_held = self.y_template[self.i_stator] == 0.0

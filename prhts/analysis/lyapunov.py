@@ -23,6 +23,7 @@ from .. import torque_converter as tc
 from ..engine import Engine, MonolithicEngine
 from ..monolithic import prepare
 from ..parameters import SystemParams
+from .modes import state_scales
 
 
 def separation_map(params: SystemParams) -> np.ndarray:
@@ -46,9 +47,7 @@ def separation_map(params: SystemParams) -> np.ndarray:
         t[2 * n, [gt.S, gt.C, gt.P1 + n]] = (1.0, -ca, 1.0)
         t[2 * n + 1, [gt.R, gt.C, gt.P1 + n]] = (1.0, -ca, -1.0)
     t[: 2 * n_pl] /= g.backlash
-    scale = np.maximum(np.abs(y0[m:]), 1e-3)
-    scale[:m] = g.backlash * g.omega_n
-    t[2 * n_pl :, m:] = np.diag(1.0 / scale)
+    t[2 * n_pl :, m:] = np.diag(1.0 / state_scales(params, y0)[m:])
     return t
 
 
