@@ -17,7 +17,13 @@ from ..errors import CoSimulationError
 from .point import ENGINES, PointSpec
 
 CONTINUATION = ("none", "up", "down", "both")
-INTEGER_PARAMETERS = {"n_planets", "z_sun", "z_planet"}
+# the parameters that are counts (tooth numbers, planets, harmonics), from the dataclasses
+INTEGER_PARAMETERS = {
+    f.name
+    for cls in (GearTrainParams, TorqueConverterParams)
+    for f in dataclasses.fields(cls)
+    if isinstance(f.default, int) and not isinstance(f.default, bool)
+}
 
 
 @dataclasses.dataclass
