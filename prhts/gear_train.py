@@ -110,26 +110,6 @@ def mesh_clock(t, p):
 
 
 @kernel
-def stiffness_wave(c1, s1, k_mean, p, first):
-    """Stiffness and its derivative per unit mesh angle at mesh angle theta.
-
-    k = k_mean + sum_h a_h cos(h theta) with ``c1, s1`` = cos, sin of theta and the
-    amplitudes a_h packed from index ``first``; the harmonics come from the Chebyshev
-    (angle addition) recurrence, so no further trigonometric calls are needed.
-    """
-    k = k_mean + p[first] * c1
-    dk = -p[first] * s1
-    ch = c1
-    sh = s1
-    for h in range(2, int(p[HARMONICS]) + 1):
-        ch, sh = ch * c1 - sh * s1, sh * c1 + ch * s1
-        a = p[first + h - 1]
-        k += a * ch
-        dk -= h * a * sh
-    return k, dk
-
-
-@kernel
 def planet_excitation(c, s, p, n):
     """Mesh stiffness and static transmission error of the sun and ring meshes of planet n.
 
@@ -144,8 +124,23 @@ def planet_excitation(c, s, p, n):
     ss = s * p[j] + c * p[j + 1]
     cr = c * p[j + 2] - s * p[j + 3]
     sr = s * p[j + 2] + c * p[j + 3]
-    k_s, dks = stiffness_wave(cs, ss, p[K_SP], p, KH_S)
-    k_r, dkr = stiffness_wave(cr, sr, p[K_RP], p, KH_R)
+    # both stiffness waves k = k_m + sum_h a_h cos(h theta) in one loop: the harmonics come
+    # from the angle-addition recurrence (no further trigonometric calls), and a loop here
+    # rather than a helper called twice keeps the hot path free of calls numba cannot inline
+    k_s = p[K_SP] + p[KH_S] * cs
+    dks = -p[KH_S] * ss
+    k_r = p[K_RP] + p[KH_R] * cr
+    dkr = -p[KH_R] * sr
+    chs, shs, chr_, shr = cs, ss, cr, sr
+    for h in range(2, int(p[HARMONICS]) + 1):
+        chs, shs = chs * cs - shs * ss, shs * cs + chs * ss
+        chr_, shr = chr_ * cr - shr * sr, shr * cr + chr_ * sr
+        a_s = p[KH_S + h - 1]
+        a_r = p[KH_R + h - 1]
+        k_s += a_s * chs
+        dks -= h * a_s * shs
+        k_r += a_r * chr_
+        dkr -= h * a_r * shr
     return (
         k_s,
         k_r,
