@@ -2,7 +2,9 @@
 # prhts main entry point.
 #   ./build.sh        install everything into .venv (editable), build the FMUs into build/fmu/,
 #                     the coupled system into build/PRHTS.ssp, and run the default sweep:
-#                     results/bifurcation_Omega.png (co-simulation engine, 41 points)
+#                     results/bifurcation_Omega.png (co-simulation engine, 41 points,
+#                     labels by Lyapunov exponent), checked point by point against the
+#                     monolithic reference (results/label_agreement.txt)
 #   ./build.sh test   lint; build the wheel, install it into a fresh venv (build/test-venv)
 #                     and run the test suite against the installed package
 set -euo pipefail
@@ -27,9 +29,15 @@ case "${1:-main}" in
         .venv/bin/python -m pip install --quiet -e ".[test]"
         .venv/bin/prhts build-fmus --out build/fmu
         .venv/bin/prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp
+        # labels from Benettin's exponent on both engines; the co-simulation's labels are
+        # then checked point by point against the monolithic reference's
         .venv/bin/prhts sweep --param Omega --range 1.0 1.6 --points 41 \
-            --transient 400 --record 100 --out results/Omega_sweep_cosim.nc \
+            --transient 400 --record 100 --lle 1000 --out results/Omega_sweep_cosim.nc \
             --figure results/bifurcation_Omega.png
+        .venv/bin/prhts sweep --engine monolithic --param Omega --range 1.0 1.6 --points 41 \
+            --transient 400 --record 100 --lle 1000 --out results/Omega_sweep_monolithic.nc
+        .venv/bin/prhts compare-labels results/Omega_sweep_monolithic.nc \
+            results/Omega_sweep_cosim.nc --out results/label_agreement.txt
         ;;
     test)
         # lint with the pinned ruff (the version the test extra pins)

@@ -7,6 +7,7 @@
     prhts figures [--quick]                     the paper's figures
     prhts study                                 co-simulation convergence study
     prhts check --set Omega=1.5                 co-simulation against the monolithic reference
+    prhts compare-labels REF.nc OTHER.nc        two sweeps' labels, point by point
     prhts calibrate                             parameters against the paper's sequence (Floquet)
     prhts bifurcation-points                    Floquet bifurcation points vs a brute-force sweep
     prhts libcosim --out run.npz                the FMUs under libcosim
@@ -31,6 +32,10 @@ COMMANDS = {
     "figures": ("orchestration.figures.paper", "every figure of the paper's section 4"),
     "study": ("orchestration.studies.convergence", "co-simulation convergence study"),
     "check": ("orchestration.studies.check", "co-simulation vs monolithic reference at a point"),
+    "compare-labels": (
+        "orchestration.studies.labels",
+        "motion labels of two sweeps compared point by point",
+    ),
     "calibrate": (
         "orchestration.studies.calibrate",
         "search parameters against the paper's sequence",

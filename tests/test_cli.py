@@ -61,6 +61,9 @@ BAD = {
     "libcosim-fmu-dir-missing": ["libcosim", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/r.npz"],
     "libcosim-steps-per-period": ["libcosim", "--steps-per-period", "0", "--out", "{tmp}/r.npz"],
     "study-ssp-missing": ["study", "--ssp", "{tmp}/missing.ssp", "--out", "{tmp}"],
+    "compare-labels-missing": ["compare-labels", "{tmp}/a.nc", "{tmp}/b.nc"],
+    "compare-labels-not-netcdf": ["compare-labels", "{tmp}/garbage.json", "{tmp}/list.json"],
+    "compare-labels-one-file": ["compare-labels", "{tmp}/garbage.json"],
     "unknown-command": ["simulate"],
 }
 

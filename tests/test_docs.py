@@ -29,3 +29,28 @@ def test_every_parameter_is_documented():
             # the repository stands alone: reasons cite nothing outside it
             for outside in ("PHYSICS-NOTES", "MISSION", "../"):
                 assert outside not in reason, f"{name}: the reason cites {outside}"
+
+
+def test_the_repository_cites_nothing_outside_itself():
+    """Sources, docs and scripts name no material outside the repository (it stands alone)."""
+    outside = ("PHYSICS-NOTES", "MISSION.md", "../shared")
+    tracked = subprocess.run(
+        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.split()
+    if not tracked:  # not a git checkout: every text file under the source folders
+        tracked = [
+            str(p.relative_to(ROOT))
+            for folder in ("prhts", "fmu", "orchestration", "docs", "bench", "tests")
+            for p in (ROOT / folder).rglob("*")
+            if p.is_file()
+        ]
+    hits = []
+    for name in tracked:
+        path = ROOT / name
+        if name == "tests/test_docs.py" or path.suffix not in (".py", ".md", ".sh", ".toml", ""):
+            continue
+        if not path.is_file():
+            continue
+        text = path.read_text(errors="replace")
+        hits += [f"{name}: {word}" for word in outside if word in text]
+    assert not hits, hits

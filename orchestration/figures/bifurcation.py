@@ -5,6 +5,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from prhts.analysis.classify import criterion_text
+
 LABEL_COLOURS = {
     "P1": "#d8ecd8",
     "P2": "#d8e4f4",
@@ -34,7 +36,11 @@ def bifurcation_diagram(results: str | Path, path: str | Path, branch: str | Non
         sel = ds.where(ds["branch"] == b, drop=True).sortby("value")
         values = sel["value"].values
         labels = sel["label"].values
-        edges = np.concatenate([[values[0]], 0.5 * (values[1:] + values[:-1]), [values[-1]]])
+        # half a spacing beyond the end points, so that their section points are drawn whole
+        pad = 0.5 * (values[-1] - values[0]) / max(len(values) - 1, 1)
+        edges = np.concatenate(
+            [[values[0] - pad], 0.5 * (values[1:] + values[:-1]), [values[-1] + pad]]
+        )
         start = 0
         for i in range(1, len(values) + 1):
             if i == len(values) or labels[i] != labels[start]:
@@ -53,7 +59,7 @@ def bifurcation_diagram(results: str | Path, path: str | Path, branch: str | Non
                 start = i
         x = sel["x"].values
         ax.plot(np.repeat(values, x.shape[1]), x.ravel(), ".", ms=1.2, color="k", alpha=0.7, mew=0)
-        ax.set_xlim(values[0], values[-1])
+        ax.set_xlim(edges[0], edges[-1])
         ax.set_xlabel(SYMBOLS.get(param, param))
         ax.set_ylabel("x at the Poincaré section")
         ax.set_title(
@@ -61,6 +67,17 @@ def bifurcation_diagram(results: str | Path, path: str | Path, branch: str | Non
             fontsize=9,
             pad=14,
         )
+    # which criterion labelled the shaded regimes: the reader must not have to guess
+    fig.text(
+        0.5,
+        0.0,
+        "labels: " + criterion_text(int(ds.attrs.get("lle_periods", 0))),
+        ha="center",
+        va="bottom",
+        fontsize=7,
+        color="0.3",
+    )
+    fig.get_layout_engine().set(h_pad=0.25)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)

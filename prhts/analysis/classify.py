@@ -7,10 +7,12 @@
    (``criteria_agree`` is false when K says otherwise: K >= ``k_chaos`` means chaos).
 3. Without an exponent: ``chaos`` if K >= ``k_chaos``, else ``QP``.
 
-The exponent threshold follows PHYSICS-NOTES: periodic orbits show exponents of
--0.002..-0.005 per tau, a torus about 0 +- 0.002, weak chaos about +0.004; so
-``lle_chaos`` = 0.002.  In this model periodic orbits and tori measure |lambda| < 1e-4
-and chaotic points +0.009..+0.014 (docs/sweep.md), well clear of it.
+The exponent threshold: in this class of gear models periodic orbits measure
+-0.002..-0.005 per tau (the slowest damped mode sets the contraction), a torus about
+0 +- 0.002 (one neutral direction, finite averaging time) and weak chaos from about
++0.004; so ``lle_chaos`` = 0.002.  In this model periodic orbits measure about -0.002,
+tori within +- 5e-4 and chaotic points +0.003..+0.06 over 1000 periods
+(docs/sweep.md).
 """
 
 from dataclasses import asdict, dataclass
@@ -62,3 +64,11 @@ def classify(
     else:
         label = "chaos" if k_says_chaos else "QP"
     return Classification(label, period, residual, k, lam, agree)
+
+
+def criterion_text(lle_periods: int = 0) -> str:
+    """The labelling criterion in one line, as figures and reports state it."""
+    head = f"period n ≤ {MAX_PERIOD} at {PERIOD_TOL:g}, else "
+    if lle_periods > 0:
+        return head + f"chaos if λ ≥ {LLE_CHAOS:g}/τ (Benettin, {lle_periods} periods), else QP"
+    return head + f"chaos if 0-1 K ≥ {K_CHAOS:g} (no exponent), else QP"

@@ -1,0 +1,178 @@
+"""Point-by-point agreement of the motion labels of two sweeps of the same points.
+
+    python -m orchestration.studies.labels REFERENCE.nc OTHER.nc [--out table.txt]
+    prhts compare-labels results/Omega_sweep_monolithic.nc results/Omega_sweep_cosim.nc
+
+The main job's check: the co-simulation sweep's labels against the monolithic
+reference's, both labelled with Benettin's exponent (``sweep --lle``).  Prints one line
+per point (value, both labels, both exponents, both 0-1 K) and a summary line; exit 0
+when every label agrees, 1 when one differs, 2 on bad input (different points, a sweep
+without exponents).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from prhts.analysis.classify import criterion_text
+
+from ..cliutil import Parser
+
+
+@dataclass
+class PointLabels:
+    value: float
+    branch: str
+    reference: str
+    other: str
+    lle_reference: float
+    lle_other: float
+    k_reference: float
+    k_other: float
+
+    @property
+    def agree(self) -> bool:
+        return self.reference == self.other
+
+
+@dataclass
+class LabelComparison:
+    parameter: str
+    criterion: str
+    points: list[PointLabels]
+
+    @property
+    def agreeing(self) -> int:
+        return sum(p.agree for p in self.points)
+
+    def table(self) -> str:
+        lines = [
+            f"{self.parameter:>8} {'branch':>6} {'reference':>9} {'other':>9}"
+            f" {'λ ref /τ':>10} {'λ other /τ':>10} {'K ref':>6} {'K other':>7}"
+        ]
+        for p in self.points:
+            lines.append(
+                f"{p.value:8.4f} {p.branch:>6} {p.reference:>9} {p.other:>9}"
+                f" {p.lle_reference:+10.2e} {p.lle_other:+10.2e}"
+                f" {p.k_reference:6.2f} {p.k_other:7.2f}" + ("" if p.agree else "  <- differs")
+            )
+        lines.append(self.summary())
+        return "\n".join(lines)
+
+    def summary(self) -> str:
+        n = len(self.points)
+        differ = [p for p in self.points if not p.agree]
+        text = f"labels agree at {self.agreeing} of {n} points ({self.criterion})"
+        if differ:
+            text += "; first difference at " + (
+                f"{self.parameter} = {differ[0].value:.6g}: "
+                f"{differ[0].reference} (reference) vs {differ[0].other}"
+            )
+        return text
+
+
+def criterion(attrs: dict) -> str:
+    """Which criterion labelled a sweep, from its stored settings."""
+    return criterion_text(int(attrs.get("lle_periods", 0)))
+
+
+def _open(path):
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path) as ds:
+            ds = ds.load()
+    except (ValueError, OSError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ValueError(f"{path} is not a sweep results file (NetCDF): {reason}") from None
+    missing = [v for v in ("label", "lle", "k01", "value", "branch") if v not in ds.variables]
+    if missing or "parameter" not in ds.attrs:
+        raise ValueError(f"{path} is not a sweep results file (no {(missing or ['parameter'])[0]})")
+    return ds
+
+
+def compare_labels(reference: str | Path, other: str | Path) -> LabelComparison:
+    """Both sweeps' labels point by point; ValueError if they are not sweeps of the
+    same points or the reference has no exponents."""
+    ref, oth = _open(reference), _open(other)
+    if ref.attrs.get("parameter") != oth.attrs.get("parameter"):
+        raise ValueError(
+            f"the sweeps vary different parameters ({ref.attrs.get('parameter')} and "
+            f"{oth.attrs.get('parameter')})"
+        )
+    if int(ref.attrs.get("lle_periods", 0)) <= 0:
+        raise ValueError(f"{reference}: the reference has no Lyapunov exponents (sweep --lle)")
+    if ref.attrs.get("base") != oth.attrs.get("base"):
+        raise ValueError(
+            f"the sweeps fix different other parameters ({ref.attrs.get('base')} and "
+            f"{oth.attrs.get('base')})"
+        )
+
+    def keyed(ds):
+        return {
+            (round(float(v), 12), str(b)): i
+            for i, (v, b) in enumerate(zip(ds["value"].values, ds["branch"].values, strict=True))
+        }
+
+    kr, ko = keyed(ref), keyed(oth)
+    if set(kr) != set(ko):
+        missing = sorted(set(kr) ^ set(ko))[0]
+        raise ValueError(
+            f"the sweeps are not of the same points (e.g. {ref.attrs['parameter']} = "
+            f"{missing[0]:.6g}, branch {missing[1]}, is in one only)"
+        )
+    points = []
+    for key in sorted(kr):
+        i, j = kr[key], ko[key]
+        points.append(
+            PointLabels(
+                value=key[0],
+                branch=key[1],
+                reference=str(ref["label"].values[i]),
+                other=str(oth["label"].values[j]),
+                lle_reference=float(ref["lle"].values[i]),
+                lle_other=float(oth["lle"].values[j]),
+                k_reference=float(ref["k01"].values[i]),
+                k_other=float(oth["k01"].values[j]),
+            )
+        )
+    crit_ref, crit_other = criterion(ref.attrs), criterion(oth.attrs)
+    crit = crit_ref if crit_ref == crit_other else f"reference: {crit_ref}; other: {crit_other}"
+    return LabelComparison(str(ref.attrs["parameter"]), crit, points)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(
+        prog="prhts compare-labels",
+        description="point-by-point agreement of the motion labels of two sweeps",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("reference", type=Path, help="NetCDF of the reference sweep (with --lle)")
+    parser.add_argument("other", type=Path, help="NetCDF of the sweep to check")
+    parser.add_argument("--out", type=Path, default=None, help="also write the table here")
+    args = parser.parse_args(argv)
+    for path in (args.reference, args.other):
+        if not path.is_file():
+            parser.error(f"no such results file: {path}")
+    try:
+        comparison = compare_labels(args.reference, args.other)
+    except (ValueError, KeyError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    table = comparison.table()
+    print(table)
+    if args.out is not None:
+        try:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(table + "\n")
+        except OSError as err:
+            print(f"error: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
+            return 2
+    return 0 if comparison.agreeing == len(comparison.points) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

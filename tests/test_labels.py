@@ -1,0 +1,75 @@
+"""The main job's labels: co-simulation against the λ-labelled monolithic reference."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from orchestration.cosim import write_prhts_ssp
+from orchestration.studies.labels import compare_labels, main
+from orchestration.sweep import SweepConfig, run_sweep
+
+
+@pytest.fixture(scope="module")
+def sweeps(fmu_paths, tmp_path_factory):
+    """Both engines at one point of each regime of the Ω sweep at ζ = 0.035, with the main
+    job's settings (fresh starts, 400 transient and 100 recorded periods) and λ."""
+    from dask.distributed import LocalCluster
+
+    tmp = tmp_path_factory.mktemp("labels")
+    ssp = write_prhts_ssp(tmp / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
+    # Ω = 1.10, 1.19, 1.28, 1.37, 1.46: P1, P2, QP, chaos, chaos (docs/sweep.md)
+    out = {}
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        for engine in ("monolithic", "cosim"):
+            cfg = SweepConfig(
+                parameter="Omega",
+                start=1.1,
+                stop=1.46,
+                points=5,
+                engine=engine,
+                transient=400,
+                record=100,
+                lle_periods=1000,
+                ssp=str(ssp),
+            )
+            out[engine] = run_sweep(
+                cfg, tmp / f"{engine}.nc", scheduler=cluster.scheduler_address, progress=False
+            )
+    return out
+
+
+def test_cosimulation_labels_agree_with_the_monolithic_reference(sweeps):
+    comparison = compare_labels(sweeps["monolithic"], sweeps["cosim"])
+    assert [p.reference for p in comparison.points] == ["P1", "P2", "QP", "chaos", "chaos"]
+    assert comparison.agreeing == 5, comparison.table()
+    assert "Benettin, 1000 periods" in comparison.criterion
+    for p in comparison.points:  # the exponents agree in sign and size where it matters
+        if p.reference == "chaos":
+            assert p.lle_other > 0.004 and p.lle_reference > 0.004, p
+        else:
+            assert p.lle_other < 0.0015 and p.lle_reference < 0.0015, p
+    assert main([str(sweeps["monolithic"]), str(sweeps["cosim"])]) == 0
+
+
+def test_a_differing_label_exits_1_and_bad_input_exits_2(sweeps, tmp_path, capsys):
+    with xr.open_dataset(sweeps["cosim"]) as ds:
+        changed = ds.load()
+    labels = changed["label"].values.copy()
+    labels[1] = "P4"
+    changed["label"] = ("point", labels)
+    changed.to_netcdf(tmp_path / "changed.nc")
+    assert main([str(sweeps["monolithic"]), str(tmp_path / "changed.nc")]) == 1
+    out = capsys.readouterr().out
+    assert "labels agree at 4 of 5 points" in out and "P2 (reference) vs P4" in out
+
+    other = changed.assign_coords(value=("point", changed["value"].values + 0.01))
+    other.to_netcdf(tmp_path / "shifted.nc")
+    assert main([str(sweeps["monolithic"]), str(tmp_path / "shifted.nc")]) == 2
+    assert "not of the same points" in capsys.readouterr().err
+    # the reference must carry exponents
+    no_lle = changed.copy()
+    no_lle.attrs["lle_periods"] = 0
+    no_lle.to_netcdf(tmp_path / "no_lle.nc")
+    assert main([str(tmp_path / "no_lle.nc"), str(sweeps["cosim"])]) == 2
+    assert "no Lyapunov exponents" in capsys.readouterr().err
+    assert np.isfinite(changed["lle"].values).all()
