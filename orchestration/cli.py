@@ -8,6 +8,8 @@
     prhts study                                 co-simulation convergence study
     prhts check --set Omega=1.5                 co-simulation against the monolithic reference
     prhts compare-labels REF.nc OTHER.nc        two sweeps' labels, point by point
+    prhts sample-points                         the paper's eight sample points, both engines
+    prhts boundary-curves                       Floquet boundaries of P1 and P2 over (Ω, ζ)
     prhts calibrate                             parameters against the paper's sequence (Floquet)
     prhts bifurcation-points                    Floquet bifurcation points vs a brute-force sweep
     prhts libcosim --out run.npz                the FMUs under libcosim
@@ -32,6 +34,14 @@ COMMANDS = {
     "figures": ("orchestration.figures.paper", "every figure of the paper's section 4"),
     "study": ("orchestration.studies.convergence", "co-simulation convergence study"),
     "check": ("orchestration.studies.check", "co-simulation vs monolithic reference at a point"),
+    "sample-points": (
+        "orchestration.studies.sample_points",
+        "the paper's eight sample points labelled by both engines",
+    ),
+    "boundary-curves": (
+        "orchestration.studies.boundary_curves",
+        "Floquet stability boundaries of P1 and P2 over (Ω, ζ)",
+    ),
     "compare-labels": (
         "orchestration.studies.labels",
         "motion labels of two sweeps compared point by point",

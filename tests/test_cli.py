@@ -64,6 +64,12 @@ BAD = {
     "compare-labels-missing": ["compare-labels", "{tmp}/a.nc", "{tmp}/b.nc"],
     "compare-labels-not-netcdf": ["compare-labels", "{tmp}/garbage.json", "{tmp}/list.json"],
     "compare-labels-one-file": ["compare-labels", "{tmp}/garbage.json"],
+    "sample-points-engine": ["sample-points", "--engines", "fast"],
+    "sample-points-record": ["sample-points", "--record", "10", "--engines", "monolithic"],
+    "sample-points-set": ["sample-points", "--set", "zeta=-1", "--engines", "monolithic"],
+    "sample-points-ssp": ["sample-points", "--ssp", "{tmp}/missing.ssp"],
+    "boundary-curves-zetas": ["boundary-curves", "--zetas", "0.08", "0.02", "3"],
+    "boundary-curves-tol": ["boundary-curves", "--tol", "0"],
     "unknown-command": ["simulate"],
 }
 

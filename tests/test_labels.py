@@ -73,3 +73,23 @@ def test_a_differing_label_exits_1_and_bad_input_exits_2(sweeps, tmp_path, capsy
     assert main([str(tmp_path / "no_lle.nc"), str(sweeps["cosim"])]) == 2
     assert "no Lyapunov exponents" in capsys.readouterr().err
     assert np.isfinite(changed["lle"].values).all()
+
+
+def test_sample_points_table_of_the_reference(tmp_path):
+    """The eight sample points, one engine, short runs: every row, the paper's label beside
+    the model's, files written; the clearest points carry the paper's label already."""
+    from orchestration.studies.sample_points import SAMPLE_POINTS
+    from orchestration.studies.sample_points import main as sample_points
+
+    args = ["--engines", "monolithic", "--transient", "400", "--record", "100", "--lle", "200"]
+    assert sample_points([*args, "--out", str(tmp_path), "--workers", "1"]) == 0
+    import json
+
+    data = json.loads((tmp_path / "sample_points.json").read_text())
+    rows = data["rows"]
+    assert [(r["Omega"], r["zeta"], r["paper"]) for r in rows] == [tuple(p) for p in SAMPLE_POINTS]
+    by_point = {(r["Omega"], r["zeta"]): r["monolithic"] for r in rows}
+    assert by_point[1.1, 0.035]["label"] == "P1"
+    assert by_point[1.5, 0.035]["label"] == "chaos" and by_point[1.5, 0.035]["lambda"] > 0.01
+    table = (tmp_path / "sample_points.md").read_text()
+    assert table.count("\n| 1.") == 8 and "**P1**" in table and "Benettin, 200 periods" in table

@@ -23,6 +23,7 @@ import numpy as np
 from prhts import SystemParams
 from prhts import monolithic as mono
 from prhts.analysis import amplitude_spectrum, classify
+from prhts.analysis.classify import criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
 
 from ..cliutil import Parser
@@ -50,16 +51,19 @@ class Preset:
     cosim_points: int  # co-simulation sweep over the monolithic diagram
     cosim_transient: int
     cosim_record: int
+    cosim_lle: int  # Benettin periods per point, as the main job (./build.sh)
     map_omegas: int  # regime map
     map_zetas: int
     map_transient: int
     map_record: int
+    map_lle: int  # periods of Benettin's exponent per regime-map point (labels by λ)
+    curve_zetas: int  # values of ζ at which the Floquet boundaries are located
 
 
 PRESETS = {
-    "full": Preset(241, 800, 200, 1500, 1000, 3000, 41, 400, 100, 61, 25, 800, 200),
-    "quick": Preset(31, 800, 200, 1500, 200, 600, 11, 400, 100, 13, 7, 600, 120),
-    "smoke": Preset(5, 200, 100, 1500, 100, 200, 2, 50, 100, 4, 3, 200, 100),
+    "full": Preset(241, 800, 200, 1500, 1000, 3000, 41, 400, 100, 1000, 61, 25, 800, 200, 1000, 25),
+    "quick": Preset(31, 800, 200, 1500, 200, 600, 11, 400, 100, 300, 13, 7, 600, 120, 300, 4),
+    "smoke": Preset(5, 200, 100, 1500, 100, 200, 2, 50, 100, 50, 4, 3, 200, 100, 50, 2),
 }
 
 
@@ -148,8 +152,10 @@ def spectra_figure(runs, out, name):
     return save(fig, out, name)
 
 
-def regime_map(out: Path, omegas, zetas, transient, record, scheduler):
-    """Motion label over an Omega x zeta grid (monolithic engine), one sweep per zeta."""
+def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curves=None):
+    """Motion label over an Omega x zeta grid (monolithic engine, one sweep per zeta,
+    labels by Lyapunov exponent), with the Floquet boundaries ``curves`` (rows of
+    ``boundary_curves``) drawn over it."""
     import xarray as xr
 
     labels = np.empty((len(zetas), len(omegas)), dtype=object)
@@ -163,6 +169,7 @@ def regime_map(out: Path, omegas, zetas, transient, record, scheduler):
             {"zeta": float(z)},
             transient,
             record,
+            lle_periods=lle,
         )
         path = run_sweep(
             cfg, out / "regime_map" / f"zeta_{z:.4f}.nc", scheduler=scheduler, progress=False
@@ -187,11 +194,29 @@ def regime_map(out: Path, omegas, zetas, transient, record, scheduler):
         shading="nearest",
     )
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours]
-    ax.legend(handles, names, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8)
+    legend = list(names)
+    for key, style, text in (
+        ("P1", "k-o", "P1 loses stability (Floquet)"),
+        ("P2", "k--s", "P2 loses stability (Floquet)"),
+    ):
+        pts = [(r[f"{key}_loss"], r["zeta"]) for r in curves or [] if r[f"{key}_loss"]]
+        if pts:
+            (line,) = ax.plot(*zip(*pts, strict=True), style, ms=3, lw=1.0, mfc="white")
+            handles.append(line)
+            legend.append(text)
+    ax.legend(handles, legend, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8)
     ax.set_xlabel("Ω")
     ax.set_ylabel("ζ")
-    ax.set_title("Regime map (monolithic engine, fresh starts from the operating point)")
+    ax.set_xlim(omegas[0], omegas[-1])
+    ax.set_ylim(zetas[0], zetas[-1])
+    ax.set_title(
+        "Regime map (monolithic engine, fresh starts from the operating point)", fontsize=10
+    )
+    fig.text(0.01, 0.0, "labels: " + criterion_text(lle), fontsize=7, color="0.3", va="bottom")
+    fig.get_layout_engine().set(h_pad=0.2)
     np.save(out / "regime_map" / "labels.npy", labels.astype(str))
+    if curves is not None:
+        (out / "regime_map" / "boundary_curves.json").write_text(json.dumps(curves, indent=1))
     return save(fig, out, "regime_map")
 
 
@@ -275,6 +300,7 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
             {},
             s.cosim_transient,
             s.cosim_record,
+            lle_periods=s.cosim_lle,
             ssp=args.ssp,
         )
         name = "Omega_sweep_cosim.nc" if preset == "full" else f"Omega_sweep_cosim_{preset}.nc"
@@ -289,7 +315,12 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
             )
     omegas = np.linspace(1.0, 1.6, s.map_omegas)
     zetas = np.linspace(0.02, 0.08, s.map_zetas)
-    written += regime_map(out, omegas, zetas, s.map_transient, s.map_record, scheduler)
+    from ..studies.boundary_curves import boundary_curves
+
+    curves = boundary_curves(base, np.linspace(0.02, 0.08, s.curve_zetas))
+    written += regime_map(
+        out, omegas, zetas, s.map_transient, s.map_record, s.map_lle, scheduler, curves
+    )
     (out / "sample_points.json").write_text(json.dumps(table, indent=1))
     for title, row in table.items():
         print(

@@ -37,7 +37,7 @@ from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.monolithic import simulate
 
 ZETA_OMEGA_SWEEP = 0.035
-OMEGA_ZETA_SWEEP = 1.3
+OMEGA_ZETA_SWEEP = 1.3  # as sample_points.OMEGA_ZETA_SWEEP
 TARGETS = {  # name: (target, tolerance)
     "Omega_PD": (1.13, 0.03),
     "Omega_P2_loss": (1.25, 0.03),
@@ -211,61 +211,6 @@ def lambda_checks(params: SystemParams, transient: int = 1500, periods: int = 20
     return rows
 
 
-# ------------------------------------------------------------------ sample points
-
-SAMPLE_POINTS = (  # (Omega, zeta, paper label): Figs. 5-8 and 11-15
-    (1.1, 0.035, "P1"),
-    (1.2, 0.035, "P2"),
-    (1.3, 0.035, "QP"),
-    (1.5, 0.035, "chaos"),
-    (OMEGA_ZETA_SWEEP, 0.03, "chaos"),
-    (OMEGA_ZETA_SWEEP, 0.035, "QP"),
-    (OMEGA_ZETA_SWEEP, 0.05, "P2"),
-    (OMEGA_ZETA_SWEEP, 0.07, "P1"),
-)
-
-
-def sample_point_table(params: SystemParams, transient: int = 1500, record: int = 1000) -> list:
-    """Label, period, lambda (full-state perturbation, 3000 periods) and K at the paper's
-    eight sample points, monolithic engine, fresh start from the operating point."""
-    from prhts.analysis import classify
-    from prhts.monolithic import poincare_section
-
-    rows = []
-    for omega, zeta, paper in SAMPLE_POINTS:
-        p = params.replace(Omega=omega, zeta=zeta)
-        sec = poincare_section(p, transient_periods=transient, periods=record)
-        lam = lyapunov_full(p, sec.y_final, 3000)
-        c = classify(sec["x"][1:], sec["x_dot"][1:], lam)
-        rows.append(
-            {
-                "Omega": omega,
-                "zeta": zeta,
-                "paper": paper,
-                "label": c.label,
-                "period": c.period,
-                "lambda": lam,
-                "K": c.k01,
-                "period_residual": c.period_residual,
-            }
-        )
-    return rows
-
-
-def table_markdown(rows: list) -> str:
-    lines = [
-        "| Ω | ζ | paper | monolithic | period | λ per τ | K |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        mark = "**" if r["label"] == r["paper"] else ""
-        lines.append(
-            f"| {r['Omega']} | {r['zeta']} | {r['paper']} | {mark}{r['label']}{mark} | "
-            f"{r['period']} | {r['lambda']:+.2e} | {r['K']:.2f} |"
-        )
-    return "\n".join(lines)
-
-
 # ------------------------------------------------------------------ search
 
 
@@ -339,8 +284,10 @@ def main(argv=None) -> int:
         print(json.dumps(rec, indent=1, default=float))
         return 0
     if args.table is not None:
-        rows = sample_point_table(SystemParams().replace(**json.loads(args.table)))
-        print(table_markdown(rows))
+        from .sample_points import sample_point_table, table_markdown
+
+        rows = sample_point_table(SystemParams().replace(**json.loads(args.table)), ("monolithic",))
+        print(table_markdown(rows, ("monolithic",)))
         print(json.dumps(rows, default=float))
         return 0
     rng = np.random.default_rng(args.seed)

@@ -1,0 +1,208 @@
+"""The paper's eight sample points, labelled by both engines.
+
+    python -m orchestration.studies.sample_points [--engines monolithic cosim] [--out DIR]
+    prhts sample-points --set epsilon=0.3
+
+At each point (Ω, ζ) of the paper's Figs. 5-8 and 11-15, each engine starts fresh on the
+operating point, discards ``--transient`` mesh periods, records ``--record`` Poincaré
+points and then measures Benettin's largest Lyapunov exponent over ``--lle`` periods
+from a random full-state perturbation (``prhts.analysis.lyapunov``, the same function
+for both engines).  The label is ``prhts.analysis.classify``'s.  Writes
+``sample_points.json`` and ``sample_points.md`` (paper / monolithic / co-simulation,
+with period, λ and K) to ``--out`` and prints the table; exit 0.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from prhts import SystemParams
+from prhts.analysis.classify import classify, criterion_text
+from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.engine import MonolithicEngine, poincare
+
+from ..cliutil import Parser, positive_int
+from ..defaults import DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
+from ..errors import CoSimulationError
+from ..sweeps.config import load_params_file, parse_set
+from .calibrate import OMEGA_ZETA_SWEEP  # the Ω of the paper's ζ sweep (docs/sweep.md)
+
+SAMPLE_POINTS = (  # (Omega, zeta, the paper's label): Figs. 5-8 and 11-15
+    (1.1, 0.035, "P1"),
+    (1.2, 0.035, "P2"),
+    (1.3, 0.035, "QP"),
+    (1.5, 0.035, "chaos"),
+    (OMEGA_ZETA_SWEEP, 0.03, "chaos"),
+    (OMEGA_ZETA_SWEEP, 0.035, "QP"),
+    (OMEGA_ZETA_SWEEP, 0.05, "P2"),
+    (OMEGA_ZETA_SWEEP, 0.07, "P1"),
+)
+ENGINE_TITLES = {"monolithic": "monolithic", "cosim": "co-simulation"}
+
+
+def label_point(
+    params: SystemParams,
+    engine: str,
+    *,
+    transient: int = 1500,
+    record: int = 1000,
+    lle_periods: int = 3000,
+    ssp: str = DEFAULT_SSP,
+    steps_per_period: int = DEFAULT_STEPS_PER_PERIOD,
+) -> dict:
+    """Label, period, λ and K of one engine at one parameter set, from a fresh start."""
+    began = time.perf_counter()
+    if engine == "monolithic":
+        eng = MonolithicEngine(params, REFERENCE_STEPS)
+    else:
+        from ..cosim.engine import CoSimEngine
+
+        eng = CoSimEngine(ssp, params, steps_per_period=steps_per_period)
+    try:
+        sec = poincare(eng, transient, record)
+        lam = largest_lyapunov(eng, periods=lle_periods, seed=1).exponent
+    finally:
+        eng.close()
+    c = classify(sec.x, sec.x_dot, lam)
+    return {
+        "label": c.label,
+        "period": c.period,
+        "period_residual": c.period_residual,
+        "lambda": lam,
+        "K": c.k01,
+        "wall_time": time.perf_counter() - began,
+    }
+
+
+def _job(args: tuple) -> tuple:
+    key, params, engine, kwargs = args
+    try:
+        return key, engine, label_point(params, engine, **kwargs)
+    except (CoSimulationError, ValueError, ArithmeticError) as err:
+        return key, engine, {"label": "failed", "error": str(err).splitlines()[0]}
+
+
+def sample_point_table(
+    params: SystemParams,
+    engines: tuple = ("monolithic", "cosim"),
+    workers: int = 2,
+    **kwargs,
+) -> list[dict]:
+    """One row per sample point: the paper's label and each engine's result."""
+    jobs = [
+        ((omega, zeta), params.replace(Omega=omega, zeta=zeta), engine, kwargs)
+        for omega, zeta, _ in SAMPLE_POINTS
+        for engine in engines
+    ]
+    results = {}
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            for key, engine, res in pool.map(_job, jobs):
+                results[key, engine] = res
+    else:
+        for job in jobs:
+            key, engine, res = _job(job)
+            results[key, engine] = res
+    return [
+        {"Omega": omega, "zeta": zeta, "paper": paper}
+        | {engine: results[(omega, zeta), engine] for engine in engines}
+        for omega, zeta, paper in SAMPLE_POINTS
+    ]
+
+
+def table_markdown(rows: list[dict], engines: tuple) -> str:
+    """The table as docs show it; a label that matches the paper's is bold."""
+    head = "| Ω | ζ | paper |"
+    rule = "|---|---|---|"
+    for e in engines:
+        t = ENGINE_TITLES[e]
+        head += f" {t} | period | λ per τ | K |"
+        rule += "---|---|---|---|"
+    lines = [head, rule]
+    for r in rows:
+        line = f"| {r['Omega']} | {r['zeta']} | {r['paper']} |"
+        for e in engines:
+            res = r[e]
+            if res["label"] == "failed":
+                line += f" failed: {res['error']} | | | |"
+                continue
+            mark = "**" if res["label"] == r["paper"] else ""
+            line += (
+                f" {mark}{res['label']}{mark} | {res['period']} | {res['lambda']:+.2e} |"
+                f" {res['K']:.2f} |"
+            )
+        lines.append(line)
+    counts = ", ".join(
+        f"{ENGINE_TITLES[e]} {sum(r[e]['label'] == r['paper'] for r in rows)} of {len(rows)}"
+        for e in engines
+    )
+    agree = ""
+    if len(engines) == 2:
+        a, b = engines
+        agree = f"; the engines agree at {sum(r[a]['label'] == r[b]['label'] for r in rows)}"
+    return "\n".join(lines) + f"\n\nThe paper's label: {counts}{agree}."
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(prog="prhts sample-points", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--engines", nargs="+", choices=tuple(ENGINE_TITLES), default=["monolithic", "cosim"]
+    )
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--params-file", default=None, help="JSON object of parameters")
+    parser.add_argument("--transient", type=int, default=1500, help="mesh periods discarded")
+    parser.add_argument("--record", type=positive_int, default=1000, help="Poincaré points")
+    parser.add_argument("--lle", type=positive_int, default=3000, help="periods of Benettin's λ")
+    parser.add_argument("--steps-per-period", type=positive_int, default=DEFAULT_STEPS_PER_PERIOD)
+    parser.add_argument("--ssp", default=DEFAULT_SSP)
+    parser.add_argument("--workers", type=positive_int, default=2)
+    parser.add_argument("--out", type=Path, default=Path("results"))
+    args = parser.parse_args(argv)
+    try:
+        changes = load_params_file(args.params_file) if args.params_file else {}
+        changes.update(parse_set(args.set))
+        params = SystemParams().replace(**changes)
+    except (CoSimulationError, ValueError) as err:
+        parser.error(str(err).splitlines()[0])
+    if args.transient < 0 or args.record < 100 or args.lle < 10:
+        parser.error("--transient must be >= 0, --record >= 100 and --lle >= 10")
+    if "cosim" in args.engines and not Path(args.ssp).is_file():
+        parser.error(f"SSP file not found: {args.ssp} (run ./build.sh)")
+    if REFERENCE_STEPS % args.steps_per_period:
+        parser.error(f"--steps-per-period must divide {REFERENCE_STEPS}")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        parser.error(f"--out {args.out}: {err.strerror or err}")
+    engines = tuple(args.engines)
+    rows = sample_point_table(
+        params,
+        engines,
+        workers=args.workers,
+        transient=args.transient,
+        record=args.record,
+        lle_periods=args.lle,
+        ssp=args.ssp,
+        steps_per_period=args.steps_per_period,
+    )
+    table = table_markdown(rows, engines)
+    settings = (
+        f"fresh start on the operating point, {args.transient} transient periods, "
+        f"{args.record} Poincaré points, λ over {args.lle} periods; co-simulation at "
+        f"{args.steps_per_period} macro steps per period; labels: {criterion_text(args.lle)}"
+    )
+    (args.out / "sample_points.md").write_text(table + f"\n\n({settings})\n")
+    (args.out / "sample_points.json").write_text(
+        json.dumps({"changes": changes, "settings": settings, "rows": rows}, indent=1)
+    )
+    print(table)
+    print(settings)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
