@@ -45,6 +45,7 @@ class Preset:
     sweep_points: int  # bifurcation diagrams (monolithic, continuation)
     sweep_transient: int
     sweep_record: int
+    sweep_lle: int  # Benettin periods per point of the diagrams (labels by λ)
     sample_transient: int  # sample points (time histories, Poincaré maps, labels)
     record: int
     lle_periods: int
@@ -61,9 +62,63 @@ class Preset:
 
 
 PRESETS = {
-    "full": Preset(241, 800, 200, 1500, 1000, 3000, 41, 400, 100, 1000, 61, 25, 800, 200, 1000, 25),
-    "quick": Preset(31, 800, 200, 1500, 200, 600, 11, 400, 100, 300, 13, 7, 600, 120, 300, 4),
-    "smoke": Preset(5, 200, 100, 1500, 100, 200, 2, 50, 100, 50, 4, 3, 200, 100, 50, 2),
+    "full": Preset(
+        sweep_points=241,
+        sweep_transient=800,
+        sweep_record=200,
+        sweep_lle=1000,
+        sample_transient=1500,
+        record=1000,
+        lle_periods=3000,
+        cosim_points=41,
+        cosim_transient=400,
+        cosim_record=100,
+        cosim_lle=1000,
+        map_omegas=61,
+        map_zetas=25,
+        map_transient=800,
+        map_record=200,
+        map_lle=1000,
+        curve_zetas=25,
+    ),
+    "quick": Preset(
+        sweep_points=31,
+        sweep_transient=800,
+        sweep_record=200,
+        sweep_lle=300,
+        sample_transient=1500,
+        record=200,
+        lle_periods=600,
+        cosim_points=11,
+        cosim_transient=400,
+        cosim_record=100,
+        cosim_lle=300,
+        map_omegas=13,
+        map_zetas=7,
+        map_transient=600,
+        map_record=120,
+        map_lle=300,
+        curve_zetas=4,
+    ),
+    "smoke": Preset(
+        sweep_points=5,
+        sweep_transient=200,
+        sweep_record=100,
+        sweep_lle=50,
+        sample_transient=1500,
+        record=100,
+        lle_periods=200,
+        cosim_points=2,
+        cosim_transient=50,
+        cosim_record=100,
+        cosim_lle=50,
+        map_omegas=4,
+        map_zetas=3,
+        map_transient=200,
+        map_record=100,
+        map_lle=50,
+        curve_zetas=2,
+    ),
 }
 
 
@@ -195,11 +250,17 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
     )
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours]
     legend = list(names)
-    for key, style, text in (
-        ("P1", "k-o", "P1 loses stability (Floquet)"),
-        ("P2", "k--s", "P2 loses stability (Floquet)"),
+    for key, kinds, style, text in (
+        ("P1", ("PD",), "k-o", "P1 → P2: period doubling (Floquet)"),
+        ("P2", ("PD",), "k--s", "P2 → P4: period doubling (Floquet)"),
+        ("P2", ("NS",), "k:^", "P2 → torus: Neimark–Sacker (Floquet)"),
+        ("P2", ("fold",), "kx", "end of the P2 branch: fold (Floquet)"),
     ):
-        pts = [(r[f"{key}_loss"], r["zeta"]) for r in curves or [] if r[f"{key}_loss"]]
+        pts = [
+            (r[f"{key}_loss"], r["zeta"])
+            for r in curves or []
+            if r[f"{key}_loss"] and r[f"{key}_kind"] in kinds
+        ]
         if pts:
             (line,) = ax.plot(*zip(*pts, strict=True), style, ms=3, lw=1.0, mfc="white")
             handles.append(line)
@@ -250,7 +311,15 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
     sweep = (s.sweep_points, "monolithic")
     sweeps = {
         "fig04_bifurcation_Omega": SweepConfig(
-            "Omega", 1.0, 1.6, *sweep, {"zeta": 0.035}, s.sweep_transient, s.sweep_record, "up"
+            "Omega",
+            1.0,
+            1.6,
+            *sweep,
+            {"zeta": 0.035},
+            s.sweep_transient,
+            s.sweep_record,
+            "up",
+            s.sweep_lle,
         ),
         "fig10_bifurcation_zeta": SweepConfig(
             "zeta",
@@ -261,6 +330,7 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
             s.sweep_transient,
             s.sweep_record,
             "down",
+            s.sweep_lle,
         ),
     }
     for name, cfg in sweeps.items():
