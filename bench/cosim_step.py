@@ -8,7 +8,7 @@
 * floor: two trivial PythonFMU FMUs with the same interface (the real FMUs' input,
   input-rate and output variables, by name), the same connections and the same recorded
   output, run by the same master the same way: the same FMI calls per macro step
-  (2 fmi2GetReal, 8 fmi2SetReal, 2 fmi2DoStep), with do_step doing nothing;
+  (2 fmi2GetReal, 2 fmi2SetReal, 2 fmi2DoStep), with do_step doing nothing;
 * monolithic: the numba RK4 reference over the same interval (8 steps per macro step).
 Each round runs every contender once (interleaved); medians over the rounds, ratios to
 the floor.

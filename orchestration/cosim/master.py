@@ -136,13 +136,18 @@ class CoSimulation:
             [t for t in transfers if t.feedthrough],
         ):
             values = self.read(group)
+            writes = {}  # one fmi2SetReal per target FMU: its values and their slopes
             for t in group:
                 v = values[id(t)]
-                t.target.set_real([t.target_vr], [v])
+                _, vrs, vals = writes.setdefault(id(t.target), (t.target, [], []))
+                vrs.append(t.target_vr)
+                vals.append(v)
                 if t.rate_vr is not None:
-                    slope = 0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h
-                    t.target.set_real([t.rate_vr], [slope])
+                    vrs.append(t.rate_vr)
+                    vals.append(0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h)
                 t.current = v
+            for unit, vrs, vals in writes.values():
+                unit.set_real(vrs, vals)
 
     def _read_bonds(self):
         reports = []
@@ -209,14 +214,21 @@ class CoSimulation:
                 sample(self.time)
 
     def _sampler(self, recorder: Recorder):
-        rec_units = []
-        for var in recorder.variables:
+        by_unit = {}  # one fmi2GetReal per FMU: unit -> (its value references, columns)
+        for col, var in enumerate(recorder.variables):
             comp, name = var.split(".", 1)
             unit = self._unit(comp, f"recorded variable {var}")
-            rec_units.append((unit, unit.vr(name)))
+            by_unit.setdefault(id(unit), (unit, [], []))
+            by_unit[id(unit)][1].append(unit.vr(name))
+            by_unit[id(unit)][2].append(col)
+        n = len(recorder.variables)
 
         def sample(t):
-            recorder.record(t, [u.get_real([vr])[0] for u, vr in rec_units])
+            row = [0.0] * n
+            for unit, vrs, cols in by_unit.values():
+                for col, v in zip(cols, unit.get_real(vrs), strict=True):
+                    row[col] = v
+            recorder.record(t, row)
 
         return sample
 
