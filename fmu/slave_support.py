@@ -37,6 +37,10 @@ RATE_UNITS = {"N.m": "N.m/s", "rad/s": "rad/s2"}
 _REFERENCES_FOR_PYTHONFMU = []
 
 
+def _accept(value):
+    """Validator of a variable that needs none."""
+
+
 class FmuError(ValueError):
     """A refused FMI call; its text is logged at error level and reaches the host."""
 
@@ -153,6 +157,8 @@ FMI_NAMES = {
 
 
 def _finite(value) -> bool:
+    if type(value) is float:  # what the export library passes: the common case first
+        return math.isfinite(value)
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
@@ -168,6 +174,7 @@ class ModelSlave(Fmi2Slave):
         super().__init__(**kwargs)
         _drop_repeated_path(kwargs.get("resources"))
         self._in_call = False
+        self._step_inputs = {}  # value reference -> (validator, setter) of each Real input
         self.mode = INSTANTIATED
         self.author = "prhts developers"
         self.license = "MIT"
@@ -401,7 +408,19 @@ class ModelSlave(Fmi2Slave):
     def write(self, vrs, values, kind):
         if len(vrs) != len(values):
             self.fail(f"{len(vrs)} value references but {len(values)} values")
+        # the hot path of a co-simulation step: Real inputs between steps, each still
+        # validated, without the general checks that cannot fail for them
+        hot = self._step_inputs if kind is Real and self.mode == STEP_COMPLETE else {}
         for vr, value in zip(vrs, values, strict=True):
+            entry = hot.get(vr)
+            if entry is not None:
+                validate, setter = entry
+                try:
+                    validate(value)
+                except ValueError as err:
+                    self.fail(str(err))
+                setter(value)
+                continue
             var = self.variable(vr, kind)
             name = var.name
             if var.causality in (Fmi2Causality.output, Fmi2Causality.calculatedParameter):
@@ -587,6 +606,11 @@ class ModelSlave(Fmi2Slave):
             self.fail(str(err))
         self.initialized = True
         self.mode = STEP_COMPLETE
+        self._step_inputs = {
+            vr: (self.validators.get(var.name, _accept), var.setter)
+            for vr, var in self.vars.items()
+            if isinstance(var, Real) and var.causality == Fmi2Causality.input
+        }
 
     @guarded
     def do_step(self, current_time, step_size):
@@ -605,7 +629,8 @@ class ModelSlave(Fmi2Slave):
         except (ArithmeticError, ValueError) as err:
             self.mode = ERROR
             self.fail(f"step from t = {current_time} s failed: {type(err).__name__}: {err}")
-        if not all(math.isfinite(v) for v in y):
+        # the sum is finite unless an entry is NaN or inf (or all are huge): one cheap test
+        if not math.isfinite(sum(y)) and not all(math.isfinite(v) for v in y):
             self.mode = ERROR
             self.fail(f"state became non-finite at t = {current_time + step_size} s")
         self.y = y

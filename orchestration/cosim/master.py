@@ -118,11 +118,12 @@ class CoSimulation:
         """Current source values of ``transfers``, one fmi2GetReal per source FMU."""
         by_source = {}
         for t in transfers:
-            by_source.setdefault(id(t.source), []).append(t)
+            by_source.setdefault(id(t.source), (t.source, [], []))
+            by_source[id(t.source)][1].append(t.source_vr)
+            by_source[id(t.source)][2].append(id(t))
         values = {}
-        for ts in by_source.values():
-            got = ts[0].source.get_real([t.source_vr for t in ts])
-            values.update({id(t): v for t, v in zip(ts, got, strict=True)})
+        for source, vrs, keys in by_source.values():
+            values.update(zip(keys, source.get_real(vrs), strict=True))
         return values
 
     def exchange(self, transfers, rate_mode: str, h: float) -> None:
