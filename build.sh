@@ -17,6 +17,23 @@ if ! ldconfig -p | grep -q 'libtbb.so.12'; then
         echo "warning: libtbb12 is missing (the ecos interop test needs it): apt-get install libtbb12" >&2
     fi
 fi
+# the FMUs' export library (fmu/export/prhts_fmi2.c) is compiled by build-fmus: a C compiler
+# and this Python's headers (Python.h)
+apt_missing=()
+if ! command -v "${CC:-gcc}" >/dev/null && ! command -v cc >/dev/null; then
+    apt_missing+=(gcc libc6-dev)
+fi
+if ! "$PY" -c 'import os, sysconfig, sys; sys.exit(not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'; then
+    apt_missing+=(python3-dev)
+fi
+if [ ${#apt_missing[@]} -gt 0 ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${apt_missing[@]}" >/dev/null
+    else
+        echo "error: building the FMUs needs ${apt_missing[*]} (a C compiler, Python.h): apt-get install ${apt_missing[*]}" >&2
+        exit 1
+    fi
+fi
 if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi

@@ -5,7 +5,8 @@
 * co-simulation at the master's default (extrapolation, H = T_m/16, 8 RK4 sub-steps per
   FMU), the FMUs' RK4 compiled by numba (the default when numba is importable) and
   forced to plain Python (FMU parameter ``compiled = false``);
-* floor: two trivial PythonFMU FMUs with the same interface (the real FMUs' input,
+* floor: two trivial PythonFMU slaves in FMUs with our export library, as the real ones,
+  with the same interface (the real FMUs' input,
   input-rate and output variables, by name), the same connections and the same recorded
   output, run by the same master the same way: the same FMI calls per macro step
   (2 fmi2GetReal, 8 fmi2SetReal, 2 fmi2DoStep), with do_step doing nothing;
@@ -60,6 +61,10 @@ def floor_system(real: SystemDescription, tmp: Path) -> SystemDescription:
     """Trivial FMUs with the interface of each component of ``real``, same connections."""
     from pythonfmu.builder import FmuBuilder
 
+    from fmu import export_library
+    from fmu.build import install_library
+
+    library = export_library.build(tmp / "prhts_fmi2.so")
     components = {}
     for name, comp in real.components.items():
         md = read_model_description(comp.source)
@@ -79,6 +84,7 @@ def floor_system(real: SystemDescription, tmp: Path) -> SystemDescription:
             )
         )
         fmu = FmuBuilder.build_FMU(script, dest=tmp, needsExecutionTool=False)
+        install_library(Path(fmu), f"Floor{model}", library)  # the real FMUs' runtime
         components[name] = Component(name, str(fmu))
     return SystemDescription("floor", components, list(real.connections))
 

@@ -12,8 +12,13 @@ from pathlib import Path
 
 from pythonfmu.builder import FmuBuilder
 
-from . import bundle
+from . import bundle, export_library
 from .model_description import complete
+
+# PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
+# docs/pythonfmu_faults.md): the FMUs carry a linux64 binary only.  PythonFMU's win64 one
+# is dropped, as the Python side no longer works around its faults.
+PLATFORM = "linux64"
 
 
 def _declarations(script: Path, model: str) -> tuple[dict, dict]:
@@ -32,8 +37,34 @@ def _declarations(script: Path, model: str) -> tuple[dict, dict]:
             del sys.modules[name]
 
 
-def build(model: str, dest: Path) -> Path:
-    """Build one FMU and complete its model description; return the FMU path."""
+def install_library(fmu: Path, model: str, library: Path, description=None) -> None:
+    """Rewrite the PythonFMU-built ``fmu`` with our export ``library`` as its only binary
+    (``binaries/linux64/<model>.so``); ``description(xml bytes) -> bytes`` may rewrite
+    its modelDescription.xml."""
+    binary = f"binaries/{PLATFORM}/{model}.so"
+    with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
+        patched = Path(tmp) / "patched.fmu"
+        with (
+            zipfile.ZipFile(fmu) as src,
+            zipfile.ZipFile(patched, "w", zipfile.ZIP_DEFLATED) as out,
+        ):
+            for item in src.infolist():
+                if item.filename.startswith("binaries/") and item.filename != binary:
+                    continue  # PythonFMU's binaries for other platforms
+                data = src.read(item.filename)
+                if item.filename == "modelDescription.xml" and description is not None:
+                    data = description(data)
+                elif item.filename == binary:
+                    data = library.read_bytes()
+                out.writestr(item, data)
+            if binary not in src.namelist():
+                out.writestr(binary, library.read_bytes())
+        Path(fmu).write_bytes(patched.read_bytes())
+
+
+def build(model: str, dest: Path, library: Path) -> Path:
+    """Build one FMU with our export ``library`` and complete its model description;
+    return the FMU path."""
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
         script = bundle.stage(model, Path(tmp) / "stage")
@@ -48,17 +79,7 @@ def build(model: str, dest: Path) -> Path:
             canSerializeFMUstate=True,
         )
         sys.modules.pop(model, None)
-        patched = Path(tmp) / "patched.fmu"
-        with (
-            zipfile.ZipFile(fmu) as src,
-            zipfile.ZipFile(patched, "w", zipfile.ZIP_DEFLATED) as out,
-        ):
-            for item in src.infolist():
-                data = src.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = complete(data, units, dependencies)
-                out.writestr(item, data)
-        Path(fmu).write_bytes(patched.read_bytes())
+    install_library(Path(fmu), model, library, lambda xml: complete(xml, units, dependencies))
     return Path(fmu)
 
 
@@ -77,8 +98,13 @@ def main(argv=None) -> int:
     )
     args = parser.parse_args(argv)
     try:
-        for model in bundle.MODELS:
-            print(build(model, args.out))
+        with tempfile.TemporaryDirectory(prefix="prhts_export_") as tmp:
+            library = export_library.build(Path(tmp) / "prhts_fmi2.so")
+            for model in bundle.MODELS:
+                print(build(model, args.out, library))
+    except export_library.ExportLibraryError as err:
+        print(f"error: cannot build the FMUs' export library: {err}", file=sys.stderr)
+        return 1
     except OSError as err:
         print(f"error: cannot build the FMUs into {args.out}: {err}", file=sys.stderr)
         return 1

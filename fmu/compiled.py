@@ -17,7 +17,7 @@ The plain-Python path runs when the FMU parameter ``compiled`` is false, when th
 environment variable ``PRHTS_FMU_PLAIN`` is set to anything but ``0`` or empty, when
 numba is not importable, or if compilation fails; the FMU logs which path it runs.
 Two FMUs with the same model identifier in one process share the module imported first
-(PythonFMU imports the slave by name), hence share its compiled code too: the log names
+(the export library imports the slave module by name), hence share its compiled code too: the log names
 the package directory the code runs from.
 """
 

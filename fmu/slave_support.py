@@ -16,9 +16,11 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from . import __version__  # written into the bundled package by fmu/bundle.py
 from . import compiled as compiled_rk4
 
-# Every FMI call PythonFMU forwards to Python enters through a method decorated with
-# ``guarded``; an error there is logged, balanced (see _balance_pythonfmu_release) and
-# raised, so that PythonFMU returns an error status and the instance stays usable.
+# Every FMI call the export library (fmu/export/prhts_fmi2.c) forwards to Python enters
+# through a method decorated with ``guarded``; an error there is logged at error level
+# (naming the call and the variable) and raised, and the library returns fmi2Error: the
+# instance stays usable.
+
 MAX_SUBSTEPS = 1000  # one doStep costs 4 model evaluations per sub-step (bounded time)
 
 # the life cycle of FMI 2.0 co-simulation (section 4.2.4 of the standard)
@@ -32,84 +34,15 @@ INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR = (
 
 RATE_UNITS = {"N.m": "N.m/s", "rad/s": "rad/s2"}
 
-# Fallback when ctypes cannot reach the interpreter's C API: references that are never
-# released (best effort: the failed instance then leaks instead of being freed early).
-_REFERENCES_FOR_PYTHONFMU = []
-
 
 class FmuError(ValueError):
     """A refused FMI call; its text is logged at error level and reaches the host."""
 
 
-def _incref_function():
-    try:
-        import ctypes
-
-        # a private prototype: ctypes.pythonapi's own function objects are shared
-        return ctypes.PYFUNCTYPE(None, ctypes.py_object)(("Py_IncRef", ctypes.pythonapi))
-    except Exception:  # noqa: BLE001 - no ctypes or no C API symbols: use the fallback
-        return None
-
-
-_INCREF = _incref_function()
-
-
-def _balance_pythonfmu_release(slave):
-    """Give PythonFMU the references its exception handler is about to drop.
-
-    PythonFMU 0.7's handler of a Python exception (``handle_py_exception``) releases the
-    instance's class, the instance and its log queue, and its destructor releases them
-    once more at fmi2FreeInstance (or fmi2Reset releases the instance and queue again):
-    one release too many each.  Without this the instance is freed at the next garbage
-    collection while the C++ side still points to it (host crash at the next call, at
-    fmi2FreeInstance, or in a later collection).  One unowned reference each, taken just
-    before the exception leaves Python, makes every release balanced; the instance is then
-    freed normally after fmi2FreeInstance.  See docs/pythonfmu_faults.md.
-    """
-    objects = (type(slave), slave, slave.log_queue)
-    if _INCREF is None:
-        _REFERENCES_FOR_PYTHONFMU.append(objects)
-        return
-    for obj in objects:
-        _INCREF(obj)
-
-
-def model_class(module_globals: dict, module_locals: dict, cls: type) -> type:
-    """The FMU's slave class, to be bound at the end of the FMU script.
-
-    PythonFMU 0.7 runs the FMU script again at every fmi2Instantiate (``findClass``:
-    the module code is evaluated with the module's dict as globals and a fresh dict as
-    locals), leaks the class that run defines (it never releases the list of its MRO)
-    and releases the module's dict, a borrowed reference, once: after enough instances
-    the dict is freed while the module still uses it (heap corruption at exit).  On such
-    a run this returns the class of the imported module instead of the new one (which is
-    then collected), empties that run's locals of the other classes it bound (imports) and
-    takes the reference that PythonFMU is about to drop.  See
-    docs/pythonfmu_faults.md.
-    """
-    if module_locals is module_globals:  # a normal import
-        return cls
-    # findClass leaks the MRO list and reprs of every class it finds in these locals:
-    # leave it only the one it needs (bound to the name when this returns)
-    module_locals.clear()
-    if _INCREF is None:
-        _REFERENCES_FOR_PYTHONFMU.append(module_globals)
-    else:
-        _INCREF(module_globals)
-    return module_globals.get(cls.__name__, cls)
-
-
-def _drop_repeated_path(resources) -> None:
-    """PythonFMU 0.7 puts the resources folder in front of sys.path at every
-    fmi2Instantiate: keep one entry, or sys.path (and every later import) grows."""
-    if resources and sys.path.count(resources) > 1:
-        first = sys.path.index(resources)
-        sys.path[first + 1 :] = [p for p in sys.path[first + 1 :] if p != resources]
-
-
 def guarded(method):
-    """Mark an entry point that PythonFMU calls: any exception becomes one logged,
-    balanced error.  Nested guarded calls pass errors through to the outermost one."""
+    """Mark an entry point that the export library calls: any exception becomes one
+    logged error (the library then returns fmi2Error and logs nothing more).  Nested
+    guarded calls pass errors through to the outermost one."""
     fmi_name = method.__name__
 
     def call(self, *args):
@@ -122,7 +55,6 @@ def guarded(method):
                 raise
             message = str(err) if isinstance(err, FmuError) else f"{type(err).__name__}: {err}"
             self.log(f"{FMI_NAMES.get(fmi_name, fmi_name)}: {message}", Fmi2Status.error)
-            _balance_pythonfmu_release(self)
             raise FmuError(message) from None
         finally:
             if outer:
@@ -166,7 +98,6 @@ class ModelSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        _drop_repeated_path(kwargs.get("resources"))
         self._in_call = False
         self.mode = INSTANTIATED
         self.author = "prhts developers"
@@ -236,7 +167,7 @@ class ModelSlave(Fmi2Slave):
 
         Within a communication step the model sees u(t) = u + rate (t - t_set), t_set
         being when u was last set: a first-order hold, the job of FMI's
-        fmi2SetRealInputDerivatives, which PythonFMU does not implement.  With the rate
+        fmi2SetRealInputDerivatives, which these FMUs do not implement.  With the rate
         left at 0 the input is held constant over the step, as usual: the rate inputs are
         optional and need no connection.
         """
@@ -370,11 +301,11 @@ class ModelSlave(Fmi2Slave):
             if not math.isfinite(rate):
                 self.fail(f"input {name}_rate must be finite (got {rate})")
 
-    # --- variable access (replaces PythonFMU's, which raises inside its own code) -----
+    # --- variable access (replaces PythonFMU's, which raises unlogged KeyError/TypeError) --
     def variable(self, vr, kind):
         """The variable behind value reference ``vr``, which must be of ``kind``."""
         var = self.vars.get(vr) if isinstance(vr, int) else None
-        if var is None:  # PythonFMU hands references over as signed ints: show them unsigned
+        if var is None:  # (PythonFMU's binary passed signed ints; ours unsigned: show unsigned)
             shown = vr % 2**32 if isinstance(vr, int) else vr
             self.fail(f"unknown value reference {shown}")
         if not isinstance(var, kind):
@@ -527,9 +458,9 @@ class ModelSlave(Fmi2Slave):
         if self.mode == ERROR and self.initialized:
             self.mode = STEP_COMPLETE  # FMI 2.0: a stored state is the way out of Error
 
-    # PythonFMU calls these two on the class, not on an instance: an exception here cannot
-    # be balanced (whose instance?), so they never raise.  Bytes that do not hold a state
-    # deserialize to a marker that fmi2SetFMUstate refuses with the reason.
+    # Static (PythonFMU's interface; the export library calls them on the instance).  They
+    # never raise: bytes that do not hold a state deserialize to a marker that
+    # fmi2SetFMUstate refuses with the reason, so fmi2DeSerializeFMUstate itself returns OK.
     @staticmethod
     def _fmu_state_to_bytes(state):
         try:

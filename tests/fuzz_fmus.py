@@ -241,7 +241,8 @@ class _Instance:
         self.fmu.freeInstance()
 
 
-# FMPy's logger callbacks of freed instances stay referenced (PythonFMU may log late)
+# FMPy's logger callbacks of freed instances stay referenced: PythonFMU 0.7's binary could
+# log late, and --fmu-dir may name FMUs built with it
 _KEEP = []
 
 
@@ -533,6 +534,8 @@ def violations(case: dict, results: list, vars_by_model: dict) -> list:
         reason = expect.must_fail(op) if op[0] not in ("setstate", "freestate") else None
         if reason and status in (OK, WARNING):
             out.append(f"accepted: {reason}: {op}")
+        if status == FATAL:  # fmi2Fatal is for a broken instance: ours stay usable
+            out.append(f"fmi2Fatal (an error must be fmi2Error): {op}")
         errors = [text for s, text in log if s == ERROR and text]
         if status >= ERROR and not errors:
             out.append(f"status {status} without an error log line: {op}")

@@ -1,8 +1,8 @@
 """Bad parameters and inputs: a clear error naming the variable, and the host survives.
 
-PythonFMU 0.7 turns every Python exception into fmi2Fatal (it has no path to return
-fmi2Error), so the status seen is >= fmi2Error; the FMU logs the reason at error level
-first.  The Python API raises ValueError with the same text.
+A refused call returns fmi2Error (the FMUs' export library; PythonFMU 0.7's returned
+fmi2Fatal), and the FMU logs the reason at error level.  The Python API raises ValueError
+with the same text.
 """
 
 import math
@@ -33,7 +33,7 @@ def test_bad_parameter(fmu_paths, model, cls, name, value):
     host = Host(fmu_paths[model])
     with pytest.raises(FMICallException) as fmi_error:
         host.init(**{name: value})
-    assert fmi_error.value.status >= 3  # fmi2Error or fmi2Fatal
+    assert fmi_error.value.status == 3  # fmi2Error
     assert any(status == 3 and str(api_error.value) in text for status, text in host.log), host.log
     host.close()
     _still_works(fmu_paths[model])
@@ -54,7 +54,7 @@ def test_non_finite_input_during_run(fmu_paths, model, name, value):
     host.fmu.doStep(0.0, 1e-5)
     with pytest.raises(FMICallException) as fmi_error:
         host.set(**{name: value})
-    assert fmi_error.value.status >= 3
+    assert fmi_error.value.status == 3
     assert any(status == 3 and f"{name} must be finite" in text for status, text in host.log)
     host.fmu.doStep(1e-5, 1e-5)  # refused, not taken: the instance steps on
     host.close()

@@ -1,6 +1,6 @@
 """The FMI 2.0 co-simulation state machine and variable access rules the FMUs enforce:
-an illegal call is an error status with an error-level log line that says why, and the
-instance stays usable afterwards (PythonFMU's references stay balanced)."""
+an illegal call is fmi2Error with an error-level log line that says why, and the instance
+stays usable afterwards."""
 
 import pytest
 from fmpy.fmi1 import FMICallException
@@ -67,7 +67,7 @@ def test_illegal_call_is_an_error_with_a_reason(fmu_paths, model, before, call, 
     n = len(host.log)
     with pytest.raises(FMICallException) as err:
         call(host)
-    assert err.value.status >= 3
+    assert err.value.status == 3  # fmi2Error (PythonFMU 0.7 returned fmi2Fatal)
     errors = [m for s, m in host.log[n:] if s == 3]
     assert any(text in m for m in errors), host.log[n:]
     # the instance is still valid: parameters read back, and once reset it runs again

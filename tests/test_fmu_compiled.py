@@ -54,11 +54,10 @@ def test_compiled_and_plain_rk4_agree_over_1000_steps(fmu_paths, model):
     np.testing.assert_allclose(compiled, plain, rtol=1e-12, atol=0)
 
 
-# The child leaves with os._exit: PythonFMU 0.7 releases the FMU module's dict once per
-# instantiation (findClass), which can corrupt the heap at interpreter exit; that fault
-# is not what this test is about (the FMU-side workaround is issue 10's).
+# The child exits normally (it used to leave with os._exit: PythonFMU 0.7's binary released
+# the FMU module's dict once per instantiation, which could corrupt the heap at exit).
 CACHE_SCRIPT = """
-import os, sys
+import sys
 sys.path.insert(0, {tests!r})
 from fmu_host import Host
 host = Host({path!r}, "cache")
@@ -66,7 +65,6 @@ host.init(compiled=True)
 host.fmu.doStep(0.0, {h!r})
 print(host.messages(), flush=True)
 host.close()
-os._exit(0)
 """
 
 

@@ -27,7 +27,6 @@ import shutil
 import stat
 import subprocess
 import sys
-import sysconfig
 import textwrap
 import warnings
 import zipfile
@@ -222,16 +221,13 @@ def test_libcosim_ssp_loader_runs_our_ssp(ssp, tmp_path, master_lagged, libcosim
 
 # --- c. ecos -----------------------------------------------------------------------------
 def ecos_environment() -> dict:
-    """What a non-Python host needs for PythonFMU FMUs: this interpreter's libpython
-    loaded globally (the FMU binaries leave the Py* symbols undefined) and its home
-    (PythonFMU starts Python without a program path, so libpython looks for python3 on
-    PATH and may take another Python's standard library: with PATH=/usr/bin:/bin it took
-    Debian's, where math is no module, and fmi2Instantiate failed)."""
-    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("INSTSONAME")
-    assert sysconfig.get_config_var("Py_ENABLE_SHARED") and libpython.is_file(), libpython
-    env = dict(os.environ)
-    env["LD_PRELOAD"] = str(libpython)
-    env["PYTHONHOME"] = sys.base_prefix
+    """A plain environment for a non-Python host: no LD_PRELOAD, no PYTHONHOME, and a PATH
+    whose python3 is not the one that built the FMUs (with PythonFMU's binaries this made
+    libpython take Debian's standard library, where math is no module, and
+    fmi2Instantiate failed).  Our export library loads the libpython the FMUs were built
+    with (RTLD_GLOBAL) and starts it with that Python's home (docs/interop.md)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME")}
+    env["PATH"] = "/usr/bin:/bin"
     return env
 
 
@@ -293,7 +289,7 @@ def test_ecos_runs_each_fmu_like_our_host(ecos, fmu_paths, tmp_path, model):
 
 def test_ecos_runs_our_ssp(ecos, ssp, tmp_path, master_lagged, master_jacobi):
     """ecos runs the shipped SSP: ``ecos simulate --path PRHTS.ssp --stepSize 7.474e-06
-    --stopTime 2.395417e-03`` with LD_PRELOAD=libpython and PYTHONHOME.  Its fixed-step
+    --stopTime 2.395417e-03`` in a plain environment (``ecos_environment``).  Its fixed-step
     loop moves data like libcosim's (outputs read after the step, transferred, then set),
     so it equals our lagged units to the CSV's 6 decimals (measured 4.99e-7, i.e. the
     rounding) and differs from our Jacobi by the feedthrough lag (1.4e-4 in x).  No

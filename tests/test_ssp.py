@@ -128,7 +128,7 @@ def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
             )
     message = str(err.value)
     # the converter refuses the non-finite speed as it is set, before any step uses it
-    assert message.startswith("converter: fmi2SetReal returned FATAL at t = 0.000298976853 s")
+    assert message.startswith("converter: fmi2SetReal returned ERROR at t = 0.000298976853 s")
     assert message.endswith("omega_pump must be finite (got nan)")
     partial = err.value.partial
     assert partial is not None and partial.steps == 40

@@ -12,7 +12,7 @@ from prhts_pgt import fmu_ode
 from prhts_pgt import gear_train as gt
 from prhts_pgt.operating_point import solve_operating_point
 from prhts_pgt.parameters import GearTrainParams, SystemParams
-from prhts_pgt.slave import ModelSlave, model_class
+from prhts_pgt.slave import ModelSlave
 from pythonfmu import DefaultExperiment
 
 
@@ -177,7 +177,3 @@ class PlanetaryGearTrain(ModelSlave):
         forces = self.sun_forces()
         mean = sum(forces) / len(forces)
         return max(abs(f) for f in forces) / abs(mean) if mean != 0.0 else 0.0
-
-
-# PythonFMU re-runs this file at each fmi2Instantiate: keep one class (fmu/slave_support.py)
-PlanetaryGearTrain = model_class(globals(), locals(), PlanetaryGearTrain)

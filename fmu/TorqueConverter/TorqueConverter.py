@@ -10,7 +10,7 @@ from prhts_tc import fmu_ode
 from prhts_tc import torque_converter as tc
 from prhts_tc.operating_point import converter_static_state, solve_operating_point
 from prhts_tc.parameters import SystemParams, TorqueConverterParams
-from prhts_tc.slave import ModelSlave, model_class
+from prhts_tc.slave import ModelSlave
 from pythonfmu import DefaultExperiment
 
 
@@ -139,7 +139,3 @@ class TorqueConverter(ModelSlave):
         dy = [0.0] * tc.N_STATES
         w_p, w_t = self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
         return tc.rhs(self.y, w_p, w_t, self.p, dy)
-
-
-# PythonFMU re-runs this file at each fmi2Instantiate: keep one class (fmu/slave_support.py)
-TorqueConverter = model_class(globals(), locals(), TorqueConverter)

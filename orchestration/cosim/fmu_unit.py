@@ -24,14 +24,13 @@ from fmpy.fmi2 import (
 from ..errors import CoSimulationError
 
 STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
-# A PythonFMU instance that failed can outlive fmi2FreeInstance and still log at process
-# exit (PythonFMU 0.7), so the logger callbacks handed to FMUs are kept for the process.
-_CALLBACKS = []
 
 
 def make_callbacks(log) -> fmi2CallbackFunctions:
-    """FMI callbacks whose logger appends (status, message) to ``log``; kept alive for
-    the life of the process (see ``_CALLBACKS``)."""
+    """FMI callbacks whose logger appends (status, message) to ``log``.  The caller keeps
+    them as long as the instance (FmuUnit does): the FMUs' export library calls the logger
+    only within FMI calls, never after fmi2FreeInstance (PythonFMU 0.7's could, so they
+    were kept for the life of the process, one set per instance)."""
 
     def logger(component, instance, status, category, message):
         log.append((status, message.decode("utf-8", "replace") if message else ""))
@@ -40,7 +39,6 @@ def make_callbacks(log) -> fmi2CallbackFunctions:
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    _CALLBACKS.append(callbacks)
     return callbacks
 
 

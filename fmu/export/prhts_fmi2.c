@@ -1,0 +1,1447 @@
+/* prhts_fmi2.c -- the FMI 2.0 Co-Simulation export library of the prhts FMUs.
+ *
+ * Built by fmu/build.py (gcc, against the building Python's headers) and shipped in each
+ * FMU as binaries/linux64/<modelIdentifier>.so.  It runs the FMU's Python slave (a
+ * pythonfmu.Fmi2Slave subclass, fmu/slave_support.py) inside the host process:
+ *
+ *  - Python: a Python host's interpreter is used as it is (never finalized).  In a host
+ *    without one (a C/C++ program) libpython is loaded with RTLD_GLOBAL and initialised
+ *    here, then the GIL is released.  Every Python C-API function is looked up at run time
+ *    (dlsym), so the library names no libpython: it loads in any process, and a Python
+ *    host never gets a second interpreter.  Every entry point holds the GIL
+ *    (PyGILState_Ensure / Release) while it touches Python.
+ *  - The slave: the module named in resources/slavemodule.txt, imported once (Python
+ *    caches it; the resources folder goes to the front of sys.path only if missing); the
+ *    class named like this library file (the model identifier); one instance per
+ *    fmi2Instantiate, Class(instance_name=..., resources=..., visible=...).
+ *  - Errors: a Python exception is an fmi2Error, logged through the FMI logger (unless the
+ *    slave has logged an error-level reason itself during the call); the instance stays
+ *    usable.  fmi2Fatal only for an instance that is broken (fmi2Reset could not construct
+ *    its slave again); fmi2Instantiate returns NULL, with a log line, when the slave
+ *    cannot be constructed.
+ *  - Log messages the slave queues (Fmi2Slave.log -> log_queue) are forwarded after every
+ *    call: warnings and errors always, OK-level messages when logging is on (loggingOn or
+ *    fmi2SetDebugLogging, optionally restricted to categories).
+ *  - Every reference taken is released, once; fmi2FreeInstance frees everything it holds.
+ */
+#include <Python.h> /* types and prototypes only: every function is called through api */
+
+#include <dlfcn.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "prhts_fmi2.h"
+
+#ifndef PRHTS_LIBPYTHON
+#define PRHTS_LIBPYTHON "libpython3.so"
+#endif
+#ifndef PRHTS_PYTHONHOME
+#define PRHTS_PYTHONHOME ""
+#endif
+
+/* --- the Python C API, resolved at run time ------------------------------------------ */
+#define PY_API(X)                                                                           \
+    X(Py_IsInitialized)                                                                     \
+    X(Py_InitializeFromConfig)                                                              \
+    X(PyConfig_InitPythonConfig)                                                            \
+    X(PyConfig_SetBytesString)                                                              \
+    X(PyConfig_Clear)                                                                       \
+    X(PyStatus_Exception)                                                                   \
+    X(PyEval_SaveThread)                                                                    \
+    X(PyGILState_Ensure)                                                                    \
+    X(PyGILState_Release)                                                                   \
+    X(Py_IncRef)                                                                            \
+    X(Py_DecRef)                                                                            \
+    X(PyErr_Fetch)                                                                          \
+    X(PyErr_NormalizeException)                                                             \
+    X(PyErr_Occurred)                                                                       \
+    X(PyErr_Clear)                                                                          \
+    X(PyObject_Str)                                                                         \
+    X(PyObject_GetAttrString)                                                               \
+    X(PyObject_Call)                                                                        \
+    X(PyObject_IsTrue)                                                                      \
+    X(PyCallable_Check)                                                                     \
+    X(PyTuple_New)                                                                          \
+    X(PyTuple_SetItem)                                                                      \
+    X(PyDict_New)                                                                           \
+    X(PyDict_SetItemString)                                                                 \
+    X(PyList_New)                                                                           \
+    X(PyList_SetItem)                                                                       \
+    X(PyList_Insert)                                                                        \
+    X(PySequence_Size)                                                                      \
+    X(PySequence_GetItem)                                                                   \
+    X(PySequence_Contains)                                                                  \
+    X(PySequence_DelSlice)                                                                  \
+    X(PySys_GetObject)                                                                      \
+    X(PyImport_ImportModule)                                                                \
+    X(PyUnicode_FromString)                                                                 \
+    X(PyUnicode_DecodeFSDefault)                                                            \
+    X(PyUnicode_AsUTF8AndSize)                                                              \
+    X(PyLong_FromUnsignedLong)                                                              \
+    X(PyLong_FromLong)                                                                      \
+    X(PyLong_AsLong)                                                                        \
+    X(PyFloat_FromDouble)                                                                   \
+    X(PyFloat_AsDouble)                                                                     \
+    X(PyBool_FromLong)                                                                      \
+    X(PyBytes_FromStringAndSize)                                                            \
+    X(PyBytes_AsStringAndSize)
+
+static struct {
+#define X(name) __typeof__(&name) name;
+    PY_API(X)
+#undef X
+    PyObject *None;
+} api;
+
+static pthread_once_t api_once = PTHREAD_ONCE_INIT;
+static pthread_mutex_t init_lock = PTHREAD_MUTEX_INITIALIZER;
+static int api_ready;
+static char api_problem[1024];
+
+static void load_api(void)
+{
+    void *lib = RTLD_DEFAULT; /* a Python process: the interpreter's symbols are global */
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
+        const char *path = getenv("PRHTS_FMU_LIBPYTHON");
+        if (path == NULL || *path == '\0')
+            path = PRHTS_LIBPYTHON;
+        /* RTLD_GLOBAL: the interpreter's extension modules resolve their Py* symbols */
+        lib = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+        if (lib == NULL) {
+            snprintf(api_problem, sizeof api_problem,
+                     "cannot load libpython %s: %s (set PRHTS_FMU_LIBPYTHON to its path)", path,
+                     dlerror());
+            return;
+        }
+    }
+#define X(name)                                                                             \
+    *(void **)(&api.name) = dlsym(lib, #name);                                              \
+    if (api.name == NULL) {                                                                 \
+        snprintf(api_problem, sizeof api_problem, "libpython lacks %s", #name);            \
+        return;                                                                             \
+    }
+    PY_API(X)
+#undef X
+    api.None = (PyObject *)dlsym(lib, "_Py_NoneStruct");
+    if (api.None == NULL) {
+        snprintf(api_problem, sizeof api_problem, "libpython lacks _Py_NoneStruct");
+        return;
+    }
+    api_ready = 1;
+}
+
+/* Load the API and start an interpreter if the process has none.  0: ready. */
+static int python_ready(char *why, size_t n)
+{
+    pthread_once(&api_once, load_api);
+    if (!api_ready) {
+        snprintf(why, n, "%s", api_problem);
+        return -1;
+    }
+    int rc = 0;
+    pthread_mutex_lock(&init_lock);
+    if (!api.Py_IsInitialized()) {
+        PyConfig config;
+        PyStatus status;
+        api.PyConfig_InitPythonConfig(&config);
+        config.install_signal_handlers = 0; /* the host's signals stay the host's */
+        const char *home = getenv("PYTHONHOME");
+        if ((home == NULL || *home == '\0') && PRHTS_PYTHONHOME[0] != '\0') {
+            /* the standard library of the Python the FMU was built with, not whatever
+             * python3 comes first on PATH */
+            status = api.PyConfig_SetBytesString(&config, &config.home, PRHTS_PYTHONHOME);
+            if (api.PyStatus_Exception(status)) {
+                api.PyConfig_Clear(&config);
+                snprintf(why, n, "cannot set the Python home: %s",
+                         status.err_msg ? status.err_msg : "?");
+                pthread_mutex_unlock(&init_lock);
+                return -1;
+            }
+        }
+        status = api.Py_InitializeFromConfig(&config);
+        api.PyConfig_Clear(&config);
+        if (api.PyStatus_Exception(status)) {
+            snprintf(why, n, "cannot initialise Python: %s",
+                     status.err_msg ? status.err_msg : "?");
+            rc = -1;
+        } else {
+            api.PyEval_SaveThread(); /* release the GIL: every call takes it */
+        }
+    }
+    pthread_mutex_unlock(&init_lock);
+    return rc;
+}
+
+static void xdecref(PyObject *o)
+{
+    if (o != NULL)
+        api.Py_DecRef(o);
+}
+
+static PyObject *incref(PyObject *o)
+{
+    api.Py_IncRef(o);
+    return o;
+}
+
+/* --- the component -------------------------------------------------------------------- */
+#define STATE_MAGIC 0x70726873u /* "prhs" */
+
+typedef struct {
+    unsigned magic;
+    PyObject *obj; /* what the slave's _get_fmu_state returned */
+} State;
+
+typedef struct {
+    char *name;
+    char *resources; /* a path, from the resource URI */
+    fmi2CallbackFunctions cb;
+    int visible;
+    int logging_on;
+    char **categories; /* enabled by fmi2SetDebugLogging (none: all) */
+    size_t n_categories;
+    PyObject *cls;      /* the slave class */
+    PyObject *instance; /* the slave */
+    PyObject *queue;    /* its log queue (a list of pythonfmu LogMsg) */
+    char **strings;     /* what the last fmi2GetString returned */
+    size_t n_strings;
+    fmi2Real last_time;   /* end of the last successful step */
+    int wants_terminate;  /* do_step returned False */
+    int broken;           /* no slave: every call is fmi2Fatal */
+    int reported;         /* an error-level message was logged in this call */
+} Component;
+
+static const char *category_of(fmi2Status s)
+{
+    switch (s) {
+    case fmi2Warning: return "logStatusWarning";
+    case fmi2Discard: return "logStatusDiscard";
+    case fmi2Error: return "logStatusError";
+    case fmi2Fatal: return "logStatusFatal";
+    default: return "logAll";
+    }
+}
+
+static int enabled(const Component *c, fmi2Status s, const char *category)
+{
+    if (s != fmi2OK)
+        return 1; /* warnings and errors are not debug logging: always reported */
+    if (!c->logging_on)
+        return 0;
+    if (c->n_categories == 0)
+        return 1;
+    for (size_t i = 0; i < c->n_categories; i++)
+        if (strcmp(c->categories[i], category) == 0 || strcmp(c->categories[i], "logAll") == 0)
+            return 1;
+    return 0;
+}
+
+static void emit(Component *c, fmi2Status s, const char *category, const char *msg)
+{
+    if (s >= fmi2Error)
+        c->reported = 1;
+    if (c->cb.logger == NULL || !enabled(c, s, category))
+        return;
+    /* The logger takes the message as a printf format: C hosts (libcosim, ecos) format
+     * it, FMPy passes it on as it is.  A message without '%' reads right in both; in one
+     * with '%' each is doubled, which C hosts print as one. */
+    const char *name = c->name ? c->name : "";
+    if (strchr(msg, '%') == NULL) {
+        c->cb.logger(c->cb.componentEnvironment, name, s, category, msg);
+        return;
+    }
+    size_t n = strlen(msg);
+    char *escaped = malloc(2 * n + 1);
+    if (escaped == NULL)
+        return;
+    char *q = escaped;
+    for (const char *p = msg; *p; p++) {
+        *q++ = *p;
+        if (*p == '%')
+            *q++ = '%';
+    }
+    *q = '\0';
+    c->cb.logger(c->cb.componentEnvironment, name, s, category, escaped);
+    free(escaped);
+}
+
+static void logf_(Component *c, fmi2Status s, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static void logf_(Component *c, fmi2Status s, const char *fmt, ...)
+{
+    char buf[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    emit(c, s, category_of(s), buf);
+}
+
+/* A malloc'd UTF-8 copy of str(o) (NULL if that fails; the error is cleared). */
+static char *text_of(PyObject *o)
+{
+    if (o == NULL)
+        return NULL;
+    PyObject *s = api.PyObject_Str(o);
+    char *out = NULL;
+    if (s != NULL) {
+        Py_ssize_t n;
+        const char *u = api.PyUnicode_AsUTF8AndSize(s, &n);
+        if (u != NULL)
+            out = strdup(u);
+        api.Py_DecRef(s);
+    }
+    if (out == NULL)
+        api.PyErr_Clear();
+    return out;
+}
+
+/* Forward the messages the slave queued, then empty the queue.  No exception may be
+ * pending; none is left. */
+static void drain(Component *c)
+{
+    if (c->queue == NULL)
+        return;
+    Py_ssize_t n = api.PySequence_Size(c->queue);
+    if (n <= 0) {
+        api.PyErr_Clear();
+        return;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *item = api.PySequence_GetItem(c->queue, i);
+        if (item == NULL) {
+            api.PyErr_Clear();
+            continue;
+        }
+        PyObject *status = api.PyObject_GetAttrString(item, "status");
+        long s = status ? api.PyLong_AsLong(status) : -1;
+        if (s < fmi2OK || s > fmi2Pending)
+            s = fmi2OK;
+        api.PyErr_Clear();
+        xdecref(status);
+        PyObject *cat = api.PyObject_GetAttrString(item, "category");
+        char *category = (cat != NULL && cat != api.None) ? text_of(cat) : NULL;
+        api.PyErr_Clear();
+        xdecref(cat);
+        PyObject *msg = api.PyObject_GetAttrString(item, "msg");
+        char *text = text_of(msg);
+        xdecref(msg);
+        api.Py_DecRef(item);
+        emit(c, (fmi2Status)s, category ? category : category_of((fmi2Status)s),
+             text ? text : "(a log message that is not text)");
+        free(category);
+        free(text);
+    }
+    if (api.PySequence_DelSlice(c->queue, 0, n) < 0)
+        api.PyErr_Clear();
+}
+
+/* The pending Python exception as "Type: text" (malloc'd), and clear it. */
+static char *exception_text(void)
+{
+    PyObject *type = NULL, *value = NULL, *tb = NULL;
+    api.PyErr_Fetch(&type, &value, &tb);
+    if (type == NULL)
+        return strdup("no exception set");
+    api.PyErr_NormalizeException(&type, &value, &tb);
+    PyObject *tname = api.PyObject_GetAttrString(type, "__name__");
+    api.PyErr_Clear();
+    char *name = text_of(tname);
+    char *text = text_of(value);
+    xdecref(tname);
+    xdecref(type);
+    xdecref(value);
+    xdecref(tb);
+    size_t n = (name ? strlen(name) : 9) + (text ? strlen(text) : 0) + 3;
+    char *out = malloc(n);
+    if (out != NULL)
+        snprintf(out, n, "%s: %s", name ? name : "Exception", text ? text : "");
+    free(name);
+    free(text);
+    return out;
+}
+
+/* A Python call of `fmi` failed (exception pending): forward the slave's messages, and
+ * log the exception unless the slave has logged an error-level reason itself. */
+static void python_failed(Component *c, const char *fmi)
+{
+    char *text = exception_text();
+    drain(c);
+    if (!c->reported)
+        logf_(c, fmi2Error, "%s: %s", fmi, text ? text : "a Python error");
+    free(text);
+}
+
+/* A tuple of n new references (stolen; NULL entries: an allocation failed, error set). */
+static PyObject *pack(int n, ...)
+{
+    va_list ap;
+    PyObject *t = api.PyTuple_New(n);
+    int bad = (t == NULL);
+    va_start(ap, n);
+    for (int i = 0; i < n; i++) {
+        PyObject *o = va_arg(ap, PyObject *);
+        if (o == NULL || bad) {
+            bad = 1;
+            xdecref(o);
+            continue;
+        }
+        api.PyTuple_SetItem(t, i, o);
+    }
+    va_end(ap);
+    if (bad) {
+        xdecref(t);
+        return NULL;
+    }
+    return t;
+}
+
+/* instance.method(*args): the new result, or NULL after the failure was logged.  args is
+ * stolen; NULL means that building them failed (a Python error is pending). */
+static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObject *args)
+{
+    PyObject *result = NULL;
+    c->reported = 0;
+    if (args != NULL) {
+        PyObject *m = api.PyObject_GetAttrString(c->instance, method);
+        if (m != NULL) {
+            result = api.PyObject_Call(m, args, NULL);
+            api.Py_DecRef(m);
+        }
+        api.Py_DecRef(args);
+    }
+    if (result == NULL) {
+        python_failed(c, fmi);
+        return NULL;
+    }
+    drain(c);
+    return result;
+}
+
+/* Call a method whose result is only a success; returns the FMI status. */
+static fmi2Status invoke_status(Component *c, const char *fmi, const char *method, PyObject *args)
+{
+    PyObject *r = invoke(c, fmi, method, args);
+    if (r == NULL)
+        return fmi2Error;
+    api.Py_DecRef(r);
+    return fmi2OK;
+}
+
+/* Whether c can be called; logs why not.  Python must be usable too. */
+static fmi2Status usable(Component *c, const char *fmi)
+{
+    if (c == NULL)
+        return fmi2Error;
+    c->reported = 0;
+    if (c->broken) {
+        logf_(c, fmi2Fatal, "%s: the instance has no slave (its construction failed)", fmi);
+        return fmi2Fatal;
+    }
+    if (!api.Py_IsInitialized()) {
+        logf_(c, fmi2Error, "%s: the Python interpreter has been finalized", fmi);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* --- construction ------------------------------------------------------------------------ */
+static int hex_digit(char ch)
+{
+    if (ch >= '0' && ch <= '9')
+        return ch - '0';
+    if (ch >= 'a' && ch <= 'f')
+        return ch - 'a' + 10;
+    if (ch >= 'A' && ch <= 'F')
+        return ch - 'A' + 10;
+    return -1;
+}
+
+/* The local path of a resource URI (file:///path, file://host/path, file:/path, or a
+ * plain path), percent-decoded, without a trailing slash; malloc'd. */
+static char *resource_path(const char *uri)
+{
+    if (uri == NULL)
+        return NULL;
+    const char *p = uri;
+    if (strncmp(p, "file://", 7) == 0) {
+        p += 7;
+        if (*p != '/') { /* file://host/path */
+            p = strchr(p, '/');
+            if (p == NULL)
+                return NULL;
+        }
+    } else if (strncmp(p, "file:", 5) == 0) {
+        p += 5;
+    }
+    size_t n = strlen(p);
+    char *out = malloc(n + 1), *q = out;
+    if (out == NULL)
+        return NULL;
+    for (size_t i = 0; i < n; i++) {
+        int hi = i + 2 < n ? hex_digit(p[i + 1]) : -1;
+        int lo = i + 2 < n ? hex_digit(p[i + 2]) : -1;
+        if (p[i] == '%' && hi >= 0 && lo >= 0) { /* percent-encoded byte */
+            *q++ = (char)(hi * 16 + lo);
+            i += 2;
+        } else {
+            *q++ = p[i];
+        }
+    }
+    *q = '\0';
+    while (q > out + 1 && q[-1] == '/')
+        *--q = '\0';
+    return out;
+}
+
+/* The first line of resources/slavemodule.txt (malloc'd), or NULL. */
+static char *slave_module(const char *resources)
+{
+    size_t n = strlen(resources) + 32;
+    char *path = malloc(n);
+    if (path == NULL)
+        return NULL;
+    snprintf(path, n, "%s/slavemodule.txt", resources);
+    FILE *f = fopen(path, "r");
+    free(path);
+    if (f == NULL)
+        return NULL;
+    char line[512];
+    char *out = NULL;
+    if (fgets(line, sizeof line, f) != NULL) {
+        line[strcspn(line, "\r\n \t")] = '\0';
+        if (line[0] != '\0')
+            out = strdup(line);
+    }
+    fclose(f);
+    return out;
+}
+
+/* The model identifier: this library's file name without ".so". */
+static char *model_identifier(void)
+{
+    Dl_info info;
+    if (dladdr(&api, &info) == 0 || info.dli_fname == NULL)
+        return NULL;
+    const char *base = strrchr(info.dli_fname, '/');
+    base = base ? base + 1 : info.dli_fname;
+    char *out = strdup(base);
+    if (out != NULL) {
+        char *dot = strrchr(out, '.');
+        if (dot != NULL && strcmp(dot, ".so") == 0)
+            *dot = '\0';
+    }
+    return out;
+}
+
+/* 0 if guid matches modelDescription.xml next to the resources (or it cannot be read),
+ * else -1 with the expected GUID in `expected`. */
+static int check_guid(const char *resources, const char *guid, char *expected, size_t n)
+{
+    if (guid == NULL)
+        return 0;
+    size_t len = strlen(resources) + 32;
+    char *path = malloc(len);
+    if (path == NULL)
+        return 0;
+    snprintf(path, len, "%s/../modelDescription.xml", resources);
+    FILE *f = fopen(path, "rb");
+    free(path);
+    if (f == NULL)
+        return 0;
+    char head[8192];
+    size_t got = fread(head, 1, sizeof head - 1, f);
+    fclose(f);
+    head[got] = '\0';
+    const char *g = strstr(head, " guid=\"");
+    if (g == NULL)
+        return 0;
+    g += 7;
+    const char *end = strchr(g, '"');
+    if (end == NULL)
+        return 0;
+    size_t glen = (size_t)(end - g);
+    if (strlen(guid) == glen && strncmp(guid, g, glen) == 0)
+        return 0;
+    snprintf(expected, n, "%.*s", (int)glen, g);
+    return -1;
+}
+
+/* Make the slave instance (and take its log queue).  -1 with a Python error pending. */
+static int construct(Component *c)
+{
+    PyObject *kwargs = api.PyDict_New();
+    if (kwargs == NULL)
+        return -1;
+    PyObject *name = api.PyUnicode_FromString(c->name);
+    PyObject *res = api.PyUnicode_DecodeFSDefault(c->resources);
+    PyObject *vis = api.PyBool_FromLong(c->visible);
+    int bad = name == NULL || res == NULL || vis == NULL ||
+              api.PyDict_SetItemString(kwargs, "instance_name", name) < 0 ||
+              api.PyDict_SetItemString(kwargs, "resources", res) < 0 ||
+              api.PyDict_SetItemString(kwargs, "visible", vis) < 0;
+    xdecref(name);
+    xdecref(res);
+    xdecref(vis);
+    PyObject *args = bad ? NULL : api.PyTuple_New(0);
+    PyObject *instance = args ? api.PyObject_Call(c->cls, args, kwargs) : NULL;
+    xdecref(args);
+    api.Py_DecRef(kwargs);
+    if (instance == NULL)
+        return -1;
+    PyObject *get_queue = api.PyObject_GetAttrString(instance, "_get_log_queue");
+    PyObject *none = get_queue ? api.PyTuple_New(0) : NULL;
+    PyObject *queue = none ? api.PyObject_Call(get_queue, none, NULL) : NULL;
+    xdecref(none);
+    xdecref(get_queue);
+    if (queue == NULL) {
+        api.Py_DecRef(instance);
+        return -1;
+    }
+    c->instance = instance;
+    c->queue = queue;
+    return 0;
+}
+
+/* Put the resources on sys.path (if missing), import the module, take the class.  -1
+ * with a message in `why` (a Python error, if any, has been turned into text). */
+static int find_class(Component *c, char *why, size_t n)
+{
+    char *module_name = slave_module(c->resources);
+    char *class_name = model_identifier();
+    if (module_name == NULL) {
+        snprintf(why, n, "cannot read %s/slavemodule.txt", c->resources);
+        free(class_name);
+        return -1;
+    }
+    if (class_name == NULL)
+        class_name = strdup(module_name);
+    int rc = -1;
+    PyObject *path = api.PySys_GetObject("path"); /* borrowed */
+    PyObject *entry = api.PyUnicode_DecodeFSDefault(c->resources);
+    PyObject *module = NULL, *cls = NULL;
+    if (path != NULL && entry != NULL) {
+        int has = api.PySequence_Contains(path, entry);
+        if (has == 0)
+            has = api.PyList_Insert(path, 0, entry) == 0 ? 1 : -1;
+        if (has == 1)
+            module = api.PyImport_ImportModule(module_name);
+    }
+    if (module != NULL && class_name != NULL)
+        cls = api.PyObject_GetAttrString(module, class_name);
+    if (cls != NULL && !api.PyCallable_Check(cls)) {
+        snprintf(why, n, "%s.%s is not a class", module_name, class_name);
+    } else if (cls != NULL) {
+        c->cls = incref(cls);
+        rc = 0;
+    } else if (api.PyErr_Occurred()) {
+        char *text = exception_text();
+        snprintf(why, n, "cannot load the slave class %s from module %s: %s",
+                 class_name ? class_name : "?", module_name, text ? text : "?");
+        free(text);
+    } else {
+        snprintf(why, n, "cannot load the slave class (sys.path is not a list)");
+    }
+    xdecref(cls);
+    xdecref(module);
+    xdecref(entry);
+    free(module_name);
+    free(class_name);
+    return rc;
+}
+
+static void release_slave(Component *c)
+{
+    xdecref(c->queue);
+    xdecref(c->instance);
+    c->queue = NULL;
+    c->instance = NULL;
+}
+
+static void free_strings(Component *c)
+{
+    for (size_t i = 0; i < c->n_strings; i++)
+        free(c->strings[i]);
+    free(c->strings);
+    c->strings = NULL;
+    c->n_strings = 0;
+}
+
+static void free_categories(Component *c)
+{
+    for (size_t i = 0; i < c->n_categories; i++)
+        free(c->categories[i]);
+    free(c->categories);
+    c->categories = NULL;
+    c->n_categories = 0;
+}
+
+static void free_component(Component *c)
+{
+    free_strings(c);
+    free_categories(c);
+    free(c->name);
+    free(c->resources);
+    free(c);
+}
+
+/* --- inquire, logging -------------------------------------------------------------------- */
+PRHTS_EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+
+PRHTS_EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+PRHTS_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn,
+                                             size_t nCategories, const fmi2String categories[])
+{
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    if (nCategories > 0 && categories == NULL) {
+        logf_(c, fmi2Error, "fmi2SetDebugLogging: %zu categories but no array", nCategories);
+        return fmi2Error;
+    }
+    free_categories(c);
+    c->logging_on = loggingOn != fmi2False;
+    if (nCategories > 0) {
+        c->categories = calloc(nCategories, sizeof *c->categories);
+        if (c->categories == NULL)
+            return fmi2Error;
+        for (size_t i = 0; i < nCategories; i++) {
+            char *copy = categories[i] ? strdup(categories[i]) : NULL;
+            if (copy != NULL)
+                c->categories[c->n_categories++] = copy;
+        }
+    }
+    return fmi2OK;
+}
+
+/* --- life cycle ------------------------------------------------------------------------- */
+PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
+                                           fmi2String guid, fmi2String resourceLocation,
+                                           const fmi2CallbackFunctions *functions,
+                                           fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    Component *c = calloc(1, sizeof *c);
+    if (c == NULL)
+        return NULL;
+    if (functions != NULL)
+        c->cb = *functions;
+    c->name = strdup(instanceName ? instanceName : "");
+    c->visible = visible != fmi2False;
+    c->logging_on = loggingOn != fmi2False;
+    char why[2048] = "";
+    char expected[128];
+    if (c->name == NULL) {
+        free_component(c);
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        logf_(c, fmi2Error, "fmi2Instantiate: this FMU is for co-simulation only");
+        free_component(c);
+        return NULL;
+    }
+    c->resources = resource_path(resourceLocation);
+    if (c->resources == NULL) {
+        logf_(c, fmi2Error, "fmi2Instantiate: no usable resource location (got %s)",
+              resourceLocation ? resourceLocation : "NULL");
+        free_component(c);
+        return NULL;
+    }
+    if (check_guid(c->resources, guid, expected, sizeof expected) != 0) {
+        logf_(c, fmi2Error, "fmi2Instantiate: GUID %s is not this FMU's (%s)", guid, expected);
+        free_component(c);
+        return NULL;
+    }
+    if (python_ready(why, sizeof why) != 0) {
+        logf_(c, fmi2Fatal, "fmi2Instantiate: %s", why);
+        free_component(c);
+        return NULL;
+    }
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    int ok = find_class(c, why, sizeof why) == 0;
+    if (ok && construct(c) != 0) {
+        char *text = exception_text();
+        drain(c);
+        snprintf(why, sizeof why, "the slave could not be constructed: %s", text ? text : "?");
+        free(text);
+        ok = 0;
+    }
+    if (ok) {
+        drain(c);
+    } else {
+        logf_(c, fmi2Fatal, "fmi2Instantiate: %s", why);
+        release_slave(c);
+        xdecref(c->cls);
+    }
+    api.PyGILState_Release(gil);
+    if (!ok) {
+        free_component(c);
+        return NULL;
+    }
+    return c;
+}
+
+PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
+{
+    Component *c = comp;
+    if (c == NULL)
+        return;
+    if (api_ready && api.Py_IsInitialized()) {
+        PyGILState_STATE gil = api.PyGILState_Ensure();
+        drain(c);
+        release_slave(c);
+        xdecref(c->cls);
+        c->cls = NULL;
+        api.PyGILState_Release(gil);
+    } /* else the interpreter is gone, and with it what the slave held */
+    free_component(c);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
+                                            fmi2Real tolerance, fmi2Real startTime,
+                                            fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2SetupExperiment");
+    if (st != fmi2OK)
+        return st;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *stop = stopTimeDefined ? api.PyFloat_FromDouble(stopTime) : incref(api.None);
+    PyObject *tol = toleranceDefined ? api.PyFloat_FromDouble(tolerance) : incref(api.None);
+    st = invoke_status(c, "fmi2SetupExperiment", "setup_experiment",
+                       pack(3, api.PyFloat_FromDouble(startTime), stop, tol));
+    if (st == fmi2OK)
+        c->last_time = startTime;
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+static fmi2Status plain_call(fmi2Component comp, const char *fmi, const char *method)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, fmi);
+    if (st != fmi2OK)
+        return st;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    st = invoke_status(c, fmi, method, api.PyTuple_New(0));
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    return plain_call(c, "fmi2EnterInitializationMode", "enter_initialization_mode");
+}
+
+PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    return plain_call(c, "fmi2ExitInitializationMode", "exit_initialization_mode");
+}
+
+PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component comp)
+{
+    Component *c = comp;
+    if (c != NULL && !c->broken && api_ready && !api.Py_IsInitialized()) {
+        /* a host that terminates from a finalizer at interpreter exit (libcosimpy's
+         * execution object): the slave ends with the interpreter, nothing is left to do */
+        logf_(c, fmi2OK, "fmi2Terminate: the Python interpreter has ended, and the slave with it");
+        return fmi2OK;
+    }
+    return plain_call(c, "fmi2Terminate", "terminate");
+}
+
+PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component comp)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2Reset");
+    if (st != fmi2OK)
+        return st;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    drain(c);
+    release_slave(c);
+    c->last_time = 0.0;
+    c->wants_terminate = 0;
+    if (construct(c) != 0) {
+        char *text = exception_text();
+        c->broken = 1;
+        logf_(c, fmi2Fatal, "fmi2Reset: the slave could not be constructed again: %s",
+              text ? text : "?");
+        free(text);
+        st = fmi2Fatal;
+    } else {
+        drain(c);
+    }
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
+                                   fmi2Real communicationStepSize,
+                                   fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2DoStep");
+    if (st != fmi2OK)
+        return st;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *r = invoke(c, "fmi2DoStep", "do_step",
+                         pack(2, api.PyFloat_FromDouble(currentCommunicationPoint),
+                              api.PyFloat_FromDouble(communicationStepSize)));
+    if (r == NULL) {
+        st = fmi2Error;
+    } else {
+        int done = api.PyObject_IsTrue(r);
+        api.Py_DecRef(r);
+        if (done < 0) {
+            python_failed(c, "fmi2DoStep");
+            st = fmi2Error;
+        } else if (done) {
+            c->last_time = currentCommunicationPoint + communicationStepSize;
+        } else {
+            c->wants_terminate = 1;
+            logf_(c, fmi2Discard, "fmi2DoStep: the step from t = %.17g s was not completed",
+                  currentCommunicationPoint);
+            st = fmi2Discard;
+        }
+    }
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2CancelStep(fmi2Component comp)
+{
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    logf_(c, fmi2Error, "fmi2CancelStep: no step is pending (fmi2DoStep is synchronous)");
+    return fmi2Error;
+}
+
+/* --- values ------------------------------------------------------------------------------- */
+static PyObject *vr_list(const fmi2ValueReference vr[], size_t nvr)
+{
+    PyObject *list = api.PyList_New((Py_ssize_t)nvr);
+    if (list == NULL)
+        return NULL;
+    for (size_t i = 0; i < nvr; i++) {
+        PyObject *o = api.PyLong_FromUnsignedLong(vr[i]);
+        if (o == NULL) {
+            api.Py_DecRef(list);
+            return NULL;
+        }
+        api.PyList_SetItem(list, (Py_ssize_t)i, o);
+    }
+    return list;
+}
+
+static fmi2Status arrays_ok(Component *c, const char *fmi, size_t nvr, const void *vr,
+                            const void *values)
+{
+    if (nvr > 0 && (vr == NULL || values == NULL)) {
+        logf_(c, fmi2Error, "%s: %zu value references but a NULL array", fmi, nvr);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+enum kind { REAL, INTEGER, BOOLEAN, STRING };
+static const char *const GETTERS[] = {"get_real", "get_integer", "get_boolean", "get_string"};
+static const char *const SETTERS[] = {"set_real", "set_integer", "set_boolean", "set_string"};
+
+/* Store item (the i-th value a getter returned) in out[i]; 0, or -1 with an error set. */
+static int store(Component *c, enum kind k, PyObject *item, size_t i, void *out)
+{
+    switch (k) {
+    case REAL: {
+        double d = api.PyFloat_AsDouble(item);
+        if (d == -1.0 && api.PyErr_Occurred())
+            return -1;
+        ((fmi2Real *)out)[i] = d;
+        return 0;
+    }
+    case INTEGER: {
+        long v = api.PyLong_AsLong(item);
+        if (v == -1 && api.PyErr_Occurred())
+            return -1;
+        if (v < INT_MIN || v > INT_MAX) {
+            logf_(c, fmi2Error, "fmi2GetInteger: value %ld does not fit an fmi2Integer", v);
+            return -2;
+        }
+        ((fmi2Integer *)out)[i] = (fmi2Integer)v;
+        return 0;
+    }
+    case BOOLEAN: {
+        int b = api.PyObject_IsTrue(item);
+        if (b < 0)
+            return -1;
+        ((fmi2Boolean *)out)[i] = b ? fmi2True : fmi2False;
+        return 0;
+    }
+    case STRING: {
+        Py_ssize_t n;
+        const char *u = api.PyUnicode_AsUTF8AndSize(item, &n);
+        if (u == NULL)
+            return -1;
+        c->strings[i] = strdup(u);
+        if (c->strings[i] == NULL)
+            return -2;
+        c->n_strings = i + 1;
+        ((fmi2String *)out)[i] = c->strings[i];
+        return 0;
+    }
+    }
+    return -2;
+}
+
+static const char *const GET_NAMES[] = {"fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean",
+                                        "fmi2GetString"};
+static const char *const SET_NAMES[] = {"fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean",
+                                        "fmi2SetString"};
+
+static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueReference vr[],
+                             size_t nvr, void *out)
+{
+    Component *c = comp;
+    const char *fmi = GET_NAMES[k];
+    fmi2Status st = usable(c, fmi);
+    if (st == fmi2OK)
+        st = arrays_ok(c, fmi, nvr, vr, out);
+    if (st != fmi2OK)
+        return st;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    if (k == STRING) {
+        free_strings(c);
+        c->strings = calloc(nvr ? nvr : 1, sizeof *c->strings);
+    }
+    PyObject *r = (k == STRING && c->strings == NULL)
+                      ? NULL
+                      : invoke(c, fmi, GETTERS[k], pack(1, vr_list(vr, nvr)));
+    if (r == NULL) {
+        st = fmi2Error;
+    } else {
+        Py_ssize_t n = api.PySequence_Size(r);
+        if (n != (Py_ssize_t)nvr) {
+            api.PyErr_Clear();
+            logf_(c, fmi2Error, "%s: %s returned %zd values for %zu value references", fmi,
+                  GETTERS[k], n, nvr);
+            st = fmi2Error;
+        }
+        for (size_t i = 0; st == fmi2OK && i < nvr; i++) {
+            PyObject *item = api.PySequence_GetItem(r, (Py_ssize_t)i);
+            int rc = item ? store(c, k, item, i, out) : -1;
+            xdecref(item);
+            if (rc == -1)
+                python_failed(c, fmi);
+            if (rc != 0)
+                st = fmi2Error;
+        }
+        api.Py_DecRef(r);
+    }
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+static PyObject *value_list(Component *c, enum kind k, const void *values, size_t nvr)
+{
+    PyObject *list = api.PyList_New((Py_ssize_t)nvr);
+    if (list == NULL)
+        return NULL;
+    for (size_t i = 0; i < nvr; i++) {
+        PyObject *o = NULL;
+        switch (k) {
+        case REAL: o = api.PyFloat_FromDouble(((const fmi2Real *)values)[i]); break;
+        case INTEGER: o = api.PyLong_FromLong(((const fmi2Integer *)values)[i]); break;
+        case BOOLEAN: o = api.PyBool_FromLong(((const fmi2Boolean *)values)[i]); break;
+        case STRING: {
+            fmi2String s = ((const fmi2String *)values)[i];
+            o = s ? api.PyUnicode_FromString(s) : NULL;
+            if (s == NULL) {
+                logf_(c, fmi2Error, "fmi2SetString: value %zu is NULL", i);
+                api.Py_DecRef(list);
+                return NULL;
+            }
+            break;
+        }
+        }
+        if (o == NULL) {
+            api.Py_DecRef(list);
+            return NULL;
+        }
+        api.PyList_SetItem(list, (Py_ssize_t)i, o);
+    }
+    return list;
+}
+
+static fmi2Status set_values(fmi2Component comp, enum kind k, const fmi2ValueReference vr[],
+                             size_t nvr, const void *values)
+{
+    Component *c = comp;
+    const char *fmi = SET_NAMES[k];
+    fmi2Status st = usable(c, fmi);
+    if (st == fmi2OK)
+        st = arrays_ok(c, fmi, nvr, vr, values);
+    if (st != fmi2OK)
+        return st;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *list = value_list(c, k, values, nvr);
+    if (list == NULL && !api.PyErr_Occurred()) {
+        st = fmi2Error; /* logged by value_list */
+    } else {
+        st = invoke_status(c, fmi, SETTERS[k], pack(2, vr_list(vr, nvr), list));
+    }
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                    fmi2Real value[])
+{
+    return get_values(c, REAL, vr, nvr, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t nvr, fmi2Integer value[])
+{
+    return get_values(c, INTEGER, vr, nvr, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t nvr, fmi2Boolean value[])
+{
+    return get_values(c, BOOLEAN, vr, nvr, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[],
+                                      size_t nvr, fmi2String value[])
+{
+    return get_values(c, STRING, vr, nvr, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                    const fmi2Real value[])
+{
+    return set_values(c, REAL, vr, nvr, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t nvr, const fmi2Integer value[])
+{
+    return set_values(c, INTEGER, vr, nvr, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t nvr, const fmi2Boolean value[])
+{
+    return set_values(c, BOOLEAN, vr, nvr, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[],
+                                      size_t nvr, const fmi2String value[])
+{
+    return set_values(c, STRING, vr, nvr, value);
+}
+
+/* --- FMU states ------------------------------------------------------------------------- */
+static State *valid_state(Component *c, const char *fmi, fmi2FMUstate s)
+{
+    State *state = s;
+    if (state == NULL || state->magic != STATE_MAGIC || state->obj == NULL) {
+        logf_(c, fmi2Error, "%s: not an FMU state of this FMU (NULL or freed)", fmi);
+        return NULL;
+    }
+    return state;
+}
+
+/* Store obj (stolen) in *slot: the state there is reused, or a new one made. */
+static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, PyObject *obj)
+{
+    State *state = *slot;
+    if (state != NULL && state->magic == STATE_MAGIC) {
+        xdecref(state->obj);
+        state->obj = obj;
+        return fmi2OK;
+    }
+    state = malloc(sizeof *state);
+    if (state == NULL) {
+        api.Py_DecRef(obj);
+        logf_(c, fmi2Error, "%s: out of memory", fmi);
+        return fmi2Error;
+    }
+    state->magic = STATE_MAGIC;
+    state->obj = obj;
+    *slot = state;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2GetFMUstate");
+    if (st != fmi2OK)
+        return st;
+    if (FMUstate == NULL) {
+        logf_(c, fmi2Error, "fmi2GetFMUstate: NULL pointer to the state");
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *r = invoke(c, "fmi2GetFMUstate", "_get_fmu_state", api.PyTuple_New(0));
+    st = r ? put_state(c, "fmi2GetFMUstate", FMUstate, r) : fmi2Error;
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2SetFMUstate");
+    if (st != fmi2OK)
+        return st;
+    State *state = valid_state(c, "fmi2SetFMUstate", FMUstate);
+    if (state == NULL)
+        return fmi2Error;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    st = invoke_status(c, "fmi2SetFMUstate", "_set_fmu_state", pack(1, incref(state->obj)));
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
+{
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    if (FMUstate == NULL || *FMUstate == NULL)
+        return fmi2OK;
+    State *state = valid_state(c, "fmi2FreeFMUstate", *FMUstate);
+    if (state == NULL)
+        return fmi2Error;
+    if (api.Py_IsInitialized()) {
+        PyGILState_STATE gil = api.PyGILState_Ensure();
+        api.Py_DecRef(state->obj);
+        api.PyGILState_Release(gil);
+    }
+    state->magic = 0;
+    state->obj = NULL;
+    free(state);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+/* The serialized state (a new bytes object), or NULL after logging why. */
+static PyObject *serialized(Component *c, const char *fmi, State *state)
+{
+    PyObject *b = invoke(c, fmi, "_fmu_state_to_bytes", pack(1, incref(state->obj)));
+    if (b == NULL)
+        return NULL;
+    char *data;
+    Py_ssize_t n;
+    if (api.PyBytes_AsStringAndSize(b, &data, &n) < 0) {
+        api.Py_DecRef(b);
+        python_failed(c, fmi);
+        return NULL;
+    }
+    return b;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate,
+                                                   size_t *size)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2SerializedFMUstateSize");
+    if (st != fmi2OK)
+        return st;
+    State *state = valid_state(c, "fmi2SerializedFMUstateSize", FMUstate);
+    if (state == NULL)
+        return fmi2Error;
+    if (size == NULL) {
+        logf_(c, fmi2Error, "fmi2SerializedFMUstateSize: NULL pointer to the size");
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *b = serialized(c, "fmi2SerializedFMUstateSize", state);
+    if (b != NULL) {
+        char *data;
+        Py_ssize_t n;
+        api.PyBytes_AsStringAndSize(b, &data, &n);
+        *size = (size_t)n;
+        api.Py_DecRef(b);
+    } else {
+        st = fmi2Error;
+    }
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate,
+                                              fmi2Byte serializedState[], size_t size)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2SerializeFMUstate");
+    if (st != fmi2OK)
+        return st;
+    State *state = valid_state(c, "fmi2SerializeFMUstate", FMUstate);
+    if (state == NULL)
+        return fmi2Error;
+    if (serializedState == NULL && size > 0) {
+        logf_(c, fmi2Error, "fmi2SerializeFMUstate: NULL buffer");
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *b = serialized(c, "fmi2SerializeFMUstate", state);
+    if (b != NULL) {
+        char *data;
+        Py_ssize_t n;
+        api.PyBytes_AsStringAndSize(b, &data, &n);
+        if ((size_t)n > size) {
+            logf_(c, fmi2Error,
+                  "fmi2SerializeFMUstate: the state needs %zd bytes, the buffer has %zu "
+                  "(ask fmi2SerializedFMUstateSize)",
+                  n, size);
+            st = fmi2Error;
+        } else if (n > 0) {
+            memcpy(serializedState, data, (size_t)n);
+        }
+        api.Py_DecRef(b);
+    } else {
+        st = fmi2Error;
+    }
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp,
+                                                const fmi2Byte serializedState[], size_t size,
+                                                fmi2FMUstate *FMUstate)
+{
+    Component *c = comp;
+    fmi2Status st = usable(c, "fmi2DeSerializeFMUstate");
+    if (st != fmi2OK)
+        return st;
+    if (FMUstate == NULL || (serializedState == NULL && size > 0)) {
+        logf_(c, fmi2Error, "fmi2DeSerializeFMUstate: NULL pointer");
+        return fmi2Error;
+    }
+    if (size > (size_t)PY_SSIZE_T_MAX) {
+        logf_(c, fmi2Error, "fmi2DeSerializeFMUstate: %zu bytes is too large", size);
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *data = api.PyBytes_FromStringAndSize(size ? serializedState : "", (Py_ssize_t)size);
+    PyObject *r = invoke(c, "fmi2DeSerializeFMUstate", "_fmu_state_from_bytes", pack(1, data));
+    st = r ? put_state(c, "fmi2DeSerializeFMUstate", FMUstate, r) : fmi2Error;
+    api.PyGILState_Release(gil);
+    return st;
+}
+
+/* --- not provided (the model description says so) ----------------------------------------- */
+static fmi2Status unsupported(fmi2Component comp, const char *fmi, const char *why)
+{
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    logf_(c, fmi2Error, "%s: %s", fmi, why);
+    return fmi2Error;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
+                                                     const fmi2ValueReference vUnknown_ref[],
+                                                     size_t nUnknown,
+                                                     const fmi2ValueReference vKnown_ref[],
+                                                     size_t nKnown, const fmi2Real dvKnown[],
+                                                     fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown,
+        (void)dvUnknown;
+    return unsupported(c, "fmi2GetDirectionalDerivative",
+                       "not provided (providesDirectionalDerivative is false)");
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c,
+                                                    const fmi2ValueReference vr[], size_t nvr,
+                                                    const fmi2Integer order[],
+                                                    const fmi2Real value[])
+{
+    (void)vr, (void)nvr, (void)order, (void)value;
+    return unsupported(c, "fmi2SetRealInputDerivatives",
+                       "not provided (canInterpolateInputs is false; set the <input>_rate "
+                       "inputs instead)");
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c,
+                                                     const fmi2ValueReference vr[], size_t nvr,
+                                                     const fmi2Integer order[],
+                                                     fmi2Real value[])
+{
+    (void)vr, (void)nvr, (void)order, (void)value;
+    return unsupported(c, "fmi2GetRealOutputDerivatives",
+                       "not provided (maxOutputDerivativeOrder is 0)");
+}
+
+/* --- status inquiry ------------------------------------------------------------------------- */
+PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s,
+                                      fmi2Status *value)
+{
+    (void)s, (void)value;
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    logf_(c, fmi2Discard, "fmi2GetStatus: no asynchronous step, no status to report");
+    return fmi2Discard;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s,
+                                          fmi2Real *value)
+{
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    if (s != fmi2LastSuccessfulTime || value == NULL) {
+        logf_(c, fmi2Discard, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is reported");
+        return fmi2Discard;
+    }
+    *value = c->last_time;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s,
+                                             fmi2Integer *value)
+{
+    (void)s, (void)value;
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    logf_(c, fmi2Discard, "fmi2GetIntegerStatus: no integer status to report");
+    return fmi2Discard;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s,
+                                             fmi2Boolean *value)
+{
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    if (s != fmi2Terminated || value == NULL) {
+        logf_(c, fmi2Discard, "fmi2GetBooleanStatus: only fmi2Terminated is reported");
+        return fmi2Discard;
+    }
+    *value = c->wants_terminate ? fmi2True : fmi2False;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s,
+                                            fmi2String *value)
+{
+    (void)s, (void)value;
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    logf_(c, fmi2Discard, "fmi2GetStringStatus: no asynchronous step, no status to report");
+    return fmi2Discard;
+}

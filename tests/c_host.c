@@ -1,0 +1,89 @@
+/* A minimal native FMI 2.0 host for tests/test_export_library.py: loads an unpacked FMU's
+ * binary with dlopen (no libpython in this process), instantiates it, initialises it,
+ * steps it, provokes one refused call, and frees it.  Prints every log line and the last
+ * values of value references 0..2.
+ *
+ *   c_host <binary.so> <resource URI> <guid> <steps>
+ */
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "prhts_fmi2.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...)
+{
+    (void)env;
+    char text[4096];
+    va_list ap;
+    va_start(ap, message);
+    vsnprintf(text, sizeof text, message, ap);
+    va_end(ap);
+    printf("log %s %d %s: %s\n", name, (int)status, category, text);
+}
+
+typedef fmi2Component (*instantiate_t)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                       const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+typedef fmi2Status (*setup_t)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean,
+                              fmi2Real);
+typedef fmi2Status (*call_t)(fmi2Component);
+typedef fmi2Status (*step_t)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+typedef fmi2Status (*get_real_t)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
+typedef void (*free_t)(fmi2Component);
+
+#define LOAD(type, name)                                                                    \
+    type name;                                                                              \
+    *(void **)(&name) = dlsym(lib, #name);                                                  \
+    if (name == NULL) {                                                                     \
+        fprintf(stderr, "missing %s\n", #name);                                             \
+        return 2;                                                                           \
+    }
+
+int main(int argc, char **argv)
+{
+    if (argc != 5) {
+        fprintf(stderr, "usage: c_host <binary.so> <resource URI> <guid> <steps>\n");
+        return 2;
+    }
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (lib == NULL) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 2;
+    }
+    LOAD(instantiate_t, fmi2Instantiate)
+    LOAD(setup_t, fmi2SetupExperiment)
+    LOAD(call_t, fmi2EnterInitializationMode)
+    LOAD(call_t, fmi2ExitInitializationMode)
+    LOAD(step_t, fmi2DoStep)
+    LOAD(get_real_t, fmi2GetReal)
+    LOAD(call_t, fmi2Terminate)
+    LOAD(free_t, fmi2FreeInstance)
+
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = fmi2Instantiate("native", fmi2CoSimulation, argv[3], argv[2], &cb,
+                                      fmi2False, fmi2False);
+    if (c == NULL) {
+        printf("instantiate failed\n");
+        return 1;
+    }
+    int steps = atoi(argv[4]);
+    double h = 1.5e-5;
+    if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
+        fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK)
+        return 1;
+    for (int i = 0; i < steps; i++)
+        if (fmi2DoStep(c, i * h, h, fmi2True) != fmi2OK)
+            return 1;
+    fmi2ValueReference vr[3] = {0, 1, 2}, bad = 4000000000u;
+    fmi2Real values[3];
+    if (fmi2GetReal(c, vr, 3, values) != fmi2OK)
+        return 1;
+    printf("values %.17g %.17g %.17g\n", values[0], values[1], values[2]);
+    printf("bad reference: status %d\n", (int)fmi2GetReal(c, &bad, 1, values));
+    printf("terminate: status %d\n", (int)fmi2Terminate(c));
+    fmi2FreeInstance(c);
+    printf("done\n");
+    return 0;
+}
