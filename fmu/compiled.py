@@ -11,7 +11,8 @@ The compiled code is cached per user, never inside the unpacked FMU (a temporary
 directory): under ``$NUMBA_CACHE_DIR/prhts-fmu`` if that is set, else
 ``$XDG_CACHE_HOME/prhts/fmu-numba`` (default ``~/.cache/prhts/fmu-numba``), in a
 folder named after the package and a hash of its sources, so that a sweep worker
-compiles once and a rebuilt FMU never loads stale code.
+compiles once and a rebuilt FMU never loads stale code (``PRHTS_FMU_CACHE=0``: no disk
+cache, each process compiles once).
 
 The plain-Python path runs when the FMU parameter ``compiled`` is false, when the
 environment variable ``PRHTS_FMU_PLAIN`` is set to anything but ``0`` or empty, when
@@ -31,6 +32,7 @@ from pathlib import Path
 from . import _kernel, fmu_ode
 
 PLAIN_ENV = "PRHTS_FMU_PLAIN"
+CACHE_ENV = "PRHTS_FMU_CACHE"  # "0": no per-user disk cache
 PACKAGE = __name__.rpartition(".")[0]
 HERE = Path(__file__).resolve().parent
 
@@ -85,12 +87,9 @@ def _build():
     for function in _kernel.KERNELS:
         register_jitable(function)
     rk4 = numba.njit(_nrt=False)(fmu_ode.rk4)  # allocation-free: no reference counting
-    # Loading this cache corrupts the heap at interpreter exit (measured: "corrupted
-    # double-linked list", 3 of 5 runs of one instantiate/step/free; 0 of 10 when compiled
-    # afresh), so it is opt-in (PRHTS_FMU_CACHE=1) until that is understood: a process
-    # compiles once (2-5 s per FMU), every instance after the first reuses it.
-    where = "compiled in this process (PRHTS_FMU_CACHE=1: per-user disk cache)"
-    if os.environ.get("PRHTS_FMU_CACHE") == "1":
+    # the per-user disk cache, unless PRHTS_FMU_CACHE=0 (then every process compiles once)
+    where = "compiled in this process (PRHTS_FMU_CACHE=0: no disk cache)"
+    if os.environ.get(CACHE_ENV, "1") != "0":
         directory = cache_root() / f"{PACKAGE}-{numba.__version__}-{_sources_digest()}"
         try:
             rk4._cache = _cache_for(rk4.py_func, directory)

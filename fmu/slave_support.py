@@ -106,6 +106,7 @@ class ModelSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self._in_call = False
         self._step_inputs = {}  # value reference -> (validator, setter) of each Real input
+        self._step_outputs = {}  # value reference -> each Real output (set at initialisation)
         self.mode = INSTANTIATED
         self.author = "prhts developers"
         self.license = "MIT"
@@ -148,15 +149,15 @@ class ModelSlave(Fmi2Slave):
             None,
         )
         self.validators["substeps"] = self.check_substeps
-        self.compiled = False  # opt-in (docs/speed.md): see the description below
+        self.compiled = True  # compiled when the host can import numba (docs/speed.md)
         self._rk4 = None  # chosen at the first do_step (compiled.stepper)
         self.add(
             Boolean(
                 "compiled",
                 causality=Fmi2Causality.parameter,
                 variability=Fmi2Variability.fixed,
-                description="true: run do_step's RK4 compiled by numba if the host process can "
-                "import it (same equations and results, 18-30x faster); false (default): the "
+                description="true (default): run do_step's RK4 compiled by numba if the host "
+                "process can import it (same equations and results, 18-30x faster); false: the "
                 "plain-Python RK4",
             ),
             None,
@@ -323,8 +324,9 @@ class ModelSlave(Fmi2Slave):
 
     def read(self, vrs, kind, convert):
         values = []
+        hot = self._step_outputs if kind is Real else {}  # Real outputs once initialised
         for vr in vrs:
-            var = self.variable(vr, kind)
+            var = hot.get(vr) or self.variable(vr, kind)
             try:
                 value = convert(var.getter())
             except FmuError as err:
@@ -541,6 +543,11 @@ class ModelSlave(Fmi2Slave):
             vr: (self.validators.get(var.name, _accept), var.setter)
             for vr, var in self.vars.items()
             if isinstance(var, Real) and var.causality == Fmi2Causality.input
+        }
+        self._step_outputs = {
+            vr: var
+            for vr, var in self.vars.items()
+            if isinstance(var, Real) and var.causality == Fmi2Causality.output
         }
 
     @guarded

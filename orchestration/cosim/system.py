@@ -51,7 +51,7 @@ def run_values(params: SystemParams, macro_per_period: int) -> dict:
     values = component_values(params)
     for comp in values.values():
         comp["substeps"] = REFERENCE_STEPS // macro_per_period
-        comp["compiled"] = True  # numba in this process: the FMUs' RK4 compiled (opt-in)
+        comp["compiled"] = True  # the FMUs' RK4 compiled when numba is importable (the default)
     return values
 
 
