@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from c_kernel import CKernel  # noqa: E402
 
 from prhts import SystemParams, system  # noqa: E402
+from prhts import gear_train as gt  # noqa: E402
 from prhts import monolithic as mono  # noqa: E402
 from prhts import torque_converter as tc  # noqa: E402
 
@@ -47,9 +48,12 @@ def check_agreement(ck: CKernel, pg, pc, y0, dt, steps) -> str:
         y[:6] = y0[:6] + 3e-5 * rng.standard_normal(6)  # both sides of the backlash
         y[n + tc.N_ST] = rng.choice([0.0, 5.0 * rng.random()])  # held and free stator
         t = rng.random() * 1e-3
+        p = pg.copy()  # every planet slot exercised: a random static offset on each planet
+        for i in range(int(p[gt.N_PLANETS])):
+            p[gt.PHASES + gt.PLANET_SLOTS * i + 4] = 5e-6 * rng.standard_normal()
         ref = [0.0] * y.size
-        system.rhs(t, y.tolist(), pg.tolist(), pc.tolist(), ref)  # plain Python
-        c = ck.rhs(t, y, pg, pc)
+        system.rhs(t, y.tolist(), p.tolist(), pc.tolist(), ref)  # plain Python
+        c = ck.rhs(t, y, p, pc)
         worst = max(worst, float(np.max(np.abs(c - ref) / np.maximum(np.abs(ref), 1e-300))))
     if worst > 1e-13:
         raise SystemExit(f"C derivative departs from the Python source: relative {worst:.2e}")

@@ -135,6 +135,7 @@ RANGE_REASONS = {
     "backlash": "0.1 um to 1 mm: the displacement x = delta / b needs b > 0, and below 0.1 um it is lost in rounding",
     "te_sun": "profile errors up to 1 mm",
     "te_ring": "as te_sun",
+    "pin_error": "twice the loosest ISO carrier pin-hole position tolerance (30 um), either way",
     "phase_ring": "a phase: one turn either way",
     "Omega": "0.01 to 10 times the natural frequency: below, one mesh period takes more than 100 natural periods",
     "zeta": "light to critical mesh damping",

@@ -78,13 +78,16 @@ HARMONICS = 33  # number of stiffness harmonics H (1 = the pure cosine of the pa
 MAX_HARMONICS = 8
 KH_S = 34  # stiffness harmonic amplitudes of the sun meshes, N/m (MAX_HARMONICS slots)
 KH_R = KH_S + MAX_HARMONICS  # the same for the ring meshes
-PHASES = KH_R + MAX_HARMONICS  # per planet: cos, sin of its sun and ring mesh phase offsets
+# per planet, PLANET_SLOTS entries from PHASES + PLANET_SLOTS n: cos, sin of its sun and ring
+# mesh phase offsets, then the static offset of both its mesh deflections (m; a pin error)
+PHASES = KH_R + MAX_HARMONICS
+PLANET_SLOTS = 5
 N_PARAMS = PHASES  # length of the fixed head; the packed vector has n_params(N) entries
 
 
 def n_params(n_planets: int) -> int:
     """Length of the packed gear-train parameter vector for ``n_planets`` planets."""
-    return PHASES + 4 * n_planets
+    return PHASES + PLANET_SLOTS * n_planets
 
 
 def n_states(n_planets: int) -> int:
@@ -119,7 +122,7 @@ def planet_excitation(c, s, p, n):
     theta_s = w_m t + psi_sn and theta_r = w_m t + phi_r + psi_rn of this planet.
     """
     w = p[OMEGA_M]
-    j = PHASES + 4 * n
+    j = PHASES + PLANET_SLOTS * n
     cs = c * p[j] - s * p[j + 1]
     ss = s * p[j] + c * p[j + 1]
     cr = c * p[j + 2] - s * p[j + 3]
@@ -144,8 +147,8 @@ def planet_excitation(c, s, p, n):
     return (
         k_s,
         k_r,
-        p[E_S] * cs,
-        p[E_R] * cr,
+        p[E_S] * cs + p[j + 4],
+        p[E_R] * cr + p[j + 4],
         -p[E_S] * w * ss,
         -p[E_R] * w * sr,
         w * dks,

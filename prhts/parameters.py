@@ -203,6 +203,15 @@ class GearTrainParams(_Validated):
         "as te_sun: the same profile quality on the ring teeth",
         (0.0, 1e-3),
     )
+    pin_error: float = _p(
+        0.0,
+        "m",
+        "tangential position error of the first planet's pin on the carrier (the others exact), "
+        "positive along the carrier's rotation: the optional planet asymmetry",
+        "0: the paper's identical planets; ISO carrier pin-hole position tolerances are 10-30 um, "
+        "the range allows twice that",
+        (-60e-6, 60e-6),
+    )
     phase_ring: float = _p(
         3.094,
         "rad",
@@ -467,9 +476,12 @@ class GearTrainParams(_Validated):
         for n in range(self.n_planets):
             psi_s = 2.0 * math.pi * sun[n]
             psi_r = self.phase_ring + 2.0 * math.pi * ring[n]
-            j = gt.PHASES + 4 * n
+            j = gt.PHASES + gt.PLANET_SLOTS * n
             p[j], p[j + 1] = math.cos(psi_s), math.sin(psi_s)
             p[j + 2], p[j + 3] = math.cos(psi_r), math.sin(psi_r)
+            # a pin ahead by delta along the carrier's rotation acts on both meshes of its
+            # planet like a carrier rotation: -delta cos(alpha) in each deflection
+            p[j + 4] = -self.pin_error * math.cos(self.pressure_angle) if n == 0 else 0.0
         return p
 
 

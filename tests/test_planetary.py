@@ -75,6 +75,28 @@ def test_equal_load_sharing_between_identical_planets(base):
     assert np.ptp(f[:, 1]) < 1e-6 * abs(f[:, 1].mean()), f
 
 
+@pytest.mark.parametrize("pin_error", [12e-6, -5e-6])
+def test_a_pin_position_error_shares_the_load_unequally_as_the_statics_say(pin_error):
+    """One planet's pin out of place by delta (the optional asymmetry): in equilibrium
+    F_sn - F/N = 2 k_e (e_pn - mean e_p), e_p0 = -delta cos(alpha), k_e = k_sp k_rp / (k_sp + k_rp)
+    (docs/model.md); the total and each planet's sun/ring balance are unchanged."""
+    params = STATIC.replace(pin_error=pin_error)
+    g = params.gear
+    n = g.n_planets
+    run = mono.simulate(params, periods=400, steps_per_period=64, record_every=400 * 64)
+    f = _forces(params, run.y_final, run.t_final)
+    k_e = g.k_sp * g.k_rp / (g.k_sp + g.k_rp)
+    offsets = np.array([-pin_error * math.cos(g.pressure_angle)] + [0.0] * (n - 1))
+    expected = f[:, 0].mean() + 2.0 * k_e * (offsets - offsets.mean())
+    np.testing.assert_allclose(f[:, 0], expected, rtol=1e-5)
+    np.testing.assert_allclose(f[:, 1], f[:, 0], rtol=1e-5)  # each planet in balance
+    op = solve_operating_point(params)
+    r_bs = g.base_radii()[0]
+    assert f[:, 0].sum() == pytest.approx(op.tau_sun / r_bs, rel=1e-4)  # the total is unchanged
+    # and the imbalance is large: a few um move a tenth of a planet's load or more
+    assert abs(f[0, 0] - f[1, 0]) > 0.1 * abs(f[:, 0].mean())
+
+
 def test_planet_count_is_a_parameter():
     params = SystemParams().replace(
         n_planets=4, z_sun=20, z_planet=26, epsilon=0.0, te_sun=0.0, te_ring=0.0, zeta=0.2

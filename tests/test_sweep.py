@@ -304,7 +304,7 @@ def test_a_sweep_whose_workers_are_all_gone_says_so(tmp_path, monkeypatch):
     from orchestration.sweeps import runner
 
     monkeypatch.setattr(runner, "WORKER_TIMEOUT", 3)
-    cfg = small(points=6, transient=60000)  # seconds per point: still running at the loss
+    cfg = small(points=6, transient=1_000_000)  # ~40 s per point: still running at the loss
     with LocalCluster(
         n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:

@@ -59,14 +59,14 @@ void prhts_rhs(double t, const double *y, const double *pg, const double *pc, do
     const int n_h = (int)pg[GT_HARMONICS];
     double sum_s = 0.0, sum_r = 0.0;
     for (int i = 0; i < n_pl; i++) {
-        const int j = GT_PHASES + 4 * i;
+        const int j = GT_PHASES + GT_PLANET_SLOTS * i;
         const double cs = c * pg[j] - s * pg[j + 1];
         const double ss = s * pg[j] + c * pg[j + 1];
         const double cr = c * pg[j + 2] - s * pg[j + 3];
         const double sr = s * pg[j + 2] + c * pg[j + 3];
         double k_s = stiffness(cs, ss, pg[GT_K_SP], pg, GT_KH_S, n_h);
         double k_r = stiffness(cr, sr, pg[GT_K_RP], pg, GT_KH_R, n_h);
-        const double e_s = pg[GT_E_S] * cs, e_r = pg[GT_E_R] * cr;
+        const double e_s = pg[GT_E_S] * cs + pg[j + 4], e_r = pg[GT_E_R] * cr + pg[j + 4];
         const double de_s = -pg[GT_E_S] * w * ss, de_r = -pg[GT_E_R] * w * sr;
         const double d_s = y[GT_S] - y[GT_C] * ca + y[GT_P1 + i] + e_s;
         const double d_r = y[GT_R] - y[GT_C] * ca - y[GT_P1 + i] + e_r;

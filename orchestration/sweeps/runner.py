@@ -96,7 +96,10 @@ def run_sweep(
         for future in _finished(futures, client):
             branch, index = meta.pop(future.key)
             try:
-                result = future.result()
+                # a finished point whose worker left before its result was fetched would
+                # wait forever for a worker to recompute it: bounded, then failed (and
+                # redone on the next run, as every failed point)
+                result = future.result(timeout=WORKER_TIMEOUT)
             except Exception as err:  # noqa: BLE001 - a lost worker fails this point only
                 result = PointResult.failed(
                     branches[branch][index],
