@@ -138,16 +138,21 @@ class CompiledRK4:
         self.function = function
         self.work = numpy.empty((fmu_ode.WORK_ROWS, size))
         self._p = self._p_array = None
+        self._state = numpy.empty(size)
+        self._returned = None  # the list this stepper returned last (its values are _state)
 
     def __call__(self, model, t, y, h, n, u, p):
         np = self.np
         if p is not self._p:  # the parameter vector is fixed after initialisation
             self._p, self._p_array = p, np.array(p, dtype=np.float64)
-        state = np.array(y, dtype=np.float64)
+        state = self._state
+        if y is not self._returned:  # a state from elsewhere (start, restore): copy it in
+            state[:] = y
         self.function(
             model, t, state, h, n, np.array(u, dtype=np.float64), self._p_array, self.work
         )
-        return state.tolist()
+        self._returned = state.tolist()
+        return self._returned
 
 
 def stepper(use_compiled: bool, size: int):

@@ -256,7 +256,7 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.continuous,
                 initial=Fmi2Initial.calculated,
                 description=description,
-                getter=lambda: getter() if self.evaluable() else 0.0,
+                getter=lambda: getter() if self.initialized or self.evaluable() else 0.0,
             ),
             unit,
         )
@@ -269,7 +269,7 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.fixed,
                 initial=Fmi2Initial.calculated,
                 description=description,
-                getter=lambda: getter() if self.evaluable() else 0.0,
+                getter=lambda: getter() if self.initialized or self.evaluable() else 0.0,
             ),
             unit,
         )
