@@ -1,5 +1,6 @@
 """docs/model.md states every parameter with the value the code uses."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -31,26 +32,46 @@ def test_every_parameter_is_documented():
                 assert outside not in reason, f"{name}: the reason cites {outside}"
 
 
-def test_the_repository_cites_nothing_outside_itself():
-    """Sources, docs and scripts name no material outside the repository (it stands alone)."""
-    outside = ("PHYSICS-NOTES", "MISSION.md", "../shared")
+def _tracked_files() -> list[str]:
     tracked = subprocess.run(
         ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True
     ).stdout.split()
-    if not tracked:  # not a git checkout: every text file under the source folders
-        tracked = [
-            str(p.relative_to(ROOT))
-            for folder in ("prhts", "fmu", "orchestration", "docs", "bench", "tests")
-            for p in (ROOT / folder).rglob("*")
-            if p.is_file()
-        ]
+    if tracked:
+        return tracked
+    # not a git checkout: every file under the source folders
+    return [
+        str(p.relative_to(ROOT))
+        for folder in ("prhts", "fmu", "orchestration", "docs", "bench", "tests")
+        for p in (ROOT / folder).rglob("*")
+        if p.is_file()
+    ]
+
+
+# what points outside: a relative path that climbs out of the repository (or to nothing in
+# it), a capitalised Markdown file (NAME.md) the repository does not have, a capitalised
+# document name (NAME-NAME, not the owner part of a repository's owner/name) that is no file
+_UP_PATH = re.compile(r"(?<![\w.])(?:\.\./)+[\w.-]+")
+_MARKDOWN = re.compile(r"\b[A-Z][A-Z0-9_-]*\.md\b")
+_DOC_NAME = re.compile(r"\b[A-Z]{2,}(?:-[A-Z]{2,})+\b(?!/)")
+
+
+def test_the_repository_cites_nothing_outside_itself():
+    """Sources, docs and scripts name no material outside the repository (it stands alone)."""
+    tracked = _tracked_files()
+    names = {Path(t).name for t in tracked}
+    stems = {Path(t).stem for t in tracked}
     hits = []
     for name in tracked:
         path = ROOT / name
-        if name == "tests/test_docs.py" or path.suffix not in (".py", ".md", ".sh", ".toml", ""):
+        if name == "tests/test_docs.py":  # names what it looks for
             continue
-        if not path.is_file():
+        if path.suffix not in (".py", ".md", ".sh", ".toml", "") or not path.is_file():
             continue
         text = path.read_text(errors="replace")
-        hits += [f"{name}: {word}" for word in outside if word in text]
+        for ref in _UP_PATH.findall(text):  # outside, or to nothing the repository has
+            target = (path.parent / ref).resolve()
+            if not (target.is_relative_to(ROOT) and target.exists()):
+                hits.append(f"{name}: {ref}")
+        hits += [f"{name}: {ref}" for ref in _MARKDOWN.findall(text) if ref not in names]
+        hits += [f"{name}: {ref}" for ref in _DOC_NAME.findall(text) if ref not in stems]
     assert not hits, hits
