@@ -32,10 +32,9 @@ DEFAULT_RECORD = (
 
 
 def parse_params(items, params_file: str | None = None) -> SystemParams:
-    from ..sweeps.config import load_params_file, parse_set  # the one NAME=VALUE parser
+    from ..sweeps.config import parameter_changes  # the one NAME=VALUE parser
 
-    changes = load_params_file(params_file) if params_file else {}
-    changes.update(parse_set(items))
+    changes = parameter_changes(items, params_file)
     try:
         return SystemParams().replace(**changes)
     except (ValueError, ArithmeticError) as err:

@@ -27,15 +27,13 @@ from prhts.analysis.classify import criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
 
 from ..cliutil import Parser
+from ..studies.sample_points import OMEGA_SAMPLES, ZETA_OMEGA_SAMPLES, ZETA_SAMPLES
+from ..studies.sample_points import OMEGA_ZETA_SWEEP as ZETA_SWEEP_OMEGA
 from ..sweeps import SweepConfig, run_sweep
 from .bifurcation import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay
 
-OMEGA_POINTS = (1.1, 1.2, 1.3, 1.5)  # paper Fig. 5-8, zeta = 0.035
-ZETA_POINTS = (0.03, 0.035, 0.05, 0.07)  # paper Fig. 11-15
-# the paper does not say; its Fig. 9(a) (Omega = 1.3, zeta = 0.035) and Fig. 13(b) (zeta sweep,
-# zeta = 0.035) show the same two closed Poincare curves, so the zeta sweep ran at an Omega in
-# its quasi-periodic band 1.25-1.36: 1.3 (docs/sweep.md)
-ZETA_SWEEP_OMEGA = 1.3
+OMEGA_POINTS = tuple(w for w, _ in OMEGA_SAMPLES)  # paper Fig. 5-8, zeta = 0.035
+ZETA_POINTS = tuple(z for z, _ in ZETA_SAMPLES)  # paper Fig. 11-15, at ZETA_SWEEP_OMEGA
 
 
 @dataclass(frozen=True)
@@ -340,7 +338,10 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
     # sample points (Fig. 5-9, 11-15)
     table = {}
     spectra = []
-    cases = [(f"Ω = {w}", base.replace(Omega=w, zeta=0.035), f"Omega_{w}") for w in OMEGA_POINTS]
+    cases = [
+        (f"Ω = {w}", base.replace(Omega=w, zeta=ZETA_OMEGA_SAMPLES), f"Omega_{w}")
+        for w in OMEGA_POINTS
+    ]
     cases += [
         (f"ζ = {z}", base.replace(Omega=ZETA_SWEEP_OMEGA, zeta=z), f"zeta_{z}") for z in ZETA_POINTS
     ]

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +22,7 @@ from prhts import SystemParams
 
 from ..cliutil import Parser, positive_int
 from .calibrate import sequence_boundaries
+from .pool import parallel_map
 
 OMEGA_START, OMEGA_STOP, OMEGA_STEP = 1.10, 1.60, 0.01  # the calibration's fine step
 
@@ -46,10 +46,7 @@ def boundary_curves(
     params = params or SystemParams()
     zetas = np.linspace(0.02, 0.08, 13) if zetas is None else np.asarray(zetas, float)
     jobs = [(params, z, tol) for z in zetas]
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            return list(pool.map(_at_zeta, jobs))
-    return [_at_zeta(job) for job in jobs]
+    return parallel_map(_at_zeta, jobs, workers)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -36,8 +36,9 @@ from prhts.analysis import floquet as fq
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.monolithic import simulate
 
+from .sample_points import OMEGA_ZETA_SWEEP  # the Omega of the paper's zeta sweep
+
 ZETA_OMEGA_SWEEP = 0.035
-OMEGA_ZETA_SWEEP = 1.3  # as sample_points.OMEGA_ZETA_SWEEP
 TARGETS = {  # name: (target, tolerance)
     "Omega_PD": (1.13, 0.03),
     "Omega_P2_loss": (1.25, 0.03),

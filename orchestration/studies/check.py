@@ -187,10 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _validate(args) -> tuple[dict, SystemParams, list]:
-    from ..sweeps.config import load_params_file, parse_set
+    from ..sweeps.config import parameter_changes
 
-    changes = load_params_file(args.params_file) if args.params_file else {}
-    changes.update(parse_set(args.set))
+    changes = parameter_changes(args.set, args.params_file)
     try:
         params = SystemParams().replace(**changes)
         mono.prepare(params)  # the operating point both engines start from

@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from prhts import SystemParams
@@ -28,19 +27,19 @@ from prhts.engine import MonolithicEngine, poincare
 from ..cliutil import Parser, positive_int
 from ..defaults import DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
-from ..sweeps.config import load_params_file, parse_set
-from .calibrate import OMEGA_ZETA_SWEEP  # the Ω of the paper's ζ sweep (docs/sweep.md)
+from ..sweeps.config import parameter_changes
+from .pool import parallel_map
 
-SAMPLE_POINTS = (  # (Omega, zeta, the paper's label): Figs. 5-8 and 11-15
-    (1.1, 0.035, "P1"),
-    (1.2, 0.035, "P2"),
-    (1.3, 0.035, "QP"),
-    (1.5, 0.035, "chaos"),
-    (OMEGA_ZETA_SWEEP, 0.03, "chaos"),
-    (OMEGA_ZETA_SWEEP, 0.035, "QP"),
-    (OMEGA_ZETA_SWEEP, 0.05, "P2"),
-    (OMEGA_ZETA_SWEEP, 0.07, "P1"),
-)
+# The paper does not say at which Omega it swept zeta; its Fig. 9(a) (Omega = 1.3, zeta = 0.035)
+# and Fig. 13(b) (zeta sweep, zeta = 0.035) show the same two closed Poincare curves, so the zeta
+# sweep ran at an Omega in its quasi-periodic band 1.25-1.36: 1.3 (docs/sweep.md)
+OMEGA_ZETA_SWEEP = 1.3
+ZETA_OMEGA_SAMPLES = 0.035  # the zeta of the paper's Omega sample points
+OMEGA_SAMPLES = ((1.1, "P1"), (1.2, "P2"), (1.3, "QP"), (1.5, "chaos"))  # Figs. 5-8
+ZETA_SAMPLES = ((0.03, "chaos"), (0.035, "QP"), (0.05, "P2"), (0.07, "P1"))  # Figs. 11-15
+SAMPLE_POINTS = tuple((w, ZETA_OMEGA_SAMPLES, label) for w, label in OMEGA_SAMPLES) + tuple(
+    (OMEGA_ZETA_SWEEP, z, label) for z, label in ZETA_SAMPLES
+)  # (Omega, zeta, the paper's label)
 ENGINE_TITLES = {"monolithic": "monolithic", "cosim": "co-simulation"}
 
 
@@ -98,15 +97,7 @@ def sample_point_table(
         for omega, zeta, _ in SAMPLE_POINTS
         for engine in engines
     ]
-    results = {}
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            for key, engine, res in pool.map(_job, jobs):
-                results[key, engine] = res
-    else:
-        for job in jobs:
-            key, engine, res = _job(job)
-            results[key, engine] = res
+    results = {(key, engine): res for key, engine, res in parallel_map(_job, jobs, workers)}
     return [
         {"Omega": omega, "zeta": zeta, "paper": paper}
         | {engine: results[(omega, zeta), engine] for engine in engines}
@@ -163,8 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results"))
     args = parser.parse_args(argv)
     try:
-        changes = load_params_file(args.params_file) if args.params_file else {}
-        changes.update(parse_set(args.set))
+        changes = parameter_changes(args.set, args.params_file)
         params = SystemParams().replace(**changes)
     except (CoSimulationError, ValueError) as err:
         parser.error(str(err).splitlines()[0])

@@ -19,7 +19,7 @@ from ..cliutil import FIGURE_SUFFIXES, Parser, check_output_file
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
 from ..errors import CoSimulationError
-from .config import CONTINUATION, SweepConfig, load_params_file, parse_set
+from .config import CONTINUATION, SweepConfig, parameter_changes
 from .point import ENGINES
 from .runner import run_sweep, summary
 
@@ -77,8 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        base = load_params_file(args.params_file) if args.params_file else {}
-        base.update(parse_set(args.set))
+        base = parameter_changes(args.set, args.params_file)
         if args.workers is not None and args.workers < 1:
             raise CoSimulationError(f"--workers must be >= 1 (got {args.workers})")
         config = SweepConfig(

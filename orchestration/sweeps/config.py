@@ -157,6 +157,13 @@ def parse_set(items, flag: str = "--set") -> dict:
     return out
 
 
+def parameter_changes(items, params_file: str | None = None, flag: str = "--set") -> dict:
+    """Parameter changes from a ``--params-file`` JSON object, overridden by ``--set`` items."""
+    changes = load_params_file(params_file) if params_file else {}
+    changes.update(parse_set(items, flag))
+    return changes
+
+
 def load_params_file(path: str) -> dict:
     import json
 
