@@ -104,8 +104,10 @@ class Iterative(MasterAlgorithm):
         ends = sim.read(sim.transfers)
         for u, s in states:
             u.set_state(s, t0)
+        sim.write(
+            (t, v0, (ends[id(t)] - v0) / h) for t, v0 in zip(sim.transfers, starts, strict=True)
+        )
         for t, v0 in zip(sim.transfers, starts, strict=True):
-            t.target.set_real([t.target_vr, t.rate_vr], [v0, (ends[id(t)] - v0) / h])
             t.current = v0
         for u, _ in states:
             u.do_step(t0, h)
@@ -116,10 +118,7 @@ class DelayedFeedthrough(MasterAlgorithm):
 
     def step(self, sim, t0, h):
         values = sim.read(sim.transfers)
-        for t in sim.transfers:
-            t.target.set_real([t.target_vr], [values[id(t)]])
-            if t.rate_vr is not None:
-                t.target.set_real([t.rate_vr], [0.0])
+        sim.write((t, values[id(t)], 0.0) for t in sim.transfers)
         for unit in sim.units.values():
             unit.do_step(t0, h)
 

@@ -137,18 +137,28 @@ class CoSimulation:
             [t for t in transfers if t.feedthrough],
         ):
             values = self.read(group)
-            writes = {}  # one fmi2SetReal per target FMU: its values and their slopes
+            entries = []
             for t in group:
                 v = values[id(t)]
-                _, vrs, vals = writes.setdefault(id(t.target), (t.target, [], []))
-                vrs.append(t.target_vr)
-                vals.append(v)
-                if t.rate_vr is not None:
-                    vrs.append(t.rate_vr)
-                    vals.append(0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h)
+                slope = 0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h
+                entries.append((t, v, slope))
                 t.current = v
-            for unit, vrs, vals in writes.values():
-                unit.set_real(vrs, vals)
+            self.write(entries)
+
+    @staticmethod
+    def write(entries) -> None:
+        """Set, for each (transfer, value, slope), the transfer's input to value and its slope
+        input (if it has one) to slope: one fmi2SetReal per target FMU."""
+        writes = {}
+        for t, value, slope in entries:
+            _, vrs, vals = writes.setdefault(id(t.target), (t.target, [], []))
+            vrs.append(t.target_vr)
+            vals.append(value)
+            if t.rate_vr is not None:
+                vrs.append(t.rate_vr)
+                vals.append(slope)
+        for unit, vrs, vals in writes.values():
+            unit.set_real(vrs, vals)
 
     def _read_bonds(self):
         reports = []
