@@ -3,8 +3,10 @@
     python bench/cosim_step.py [--periods 100] [--repeats 5] [--ssp build/PRHTS.ssp]
 
 * co-simulation at the master's default (extrapolation, H = T_m/16, 8 RK4 sub-steps per
-  FMU), the FMUs' RK4 compiled by numba (the default when numba is importable) and
-  forced to plain Python (FMU parameter ``compiled = false``);
+  FMU), the FMUs' RK4 compiled by numba (the default when numba is importable) with the
+  export library's native path (fmi2SetReal/GetReal/DoStep served in C, the default),
+  with it off (``PRHTS_FMU_NATIVE=0``: every call enters Python, which calls the compiled
+  RK4), and forced to plain Python (FMU parameter ``compiled = false``);
 * floor: two trivial PythonFMU slaves in FMUs with our export library, as the real ones,
   with the same interface (the real FMUs' input,
   input-rate and output variables, by name), the same connections and the same recorded
@@ -16,6 +18,7 @@ the floor.
 """
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -105,6 +108,21 @@ def monolithic(params: SystemParams, macro_steps: int):
     return run
 
 
+def from_python(run):
+    """``run`` with the FMUs' native path off (PRHTS_FMU_NATIVE=0, read by each instance
+    when it enters Step Complete): the export library calls into Python for every FMI
+    call, and Python calls the compiled RK4."""
+
+    def wrapped():
+        os.environ["PRHTS_FMU_NATIVE"] = "0"
+        try:
+            run()
+        finally:
+            del os.environ["PRHTS_FMU_NATIVE"]
+
+    return wrapped
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--periods", type=int, default=100)
@@ -141,13 +159,16 @@ def main() -> None:
                     recorder=Recorder(["gear.x"], every=M),
                 ),
                 "co-simulation, compiled RK4 in the FMUs": cosim(compiled_values),
+                "co-simulation, compiled RK4 called from Python": from_python(
+                    cosim(compiled_values)
+                ),
                 "co-simulation, plain-Python RK4 in the FMUs": cosim(plain_values),
                 "monolithic numba RK4 (8 steps per macro step)": monolithic(params, steps),
             }
             logs = {}
             for label, run in contenders.items():  # warm up: FMU loading, numba compile/load
                 run()
-                if label.startswith("co-simulation"):
+                if label.startswith("co-simulation") and label not in logs:
                     logs[label] = [
                         text for u in sim.units.values() for _, text in u.log if "do_step:" in text
                     ]

@@ -32,12 +32,13 @@ from pathlib import Path
 from . import _kernel, fmu_ode
 
 PLAIN_ENV = "PRHTS_FMU_PLAIN"
+NATIVE_ENV = "PRHTS_FMU_NATIVE"  # "0": the compiled code is called from Python only
 CACHE_ENV = "PRHTS_FMU_CACHE"  # "0": no per-user disk cache
 PACKAGE = __name__.rpartition(".")[0]
 HERE = Path(__file__).resolve().parent
 
-# the compiled entry point of this package, built once per process: (function, note),
-# or the exception that building it raised
+# the compiled entry points of this package, built once per process (Kernels), or the
+# exception that building them raised
 _compiled = None
 
 
@@ -79,32 +80,102 @@ def _cache_for(py_func, directory: Path):
     return Cache(py_func)
 
 
-def _build():
-    """Compile (or load from the cache) fmu_ode.rk4; return (function, note)."""
+# The two C-callable entry points (numba cfuncs), for the export library and for ctypes.
+# Their bodies turn the pointers into arrays and call the allocation-free compiled
+# equations; ``_build`` binds the three globals they use (numba is optional here).
+STEP_SIGNATURE = (
+    "void(int64, float64, CPointer(float64), int64, float64, int64, CPointer(float64), "
+    "int64, CPointer(float64), int64, CPointer(float64))"
+)
+OUTPUTS_SIGNATURE = (
+    "void(int64, float64, CPointer(float64), int64, CPointer(float64), int64, "
+    "CPointer(float64), int64, CPointer(float64), int64, CPointer(float64))"
+)
+_carray = _rk4 = _outputs = None
+
+
+def _step_entry(model, t, y, m, h, n_steps, u, nu, p, n_p, work):
+    """fmu_ode.rk4 on y[m] (in place), inputs u[nu], parameters p[n_p], work[5, m]."""
+    _rk4(
+        model,
+        t,
+        _carray(y, m),
+        h,
+        n_steps,
+        _carray(u, nu),
+        _carray(p, n_p),
+        _carray(work, (fmu_ode.WORK_ROWS, m)),
+    )
+
+
+def _outputs_entry(model, t, y, m, u, nu, p, n_p, out, n_out, scratch):
+    """fmu_ode.outputs into out[n_out]; scratch[m]."""
+    _outputs(
+        model,
+        t,
+        _carray(y, m),
+        _carray(u, nu),
+        _carray(p, n_p),
+        _carray(out, n_out),
+        _carray(scratch, m),
+    )
+
+
+class Kernels:
+    """The compiled step and outputs: C addresses (for the export library) and ctypes
+    functions (for the Python path), and how they were obtained."""
+
+    def __init__(self, step, outputs, note: str) -> None:
+        import ctypes
+
+        self.note = note
+        self.step_address = step.address
+        self.outputs_address = outputs.address
+        i64, f64, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
+        self.step = ctypes.CFUNCTYPE(None, i64, f64, ptr, i64, f64, i64, ptr, i64, ptr, i64, ptr)(
+            self.step_address
+        )
+        self.outputs = ctypes.CFUNCTYPE(
+            None, i64, f64, ptr, i64, ptr, i64, ptr, i64, ptr, i64, ptr
+        )(self.outputs_address)
+
+
+def _build() -> Kernels:
+    """Compile (or load from the cache) the step and outputs entry points."""
+    global _carray, _rk4, _outputs
     import numba
+    from numba.core.ccallback import CFunc
+    from numba.core.sigutils import normalize_signature
     from numba.extending import register_jitable
 
     for function in _kernel.KERNELS:
         register_jitable(function)
-    rk4 = numba.njit(_nrt=False)(fmu_ode.rk4)  # allocation-free: no reference counting
+    _carray = numba.carray
+    # allocation-free: no reference counting in the hot loop (only in the thin entries)
+    _rk4 = numba.njit(_nrt=False)(fmu_ode.rk4)
+    _outputs = numba.njit(_nrt=False)(fmu_ode.outputs)
+    # built as numba.cfunc builds them, but compiled only once the cache is in place
+    step = CFunc(_step_entry, normalize_signature(STEP_SIGNATURE), locals={}, options={})
+    outputs = CFunc(_outputs_entry, normalize_signature(OUTPUTS_SIGNATURE), locals={}, options={})
     # the per-user disk cache, unless PRHTS_FMU_CACHE=0 (then every process compiles once)
     where = "compiled in this process (PRHTS_FMU_CACHE=0: no disk cache)"
     if os.environ.get(CACHE_ENV, "1") != "0":
         directory = cache_root() / f"{PACKAGE}-{numba.__version__}-{_sources_digest()}"
         try:
-            rk4._cache = _cache_for(rk4.py_func, directory)
+            step._cache = _cache_for(_step_entry, directory)
+            outputs._cache = _cache_for(_outputs_entry, directory)
             where = f"cache {directory}"
         except Exception as err:  # noqa: BLE001 - numba internals differ: compile uncached
             where = f"not cached ({type(err).__name__}: {err})"
-    signature = "void(int64, float64, float64[::1], float64, int64, float64[::1], float64[::1], float64[:, ::1])"
     t0 = time.perf_counter()
-    rk4.compile(signature)
-    how = "loaded" if sum(rk4.stats.cache_hits.values()) else "compiled"
+    step.compile()
+    outputs.compile()
+    how = "loaded" if step.cache_hits and outputs.cache_hits else "compiled"
     note = f"numba {numba.__version__}, {how} in {time.perf_counter() - t0:.2f} s, {where}"
-    return rk4, note
+    return Kernels(step, outputs, note)
 
 
-def _numba_rk4():
+def _kernels() -> Kernels:
     global _compiled
     if _compiled is None:
         try:
@@ -117,7 +188,9 @@ def _numba_rk4():
 
 
 class PlainRK4:
-    """fmu_ode.rk4 run by the interpreter on lists."""
+    """fmu_ode.rk4 and fmu_ode.outputs run by the interpreter on lists."""
+
+    kernels = None
 
     def __init__(self, size: int) -> None:
         self.work = [[0.0] * size for _ in range(fmu_ode.WORK_ROWS)]
@@ -127,32 +200,128 @@ class PlainRK4:
         fmu_ode.rk4(model, t, y, h, n, u, p, self.work)
         return y
 
+    def outputs(self, model, t, y, u, p, n_out):
+        out = [0.0] * n_out
+        fmu_ode.outputs(model, t, y, u, p, out, self.work[0])
+        return out
+
 
 class CompiledRK4:
-    """fmu_ode.rk4 compiled by numba, on arrays converted from and back to lists."""
+    """The compiled step and outputs, called through ctypes on arrays converted from and
+    back to lists (the export library calls them directly: ``Native``)."""
 
-    def __init__(self, function, size: int) -> None:
+    def __init__(self, kernels: Kernels, size: int) -> None:
         import numpy
 
         self.np = numpy
-        self.function = function
+        self.kernels = kernels
         self.work = numpy.empty((fmu_ode.WORK_ROWS, size))
+        self._work_at = self.work.ctypes.data
         self._p = self._p_array = None
         self._state = numpy.empty(size)
+        self._state_at = self._state.ctypes.data
         self._returned = None  # the list this stepper returned last (its values are _state)
 
-    def __call__(self, model, t, y, h, n, u, p):
-        np = self.np
+    def _parameters(self, p):
         if p is not self._p:  # the parameter vector is fixed after initialisation
-            self._p, self._p_array = p, np.array(p, dtype=np.float64)
+            self._p, self._p_array = p, self.np.array(p, dtype=self.np.float64)
+        return self._p_array
+
+    def __call__(self, model, t, y, h, n, u, p):
+        p_array = self._parameters(p)
         state = self._state
         if y is not self._returned:  # a state from elsewhere (start, restore): copy it in
             state[:] = y
-        self.function(
-            model, t, state, h, n, np.array(u, dtype=np.float64), self._p_array, self.work
+        u_array = self.np.array(u, dtype=self.np.float64)
+        self.kernels.step(
+            model,
+            t,
+            self._state_at,
+            state.size,
+            h,
+            n,
+            u_array.ctypes.data,
+            u_array.size,
+            p_array.ctypes.data,
+            p_array.size,
+            self._work_at,
         )
         self._returned = state.tolist()
         return self._returned
+
+    def outputs(self, model, t, y, u, p, n_out):
+        np = self.np
+        p_array = self._parameters(p)
+        y_array = np.array(y, dtype=np.float64)
+        u_array = np.array(u, dtype=np.float64)
+        out = np.empty(n_out)
+        self.kernels.outputs(
+            model,
+            t,
+            y_array.ctypes.data,
+            y_array.size,
+            u_array.ctypes.data,
+            u_array.size,
+            p_array.ctypes.data,
+            p_array.size,
+            out.ctypes.data,
+            n_out,
+            self._work_at,
+        )
+        return out.tolist()
+
+
+class Native:
+    """The buffers through which the export library steps the FMU and serves its Real
+    inputs and outputs itself, in C, without entering Python (see the export library's
+    "native path").  The slave loads them on entering the path and reads them back on
+    leaving it; ``handle`` tells the library where everything is."""
+
+    def __init__(self, kernels: Kernels, model, p, size, input_vrs, output_vrs, substeps):
+        import numpy as np
+
+        self.y = np.zeros(size)
+        self.trial = np.zeros(size)
+        self.u = np.zeros(3 * (len(input_vrs) // 2))
+        self.p = np.array(p, dtype=np.float64)
+        self.work = np.zeros((fmu_ode.WORK_ROWS, size))
+        self.out = np.zeros(len(output_vrs))
+        self.clock = np.zeros(1)  # the FMU's time
+        self.handle = (
+            kernels.step_address,
+            kernels.outputs_address,
+            model,
+            substeps,
+            size,
+            self.u.size,
+            self.p.size,
+            self.out.size,
+            self.y.ctypes.data,
+            self.trial.ctypes.data,
+            self.u.ctypes.data,
+            self.p.ctypes.data,
+            self.work.ctypes.data,
+            self.out.ctypes.data,
+            self.clock.ctypes.data,
+            tuple(input_vrs),  # value, rate, value, rate ... in fmu_ode's input order
+            tuple(output_vrs),  # in fmu_ode.OUTPUTS order
+            self,  # keeps the buffers alive while the library holds the handle
+        )
+
+    def load(self, y, holds, time_) -> None:
+        self.y[:] = y
+        self.u[:] = [x for hold in holds for x in hold]
+        self.clock[0] = time_
+
+    def unload(self):
+        """(y, input holds, time) as lists and float."""
+        u = self.u.tolist()
+        return self.y.tolist(), [u[i : i + 3] for i in range(0, len(u), 3)], float(self.clock[0])
+
+
+def native_enabled() -> bool:
+    """Whether the export library may serve the hot FMI calls itself (PRHTS_FMU_NATIVE=0: no)."""
+    return os.environ.get(NATIVE_ENV, "1") != "0"
 
 
 def stepper(use_compiled: bool, size: int):
@@ -173,8 +342,17 @@ def stepper(use_compiled: bool, size: int):
             False,
         )
     try:
-        function, note = _numba_rk4()
+        kernels = _kernels()
     except Exception as err:  # noqa: BLE001 - any failure of numba leaves the plain path
         message = f"do_step: plain-Python RK4 (numba failed: {type(err).__name__}: {err}) {origin}"
         return PlainRK4(size), message, True
-    return CompiledRK4(function, size), f"do_step: compiled RK4 ({note}) {origin}", False
+    native = (
+        "; the export library runs it and serves the Real inputs and outputs in C"
+        if native_enabled()
+        else f" ({NATIVE_ENV}=0: called from Python)"
+    )
+    return (
+        CompiledRK4(kernels, size),
+        f"do_step: compiled RK4 ({kernels.note}){native} {origin}",
+        False,
+    )

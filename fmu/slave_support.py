@@ -13,7 +13,10 @@ import sys
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from . import __version__  # written into the bundled package by fmu/bundle.py
+from . import (
+    __version__,  # written into the bundled package by fmu/bundle.py
+    fmu_ode,
+)
 from . import compiled as compiled_rk4
 
 # Every FMI call the export library (fmu/export/prhts_fmi2.c) forwards to Python enters
@@ -105,6 +108,8 @@ class ModelSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._in_call = False
+        self._outputs, self._in_read = None, False  # output_values of the current read
+        self._native = None  # compiled.Native, when the export library may step in C
         self._step_inputs = {}  # value reference -> (validator, setter) of each Real input
         self._step_outputs = {}  # value reference -> each Real output (set at initialisation)
         self.mode = INSTANTIATED
@@ -150,7 +155,7 @@ class ModelSlave(Fmi2Slave):
         )
         self.validators["substeps"] = self.check_substeps
         self.compiled = True  # compiled when the host can import numba (docs/speed.md)
-        self._rk4 = None  # chosen at the first do_step (compiled.stepper)
+        self._rk4 = None  # chosen on entering Step Complete (compiled.stepper)
         self.add(
             Boolean(
                 "compiled",
@@ -238,8 +243,9 @@ class ModelSlave(Fmi2Slave):
 
         self.validators[name] = validate
 
-    def add_output(self, name, getter, unit, description, depends_on=()):
-        """An output computed from the current state (and inputs) whenever it is read.
+    def add_output(self, name, unit, description, depends_on=()):
+        """An output of fmu_ode.outputs, computed from the current state (and inputs)
+        whenever it is read.
 
         ``depends_on``: the inputs it reads directly (direct feedthrough), declared in
         the model structure so that a master reads it after setting them.
@@ -248,6 +254,7 @@ class ModelSlave(Fmi2Slave):
             if inp not in self.inputs and inp[: -len("_rate")] not in self.inputs:
                 raise ValueError(f"output {name}: depends on unknown input {inp}")
         self.dependencies[name] = tuple(depends_on)
+        index = fmu_ode.OUTPUTS[self.ode_model].index(name)
 
         self.add(
             Real(
@@ -256,10 +263,23 @@ class ModelSlave(Fmi2Slave):
                 variability=Fmi2Variability.continuous,
                 initial=Fmi2Initial.calculated,
                 description=description,
-                getter=lambda: getter() if self.initialized or self.evaluable() else 0.0,
+                getter=lambda: (
+                    self.output_values()[index] if self.initialized or self.evaluable() else 0.0
+                ),
             ),
             unit,
         )
+
+    def output_values(self):
+        """Every output (fmu_ode.outputs), evaluated once per fmi2GetReal."""
+        values = self._outputs
+        if values is None:
+            u = [x for hold in self.inputs.values() for x in hold]
+            stepper = self._rk4 or compiled_rk4.PlainRK4(len(self.y))
+            n_out = len(fmu_ode.OUTPUTS[self.ode_model])
+            values = stepper.outputs(self.ode_model, self.time, self.y, u, self.p, n_out)
+            self._outputs = values if self._in_read else None
+        return values
 
     def add_calculated(self, name, getter, unit, description):
         self.add(
@@ -323,6 +343,13 @@ class ModelSlave(Fmi2Slave):
         return var
 
     def read(self, vrs, kind, convert):
+        self._outputs, self._in_read = None, True  # outputs evaluated once in this call
+        try:
+            return self._read(vrs, kind, convert)
+        finally:
+            self._outputs, self._in_read = None, False
+
+    def _read(self, vrs, kind, convert):
         values = []
         hot = self._step_outputs if kind is Real else {}  # Real outputs once initialised
         for vr in vrs:
@@ -424,14 +451,55 @@ class ModelSlave(Fmi2Slave):
         self.require_mode(INSTANTIATED)
         self.mode = INITIALIZATION
 
+    def _choose_stepper(self):
+        self._rk4, message, warn = compiled_rk4.stepper(bool(self.compiled), len(self.y))
+        self.log(message, Fmi2Status.warning if warn else Fmi2Status.ok)
+        if self._rk4.kernels is not None and compiled_rk4.native_enabled():
+            vr = {var.name: ref for ref, var in self.vars.items()}
+            self._native = compiled_rk4.Native(
+                self._rk4.kernels,
+                self.ode_model,
+                self.p,
+                len(self.y),
+                [vr[n + suffix] for n in self.inputs for suffix in ("", "_rate")],
+                [vr[n] for n in fmu_ode.OUTPUTS[self.ode_model]],
+                self.substeps,
+            )
+
     def _advance(self, t, step):
         """The state after one communication step from t: substeps RK4 steps of the
         physics plus the port work (fmu_ode), compiled when possible (compiled.py)."""
         if self._rk4 is None:
-            self._rk4, message, warn = compiled_rk4.stepper(bool(self.compiled), len(self.y))
-            self.log(message, Fmi2Status.warning if warn else Fmi2Status.ok)
+            self._choose_stepper()
         u = [x for hold in self.inputs.values() for x in hold]
         return self._rk4(self.ode_model, t, self.y, step / self.substeps, self.substeps, u, self.p)
+
+    # --- the native path (fmu/export/prhts_fmi2.c) ---------------------------------------
+    # In Step Complete, with the compiled RK4, the export library serves fmi2SetReal of
+    # the Real inputs, fmi2GetReal of the Real outputs and fmi2DoStep itself, in C, on
+    # the buffers of compiled.Native (the same compiled code as the Python path).  It
+    # calls _native_enter after every call into Python and _native_leave before one,
+    # so that Python sees the state, time and inputs whenever it runs.  Anything the
+    # native path does not handle (other variables, a non-finite value, a failed step) it
+    # hands to Python, which reports the error.
+    def _native_enter(self):
+        """The handle of the native path if it may run now (else None), loaded with the
+        current state."""
+        if self.mode != STEP_COMPLETE or self.y is None:
+            return None
+        if self._rk4 is None:
+            self._choose_stepper()
+        if self._native is None:
+            return None
+        self._native.load(self.y, self.inputs.values(), self.time)
+        return self._native.handle
+
+    def _native_leave(self):
+        """Take back the state, time and inputs from the native path."""
+        y, holds, self.time = self._native.unload()
+        self.y = y
+        for hold, values in zip(self.inputs.values(), holds, strict=True):
+            hold[:] = values
 
     def port_work(self, i):
         """Work (J) done on this FMU through port i since the start."""

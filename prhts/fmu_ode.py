@@ -9,6 +9,8 @@ compiled by numba on arrays when the host process can import numba (``compiled.p
 of the FMU bundle); both paths run this same source, so they agree to round-off.
 """
 
+import math
+
 from . import gear_train as gt
 from . import torque_converter as tc
 from ._kernel import kernel
@@ -19,6 +21,43 @@ TORQUE_CONVERTER = 1
 
 N_PORTS = 2
 WORK_ROWS = 5  # k1..k4 and the trial state of RK4
+
+# the Real outputs of each FMU, in the order ``outputs`` writes them
+OUTPUTS = {
+    GEAR_TRAIN: (
+        "omega_carrier",
+        "omega_ring",
+        "omega_sun",
+        "omega_planet",
+        "omega_engine",
+        "x",
+        "x_dot",
+        "F_sun_1",
+        "F_ring_1",
+        "F_sun_total",
+        "F_ring_total",
+        "load_sharing",
+        "torque_engine",
+        "torque_load",
+        "energy",
+        "work_sun",
+        "work_input",
+    ),
+    TORQUE_CONVERTER: (
+        "tau_pump",
+        "tau_turbine",
+        "omega_pump_impeller",
+        "omega_turbine_impeller",
+        "omega_stator",
+        "Q",
+        "speed_ratio",
+        "torque_ratio",
+        "torque_stator",
+        "work_pump",
+        "work_turbine",
+        "energy",
+    ),
+}
 
 
 @kernel
@@ -77,3 +116,59 @@ def rk4(model, t, y, h, n_steps, u, p, work):
         augmented(model, ti + h, tmp, u, p, k4)
         for j in range(m):
             y[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@kernel
+def outputs(model, t, y, u, p, out, scratch):
+    """Every Real output of the FMU at time t, in the order of ``OUTPUTS[model]``, into
+    ``out``; ``scratch``: at least len(y) entries of work space."""
+    n = len(y) - N_PORTS
+    if model == GEAR_TRAIN:
+        w_c, w_r, w_s, w_p, w_e = gt.speeds(y, p)
+        out[0] = w_c
+        out[1] = w_r
+        out[2] = w_s
+        out[3] = w_p
+        out[4] = w_e
+        x, x_dot = gt.dimensionless_displacement(t, y, p)
+        out[5] = x
+        out[6] = x_dot
+        n_pl = int(p[gt.N_PLANETS])
+        f_s_total = 0.0
+        f_r_total = 0.0
+        largest = 0.0
+        for k in range(n_pl):
+            f_s, f_r = gt.mesh_forces(t, y, p, k)
+            if k == 0:
+                out[7] = f_s
+                out[8] = f_r
+            f_s_total += f_s
+            f_r_total += f_r
+            largest = max(largest, abs(f_s))
+        out[9] = f_s_total
+        out[10] = f_r_total
+        mean = f_s_total / n_pl
+        out[11] = largest / abs(mean) if mean != 0.0 else 0.0  # 1 = equal load sharing
+        t_gov, t_damper, t_load = gt.boundary_torques(y, p)
+        out[12] = t_gov
+        out[13] = t_load
+        out[14] = gt.stored_energy(t, y, p)
+        out[15] = y[n]  # port work
+        out[16] = y[n + 1]
+    else:
+        w_pump = held(u, 0, t)
+        w_turbine = held(u, 1, t)
+        t_p, t_t = tc.shaft_torques(y, w_pump, w_turbine, p)
+        out[0] = -t_p  # the shafts' reactions on the gear train
+        out[1] = -t_t
+        out[2] = y[tc.N_P]
+        out[3] = y[tc.N_T]
+        out[4] = y[tc.N_ST]
+        out[5] = y[tc.Q]
+        out[6] = y[tc.N_T] / y[tc.N_P] if y[tc.N_P] != 0.0 else math.nan
+        h_p, h_t, h_st, h_q = tc.hydraulic_terms(y[tc.N_P], y[tc.N_T], y[tc.N_ST], y[tc.Q], p)
+        out[7] = -h_t / h_p if h_p != 0.0 else 0.0
+        out[8] = tc.rhs(y, w_pump, w_turbine, p, scratch)  # returns the stator torque
+        out[9] = y[n]  # port work
+        out[10] = y[n + 1]
+        out[11] = tc.stored_energy(y, p)

@@ -70,8 +70,10 @@ def test_script_runs_once_and_sys_path_grows_once(fmu_paths):
     for host in hosts:
         host.fmu.freeInstance()
     gc.collect()
-    classes = [
-        o for o in gc.get_objects() if isinstance(o, type) and o.__name__ == "PlanetaryGearTrain"
+    classes = [  # (type(o), not isinstance: a dead weak proxy in the heap would raise)
+        o
+        for o in gc.get_objects()
+        if issubclass(type(o), type) and o.__name__ == "PlanetaryGearTrain"
     ]
     assert len(classes) == 1
     assert sys.path.count(resources) == 1

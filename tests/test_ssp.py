@@ -105,20 +105,23 @@ def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
     period = params.gear.mesh_period
     with CoSimulation.from_ssp(ssp) as sim:
         gear = sim.units["gear"]
-        real_get = gear.get_real
-        calls = {"n": 0}
+        real_reader = gear.real_reader  # what the master reads outputs with
         sun_vr = gear.vr("omega_sun")
 
-        def poisoned(vrs):
-            values = real_get(vrs)
-            if sun_vr in vrs and gear.time >= 40 * period / 16 - 1e-12:
-                values = [
-                    math.nan if vr == sun_vr else v for vr, v in zip(vrs, values, strict=True)
-                ]
-            calls["n"] += 1
-            return values
+        def poisoned_reader(vrs):
+            read = real_reader(vrs)
 
-        monkeypatch.setattr(gear, "get_real", poisoned)
+            def poisoned():
+                values = list(read())
+                if sun_vr in vrs and gear.time >= 40 * period / 16 - 1e-12:
+                    values = [
+                        math.nan if vr == sun_vr else v for vr, v in zip(vrs, values, strict=True)
+                    ]
+                return values
+
+            return poisoned
+
+        monkeypatch.setattr(gear, "real_reader", poisoned_reader)
         with pytest.raises(CoSimulationError) as err:
             sim.run(
                 10 * period,

@@ -60,75 +60,35 @@ class PlanetaryGearTrain(ModelSlave):
             "N.m",
             "torque applied to the input shaft (carrier) by the turbine shaft",
         )
-        speed = lambda i: lambda: gt.speeds(self.y, self.p)[i]  # noqa: E731
-        self.add_output("omega_carrier", speed(0), "rad/s", "carrier and input-shaft speed")
-        self.add_output("omega_ring", speed(1), "rad/s", "ring (output) speed")
-        self.add_output("omega_sun", speed(2), "rad/s", "sun speed (drives the pump shaft)")
+        # every output comes from fmu_ode.outputs (one evaluation per fmi2GetReal)
+        self.add_output("omega_carrier", "rad/s", "carrier and input-shaft speed")
+        self.add_output("omega_ring", "rad/s", "ring (output) speed")
+        self.add_output("omega_sun", "rad/s", "sun speed (drives the pump shaft)")
+        self.add_output("omega_planet", "rad/s", "planet 1 absolute speed about its own axis")
+        self.add_output("omega_engine", "rad/s", "engine flywheel speed")
         self.add_output(
-            "omega_planet", speed(3), "rad/s", "planet 1 absolute speed about its own axis"
+            "x", "1", "dimensionless displacement x = delta_s1 / b of the sun-planet-1 mesh"
         )
-        self.add_output("omega_engine", speed(4), "rad/s", "engine flywheel speed")
+        self.add_output("x_dot", "1", "dx/dtau, tau = omega_n t")
+        self.add_output("F_sun_1", "N", "sun-planet-1 mesh force")
+        self.add_output("F_ring_1", "N", "ring-planet-1 mesh force")
+        self.add_output("F_sun_total", "N", "sum of the sun-planet mesh forces")
+        self.add_output("F_ring_total", "N", "sum of the ring-planet mesh forces")
         self.add_output(
-            "x",
-            lambda: self.displacement()[0],
-            "1",
-            "dimensionless displacement x = delta_s1 / b of the sun-planet-1 mesh",
+            "load_sharing", "1", "largest sun-planet mesh force over the mean (1 = equal sharing)"
         )
-        self.add_output("x_dot", lambda: self.displacement()[1], "1", "dx/dtau, tau = omega_n t")
+        self.add_output("torque_engine", "N.m", "engine governor torque")
+        self.add_output("torque_load", "N.m", "vehicle load torque on the ring")
         self.add_output(
-            "F_sun_1",
-            lambda: gt.mesh_forces(self.time, self.y, self.p, 0)[0],
-            "N",
-            "sun-planet-1 mesh force",
-        )
-        self.add_output(
-            "F_ring_1",
-            lambda: gt.mesh_forces(self.time, self.y, self.p, 0)[1],
-            "N",
-            "ring-planet-1 mesh force",
-        )
-        self.add_output(
-            "F_sun_total", lambda: self.total_forces()[0], "N", "sum of the sun-planet mesh forces"
-        )
-        self.add_output(
-            "F_ring_total",
-            lambda: self.total_forces()[1],
-            "N",
-            "sum of the ring-planet mesh forces",
-        )
-        self.add_output(
-            "load_sharing",
-            self.load_sharing,
-            "1",
-            "largest sun-planet mesh force over the mean (1 = equal sharing)",
-        )
-        self.add_output(
-            "torque_engine",
-            lambda: gt.boundary_torques(self.y, self.p)[0],
-            "N.m",
-            "engine governor torque",
-        )
-        self.add_output(
-            "torque_load",
-            lambda: gt.boundary_torques(self.y, self.p)[2],
-            "N.m",
-            "vehicle load torque on the ring",
-        )
-        self.add_output(
-            "energy",
-            lambda: gt.stored_energy(self.time, self.y, self.p),
-            "J",
-            "kinetic and strain energy stored in the gear train and engine",
+            "energy", "J", "kinetic and strain energy stored in the gear train and engine"
         )
         self.add_output(
             "work_sun",
-            lambda: self.port_work(0),
             "J",
             "work done on the gear train by the pump shaft since the start (sun/pump bond)",
         )
         self.add_output(
             "work_input",
-            lambda: self.port_work(1),
             "J",
             "work done on the gear train by the turbine shaft since the start (input-shaft/turbine bond)",
         )
@@ -155,25 +115,3 @@ class PlanetaryGearTrain(ModelSlave):
         # the start state comes from the parameters alone, not from the inputs present at
         # fmi2ExitInitializationMode (hosts that zero every connector would kick it)
         self.y = gt.static_state(self.p, self.tau_sun_start)
-
-    def displacement(self):
-        return gt.dimensionless_displacement(self.time, self.y, self.p)
-
-    def sun_forces(self):
-        return [
-            gt.mesh_forces(self.time, self.y, self.p, n)[0]
-            for n in range(int(self.p[gt.N_PLANETS]))
-        ]
-
-    def total_forces(self):
-        fs, fr = 0.0, 0.0
-        for n in range(int(self.p[gt.N_PLANETS])):
-            a, b = gt.mesh_forces(self.time, self.y, self.p, n)
-            fs += a
-            fr += b
-        return fs, fr
-
-    def load_sharing(self):
-        forces = self.sun_forces()
-        mean = sum(forces) / len(forces)
-        return max(abs(f) for f in forces) / abs(mean) if mean != 0.0 else 0.0

@@ -7,7 +7,6 @@ reactions on the gear train and the converter's state.
 """
 
 from prhts_tc import fmu_ode
-from prhts_tc import torque_converter as tc
 from prhts_tc.operating_point import converter_static_state, solve_operating_point
 from prhts_tc.parameters import SystemParams, TorqueConverterParams
 from prhts_tc.slave import ModelSlave
@@ -54,66 +53,45 @@ class TorqueConverter(ModelSlave):
             "turbine-shaft (input shaft) speed of the start state; default: operating point",
             minimum=0.0,
         )
+        # every output comes from fmu_ode.outputs (one evaluation per fmi2GetReal)
         self.add_output(
             "tau_pump",
-            lambda: -self.shafts()[0],
             "N.m",
             "torque the pump shaft applies to the sun (= minus the torque driving the pump)",
             depends_on=("omega_pump", "omega_pump_rate"),  # through the shaft damping
         )
         self.add_output(
             "tau_turbine",
-            lambda: -self.shafts()[1],
             "N.m",
             "torque the turbine shaft applies to the input shaft",
             depends_on=("omega_turbine", "omega_turbine_rate"),
         )
+        self.add_output("omega_pump_impeller", "rad/s", "pump impeller speed n_p")
+        self.add_output("omega_turbine_impeller", "rad/s", "turbine speed n_t")
         self.add_output(
-            "omega_pump_impeller", lambda: self.y[tc.N_P], "rad/s", "pump impeller speed n_p"
+            "omega_stator", "rad/s", "stator speed n_st (0 while the one-way clutch holds)"
         )
-        self.add_output(
-            "omega_turbine_impeller", lambda: self.y[tc.N_T], "rad/s", "turbine speed n_t"
-        )
-        self.add_output(
-            "omega_stator",
-            lambda: self.y[tc.N_ST],
-            "rad/s",
-            "stator speed n_st (0 while the one-way clutch holds)",
-        )
-        self.add_output("Q", lambda: self.y[tc.Q], "m3/s", "torus volume flow")
-        self.add_output(
-            "speed_ratio", lambda: self.y[tc.N_T] / self.y[tc.N_P], "1", "turbine over pump speed"
-        )
-        self.add_output(
-            "torque_ratio",
-            self.torque_ratio,
-            "1",
-            "turbine over pump hydrodynamic torque, -h_t / h_p",
-        )
+        self.add_output("Q", "m3/s", "torus volume flow")
+        self.add_output("speed_ratio", "1", "turbine over pump speed")
+        self.add_output("torque_ratio", "1", "turbine over pump hydrodynamic torque, -h_t / h_p")
         self.add_output(
             "torque_stator",
-            self.stator_torque,
             "N.m",
             "torque from the housing on the stator (one-way clutch reaction)",
             depends_on=("omega_pump", "omega_pump_rate", "omega_turbine", "omega_turbine_rate"),
         )
         self.add_output(
             "work_pump",
-            lambda: self.port_work(0),
             "J",
             "work done on the converter through the pump shaft since the start (sun/pump bond)",
         )
         self.add_output(
             "work_turbine",
-            lambda: self.port_work(1),
             "J",
             "work done on the converter through the turbine shaft since the start (input-shaft/turbine bond)",
         )
         self.add_output(
-            "energy",
-            lambda: tc.stored_energy(self.y, self.p),
-            "J",
-            "kinetic energy of impellers and fluid plus shaft strain energy",
+            "energy", "J", "kinetic energy of impellers and fluid plus shaft strain energy"
         )
 
     def initialize(self, params):
@@ -123,19 +101,3 @@ class TorqueConverter(ModelSlave):
             self.y = converter_static_state(self.p, self.omega_pump_start, self.omega_turbine_start)
         except ValueError as err:
             raise ValueError(f"omega_pump_start / omega_turbine_start: {err}") from None
-
-    def shafts(self):
-        return tc.shaft_torques(
-            self.y, self.u("omega_pump", self.time), self.u("omega_turbine", self.time), self.p
-        )
-
-    def torque_ratio(self):
-        h_p, h_t, h_st, h_q = tc.hydraulic_terms(
-            self.y[tc.N_P], self.y[tc.N_T], self.y[tc.N_ST], self.y[tc.Q], self.p
-        )
-        return -h_t / h_p if h_p != 0.0 else 0.0
-
-    def stator_torque(self):
-        dy = [0.0] * tc.N_STATES
-        w_p, w_t = self.u("omega_pump", self.time), self.u("omega_turbine", self.time)
-        return tc.rhs(self.y, w_p, w_t, self.p, dy)

@@ -28,6 +28,7 @@
 
 #include <dlfcn.h>
 #include <limits.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -85,6 +86,7 @@
     X(PyLong_FromUnsignedLong)                                                              \
     X(PyLong_FromLong)                                                                      \
     X(PyLong_AsLong)                                                                        \
+    X(PyLong_AsVoidPtr)                                                                     \
     X(PyFloat_FromDouble)                                                                   \
     X(PyFloat_AsDouble)                                                                     \
     X(PyBool_FromLong)                                                                      \
@@ -197,6 +199,30 @@ typedef struct {
     PyObject *obj; /* what the slave's _get_fmu_state returned */
 } State;
 
+/* The native path: in Step Complete, with the slave's compiled RK4, fmi2SetReal of Real
+ * inputs, fmi2GetReal of Real outputs and fmi2DoStep are served here, in C, without
+ * Python: the step and the outputs are numba-compiled functions of the slave's bundled
+ * equations (compiled.py), called on buffers the slave owns (compiled.Native).  The slave
+ * hands them over (_native_enter) after every call into Python that leaves it in Step
+ * Complete and takes them back (_native_leave) before the next call into Python.  What
+ * the native path cannot serve (another variable, a non-finite value or result) goes to
+ * Python, which handles it or reports why it fails. */
+typedef void (*step_fn)(int64_t model, double t, double *y, int64_t m, double h, int64_t n,
+                        double *u, int64_t nu, double *p, int64_t np, double *work);
+typedef void (*outputs_fn)(int64_t model, double t, double *y, int64_t m, double *u, int64_t nu,
+                           double *p, int64_t np, double *out, int64_t nout, double *scratch);
+
+typedef struct {
+    PyObject *handle; /* what _native_enter returned (keeps the buffers alive); NULL: off */
+    step_fn step;
+    outputs_fn outputs;
+    int64_t model, substeps, m, nu, np, nout;
+    double *y, *trial, *u, *p, *work, *out, *clock;
+    fmi2ValueReference *in_vr;  /* value, rate, value, rate, ... (nu / 3 inputs) */
+    fmi2ValueReference *out_vr; /* nout outputs */
+    int fresh;                  /* out holds the outputs of the current state and inputs */
+} Native;
+
 typedef struct {
     char *name;
     char *resources; /* a path, from the resource URI */
@@ -214,6 +240,8 @@ typedef struct {
     int wants_terminate;  /* do_step returned False */
     int broken;           /* no slave: every call is fmi2Fatal */
     int reported;         /* an error-level message was logged in this call */
+    int no_native;        /* the slave has no native path (no _native_enter) */
+    Native native;
 } Component;
 
 static const char *category_of(fmi2Status s)
@@ -404,10 +432,14 @@ static PyObject *pack(int n, ...)
 
 /* instance.method(*args): the new result, or NULL after the failure was logged.  args is
  * stolen; NULL means that building them failed (a Python error is pending). */
+static void native_leave(Component *c);
+static void native_enter(Component *c);
+
 static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObject *args)
 {
     PyObject *result = NULL;
     c->reported = 0;
+    native_leave(c);
     if (args != NULL) {
         PyObject *m = api.PyObject_GetAttrString(c->instance, method);
         if (m != NULL) {
@@ -418,9 +450,11 @@ static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObj
     }
     if (result == NULL) {
         python_failed(c, fmi);
+        native_enter(c);
         return NULL;
     }
     drain(c);
+    native_enter(c);
     return result;
 }
 
@@ -449,6 +483,217 @@ static fmi2Status usable(Component *c, const char *fmi)
         return fmi2Error;
     }
     return fmi2OK;
+}
+
+/* --- the native path (see Native) ------------------------------------------------------ */
+static void native_drop(Component *c)
+{
+    xdecref(c->native.handle);
+    free(c->native.in_vr);
+    free(c->native.out_vr);
+    memset(&c->native, 0, sizeof c->native);
+}
+
+/* A method of the slave without arguments; the new result or NULL (error pending). */
+static PyObject *call_method(Component *c, const char *method)
+{
+    PyObject *m = api.PyObject_GetAttrString(c->instance, method);
+    if (m == NULL)
+        return NULL;
+    PyObject *none = api.PyTuple_New(0);
+    PyObject *r = none ? api.PyObject_Call(m, none, NULL) : NULL;
+    xdecref(none);
+    api.Py_DecRef(m);
+    return r;
+}
+
+/* Hand the state back to Python (GIL held) before any call into it. */
+static void native_leave(Component *c)
+{
+    if (c->native.handle == NULL)
+        return;
+    PyObject *r = call_method(c, "_native_leave");
+    if (r == NULL) {
+        char *text = exception_text();
+        logf_(c, fmi2Error, "native path: _native_leave failed: %s", text ? text : "?");
+        free(text);
+    }
+    xdecref(r);
+    native_drop(c);
+}
+
+static int vr_array(PyObject *seq, fmi2ValueReference **out, Py_ssize_t n)
+{
+    if (api.PySequence_Size(seq) != n)
+        return -1;
+    *out = calloc(n ? (size_t)n : 1, sizeof **out);
+    if (*out == NULL)
+        return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *item = api.PySequence_GetItem(seq, i);
+        long v = item ? api.PyLong_AsLong(item) : -1;
+        xdecref(item);
+        if (v < 0 || v > (long)UINT_MAX)
+            return -1;
+        (*out)[i] = (fmi2ValueReference)v;
+    }
+    return 0;
+}
+
+/* Take the state from Python (GIL held) after a call into it, if the slave allows. */
+static void native_enter(Component *c)
+{
+    if (c->no_native || c->instance == NULL || c->native.handle != NULL)
+        return;
+    if (api.PyErr_Occurred())
+        api.PyErr_Clear();
+    PyObject *h = call_method(c, "_native_enter");
+    if (h == NULL) {
+        char *text = exception_text();
+        drain(c);
+        if (text != NULL && strncmp(text, "AttributeError", 14) == 0) {
+            c->no_native = 1; /* a slave without the native path */
+        } else {
+            logf_(c, fmi2Warning, "native path: not taken (%s)", text ? text : "?");
+        }
+        free(text);
+        return;
+    }
+    drain(c);
+    if (h == api.None) {
+        api.Py_DecRef(h);
+        return;
+    }
+    Native *n = &c->native;
+    void *ptr[9];
+    long num[6];
+    int bad = api.PySequence_Size(h) != 18;
+    for (int i = 0; !bad && i < 17; i++) {
+        PyObject *item = api.PySequence_GetItem(h, i);
+        if (item == NULL) {
+            bad = 1;
+        } else if (i < 2) {
+            ptr[i] = api.PyLong_AsVoidPtr(item);
+        } else if (i < 8) {
+            num[i - 2] = api.PyLong_AsLong(item);
+        } else if (i < 15) {
+            ptr[i - 6] = api.PyLong_AsVoidPtr(item);
+        } else if (i == 15) {
+            bad = vr_array(item, &n->in_vr, (Py_ssize_t)(num[3] / 3 * 2));
+        } else {
+            bad = vr_array(item, &n->out_vr, (Py_ssize_t)num[5]);
+        }
+        xdecref(item);
+        if (api.PyErr_Occurred())
+            bad = 1;
+    }
+    if (!bad) {
+        for (int i = 0; i < 9; i++)
+            bad |= ptr[i] == NULL;
+        bad |= num[1] < 1 || num[2] < 1 || num[3] % 3 != 0 || num[4] < 0 || num[5] < 0;
+    }
+    if (bad) {
+        api.PyErr_Clear();
+        logf_(c, fmi2Warning, "native path: not taken (the slave's handle is malformed)");
+        api.Py_DecRef(h);
+        native_drop(c);
+        return;
+    }
+    n->step = (step_fn)ptr[0];
+    n->outputs = (outputs_fn)ptr[1];
+    n->model = num[0];
+    n->substeps = num[1];
+    n->m = num[2];
+    n->nu = num[3];
+    n->np = num[4];
+    n->nout = num[5];
+    n->y = ptr[2];
+    n->trial = ptr[3];
+    n->u = ptr[4];
+    n->p = ptr[5];
+    n->work = ptr[6];
+    n->out = ptr[7];
+    n->clock = ptr[8];
+    n->fresh = 0;
+    n->handle = h;
+}
+
+static long native_input(const Native *n, fmi2ValueReference vr)
+{
+    for (int64_t i = 0; i < n->nu / 3 * 2; i++)
+        if (n->in_vr[i] == vr)
+            return (long)(i / 2 * 3 + i % 2); /* value: hold slot 0, rate: slot 1 */
+    return -1;
+}
+
+static long native_output(const Native *n, fmi2ValueReference vr)
+{
+    for (int64_t i = 0; i < n->nout; i++)
+        if (n->out_vr[i] == vr)
+            return (long)i;
+    return -1;
+}
+
+/* fmi2SetReal natively: 1 if done, 0 if Python must (nothing was set). */
+static int native_set(Component *c, const fmi2ValueReference vr[], size_t nvr,
+                      const fmi2Real value[])
+{
+    Native *n = &c->native;
+    for (size_t i = 0; i < nvr; i++)
+        if (!isfinite(value[i]) || native_input(n, vr[i]) < 0)
+            return 0;
+    for (size_t i = 0; i < nvr; i++) {
+        long slot = native_input(n, vr[i]);
+        n->u[slot] = value[i];
+        if (slot % 3 == 0)
+            n->u[slot + 2] = n->clock[0]; /* the hold starts now */
+    }
+    n->fresh = 0;
+    return 1;
+}
+
+/* fmi2GetReal natively: 1 if done, 0 if Python must. */
+static int native_get(Component *c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    Native *n = &c->native;
+    for (size_t i = 0; i < nvr; i++)
+        if (native_output(n, vr[i]) < 0)
+            return 0;
+    if (!n->fresh) {
+        n->outputs(n->model, n->clock[0], n->y, n->m, n->u, n->nu, n->p, n->np, n->out, n->nout,
+                   n->work);
+        n->fresh = 1;
+    }
+    for (size_t i = 0; i < nvr; i++)
+        if (!isfinite(n->out[native_output(n, vr[i])]))
+            return 0; /* Python says which output and why */
+    for (size_t i = 0; i < nvr; i++)
+        value[i] = n->out[native_output(n, vr[i])];
+    return 1;
+}
+
+/* fmi2DoStep natively: 1 if done, 0 if Python must (the state is untouched). */
+static int native_step(Component *c, fmi2Real t, fmi2Real h)
+{
+    Native *n = &c->native;
+    if (!(isfinite(t) && isfinite(h) && h > 0.0))
+        return 0;
+    if (t != n->clock[0]) { /* the master restarted time: each input hold stays where it was */
+        for (int64_t i = 2; i < n->nu; i += 3)
+            n->u[i] += t - n->clock[0];
+        n->clock[0] = t;
+    }
+    memcpy(n->trial, n->y, (size_t)n->m * sizeof *n->y);
+    n->step(n->model, t, n->trial, n->m, h / (double)n->substeps, n->substeps, n->u, n->nu, n->p,
+            n->np, n->work);
+    for (int64_t j = 0; j < n->m; j++)
+        if (!isfinite(n->trial[j]))
+            return 0; /* Python takes the same step again and reports the failure */
+    memcpy(n->y, n->trial, (size_t)n->m * sizeof *n->y);
+    n->clock[0] = t + h;
+    n->fresh = 0;
+    c->last_time = t + h;
+    return 1;
 }
 
 /* --- construction ------------------------------------------------------------------------ */
@@ -658,6 +903,8 @@ static int find_class(Component *c, char *why, size_t n)
 
 static void release_slave(Component *c)
 {
+    native_drop(c);
+    c->no_native = 0;
     xdecref(c->queue);
     xdecref(c->instance);
     c->queue = NULL;
@@ -684,6 +931,8 @@ static void free_categories(Component *c)
 
 static void free_component(Component *c)
 {
+    free(c->native.in_vr); /* (already freed, and NULL, unless the interpreter is gone) */
+    free(c->native.out_vr);
     free_strings(c);
     free_categories(c);
     free(c->name);
@@ -887,6 +1136,9 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunica
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     Component *c = comp;
+    if (c != NULL && c->native.handle != NULL && api.Py_IsInitialized() &&
+        native_step(c, currentCommunicationPoint, communicationStepSize))
+        return fmi2OK;
     fmi2Status st = usable(c, "fmi2DoStep");
     if (st != fmi2OK)
         return st;
@@ -1103,6 +1355,10 @@ static fmi2Status set_values(fmi2Component comp, enum kind k, const fmi2ValueRef
 PRHTS_EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                     fmi2Real value[])
 {
+    Component *comp = c;
+    if (comp != NULL && comp->native.handle != NULL && (nvr == 0 || (vr && value)) &&
+        api.Py_IsInitialized() && native_get(comp, vr, nvr, value))
+        return fmi2OK;
     return get_values(c, REAL, vr, nvr, value);
 }
 
@@ -1127,6 +1383,10 @@ PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference 
 PRHTS_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                     const fmi2Real value[])
 {
+    Component *comp = c;
+    if (comp != NULL && comp->native.handle != NULL && (nvr == 0 || (vr && value)) &&
+        api.Py_IsInitialized() && native_set(comp, vr, nvr, value))
+        return fmi2OK;
     return set_values(c, REAL, vr, nvr, value);
 }
 

@@ -18,6 +18,9 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2True,
+    fmi2ValueReference,
     free,
 )
 
@@ -101,13 +104,16 @@ class FmuUnit:
         try:
             return fn(*args, **kwargs)
         except FMICallException as err:
-            # the FMU's own error-level message says why; the fatal one only that it failed
-            errors = [m for s, m in self.log if s == 3] or [m for s, m in self.log if s > 3]
-            reason = errors[-1].splitlines()[-1] if errors else "no log message"
-            status = STATUS[err.status] if 0 <= err.status < len(STATUS) else err.status
-            raise CoSimulationError(
-                f"{self.name}: {what} returned {status} at t = {self.time:.9g} s: {reason}"
-            ) from err
+            raise self._error(what, err.status) from err
+
+    def _error(self, what: str, status: int) -> CoSimulationError:
+        # the FMU's own error-level message says why; the fatal one only that it failed
+        errors = [m for s, m in self.log if s == 3] or [m for s, m in self.log if s > 3]
+        reason = errors[-1].splitlines()[-1] if errors else "no log message"
+        status = STATUS[status] if 0 <= status < len(STATUS) else status
+        return CoSimulationError(
+            f"{self.name}: {what} returned {status} at t = {self.time:.9g} s: {reason}"
+        )
 
     def initialize(self, start_time: float, values: dict) -> None:
         """(Re)start the instance: reset if used, set ``values`` by name, initialise."""
@@ -139,15 +145,50 @@ class FmuUnit:
         else:
             raise CoSimulationError(f"{self.name}: cannot set {name} of type {v.type}")
 
+    # The calls of every macro step go straight to the FMU's functions (FMPy's ctypes
+    # prototypes, without its wrappers) on reused arrays: a third of the cost per call.
+    # Statuses above fmi2Warning raise, as FMPy's wrappers do.
+    def real_reader(self, vrs: list):
+        """A function that reads the Real variables ``vrs`` (one fmi2GetReal) into an
+        array it reuses, and returns that array."""
+        n = len(vrs)
+        refs, out = (fmi2ValueReference * n)(*vrs), (fmi2Real * n)()
+        raw, comp = self.fmu.dll.fmi2GetReal, self.fmu.component
+
+        def read():
+            status = raw(comp, refs, n, out)
+            if status > 1:
+                raise self._error("fmi2GetReal", status)
+            return out
+
+        return read
+
+    def real_writer(self, vrs: list):
+        """A function that sets the Real variables ``vrs`` (one fmi2SetReal) to the n
+        values it is given."""
+        n = len(vrs)
+        refs, values = (fmi2ValueReference * n)(*vrs), (fmi2Real * n)()
+        raw, comp = self.fmu.dll.fmi2SetReal, self.fmu.component
+
+        def write(new_values) -> None:
+            values[:] = new_values
+            status = raw(comp, refs, n, values)
+            if status > 1:
+                raise self._error("fmi2SetReal", status)
+
+        return write
+
     def set_real(self, vrs: list, values: list) -> None:
-        self._call("fmi2SetReal", self.fmu.setReal, vrs, values)
+        self.real_writer(vrs)(values)
 
     def get_real(self, vrs: list) -> list:
-        return self._call("fmi2GetReal", self.fmu.getReal, vrs)
+        return list(self.real_reader(vrs)())
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
-        self._call("fmi2DoStep", self.fmu.doStep, t, h)
+        status = self.fmu.dll.fmi2DoStep(self.fmu.component, t, h, fmi2True)
+        if status > 1:
+            raise self._error("fmi2DoStep", status)
         self.time = t + h
 
     def get_state(self):

@@ -72,6 +72,7 @@ class CoSimulation:
         self.step_size = 0.0
         self.time = 0.0
         self.steps_done = 0
+        self._plans = {}  # exchange plans (see _plan)
         try:
             for name, comp in system.components.items():
                 self.units[name] = FmuUnit(name, comp.source)
@@ -113,18 +114,39 @@ class CoSimulation:
         )
 
     # --- exchange ------------------------------------------------------------------------
+    # Which FMU calls a set of transfers needs is worked out once per set (a plan) and
+    # kept: every macro step then makes one fmi2GetReal per source FMU and one
+    # fmi2SetReal per target FMU on reused arrays (FmuUnit.real_reader / real_writer).
+    def _plan(self, kind: str, transfers, build):
+        key = (kind, *map(id, transfers))
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = build(list(transfers))
+        return plan
+
     @staticmethod
-    def read(transfers) -> dict:
-        """Current source values of ``transfers``, one fmi2GetReal per source FMU."""
+    def _read_plan(transfers):
         by_source = {}
         for t in transfers:
             by_source.setdefault(id(t.source), (t.source, [], []))
             by_source[id(t.source)][1].append(t.source_vr)
             by_source[id(t.source)][2].append(id(t))
+        return [(source.real_reader(vrs), keys) for source, vrs, keys in by_source.values()]
+
+    def read(self, transfers) -> dict:
+        """Current source values of ``transfers`` (id -> value), one fmi2GetReal per
+        source FMU."""
         values = {}
-        for source, vrs, keys in by_source.values():
-            values.update(zip(keys, source.get_real(vrs), strict=True))
+        for reader, keys in self._plan("read", transfers, self._read_plan):
+            values.update(zip(keys, reader(), strict=True))
         return values
+
+    @staticmethod
+    def _groups(transfers):
+        return (
+            [t for t in transfers if not t.feedthrough],
+            [t for t in transfers if t.feedthrough],
+        )
 
     def exchange(self, transfers, rate_mode: str, h: float) -> None:
         """Move output values to inputs; feedthrough sources after their own inputs.
@@ -132,10 +154,9 @@ class CoSimulation:
         rate_mode "hold" sets the input slopes to 0, "extrapolate" to the slope from the
         value exchanged one macro step earlier.
         """
-        for group in (
-            [t for t in transfers if not t.feedthrough],
-            [t for t in transfers if t.feedthrough],
-        ):
+        for group in self._plan("groups", transfers, self._groups):
+            if not group:
+                continue
             values = self.read(group)
             entries = []
             for t in group:
@@ -146,19 +167,30 @@ class CoSimulation:
             self.write(entries)
 
     @staticmethod
-    def write(entries) -> None:
-        """Set, for each (transfer, value, slope), the transfer's input to value and its slope
-        input (if it has one) to slope: one fmi2SetReal per target FMU."""
-        writes = {}
-        for t, value, slope in entries:
-            _, vrs, vals = writes.setdefault(id(t.target), (t.target, [], []))
+    def _write_plan(transfers):
+        by_target = {}
+        for i, t in enumerate(transfers):
+            by_target.setdefault(id(t.target), (t.target, [], []))
+            _, vrs, slots = by_target[id(t.target)]
             vrs.append(t.target_vr)
-            vals.append(value)
             if t.rate_vr is not None:
                 vrs.append(t.rate_vr)
-                vals.append(slope)
-        for unit, vrs, vals in writes.values():
-            unit.set_real(vrs, vals)
+            slots.append((i, t.rate_vr is not None))
+        return [(target.real_writer(vrs), slots) for target, vrs, slots in by_target.values()]
+
+    def write(self, entries) -> None:
+        """Set, for each (transfer, value, slope), the transfer's input to value and its slope
+        input (if it has one) to slope: one fmi2SetReal per target FMU."""
+        entries = list(entries)
+        plan = self._plan("write", [t for t, _, _ in entries], self._write_plan)
+        for writer, slots in plan:
+            values = []
+            for i, with_rate in slots:
+                _, value, slope = entries[i]
+                values.append(value)
+                if with_rate:
+                    values.append(slope)
+            writer(values)
 
     def _read_bonds(self):
         reports = []
@@ -233,11 +265,12 @@ class CoSimulation:
             by_unit[id(unit)][1].append(unit.vr(name))
             by_unit[id(unit)][2].append(col)
         n = len(recorder.variables)
+        readers = [(unit.real_reader(vrs), cols) for unit, vrs, cols in by_unit.values()]
 
         def sample(t):
             row = [0.0] * n
-            for unit, vrs, cols in by_unit.values():
-                for col, v in zip(cols, unit.get_real(vrs), strict=True):
+            for read, cols in readers:
+                for col, v in zip(cols, read(), strict=True):
                     row[col] = v
             recorder.record(t, row)
 

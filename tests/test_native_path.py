@@ -1,0 +1,136 @@
+"""The export library's native path: with the compiled RK4, fmi2SetReal of the Real inputs,
+fmi2GetReal of the Real outputs and fmi2DoStep are served in C without entering Python.
+The results are those of the Python path; what the native path does not serve (other
+variables, bad values, failed steps, another communication point, FMU states) still reaches
+Python and behaves as before."""
+
+import math
+import sys
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from prhts import SystemParams
+
+from .fmu_host import Host
+
+H = SystemParams().gear.mesh_period / 16
+GEAR = "PlanetaryGearTrain"
+OUTPUTS = ("x", "x_dot", "omega_sun", "omega_carrier", "F_sun_total", "load_sharing", "energy")
+
+
+def _drive(host, k):
+    """Set the inputs and slopes for step k (one fmi2SetReal) and take the step."""
+    wobble = math.sin(0.37 * k)
+    names = ("tau_sun", "tau_sun_rate", "tau_input", "tau_input_rate")
+    values = (-250.0 + 20.0 * wobble, 1e4 * wobble, 400.0, -50.0 * wobble)
+    host.fmu.setReal([host.vr[n] for n in names], list(values))
+    host.fmu.doStep(k * H, H)
+
+
+def _run(path, steps, native, monkeypatch):
+    """Outputs after every step; the count of Python calls of the hot methods."""
+    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
+    host = Host(path, f"native_{native}")
+    host.init()
+    cls = sys.modules[GEAR].PlanetaryGearTrain  # the slave class the export library runs
+    calls = {"do_step": 0, "get_real": 0, "set_real": 0}
+    for name in calls:
+        original = getattr(cls, name)
+
+        def counted(self, *args, _name=name, _original=original):
+            calls[_name] += 1
+            return _original(self, *args)
+
+        monkeypatch.setattr(cls, name, counted)
+    rows = []
+    for k in range(steps):
+        _drive(host, k)
+        rows.append(host.get(*OUTPUTS))
+    monkeypatch.undo()
+    log = host.messages()
+    host.close()
+    return np.array(rows), calls, log
+
+
+def test_native_path_serves_the_step_without_python_and_agrees(fmu_paths, monkeypatch):
+    native, calls_n, log_n = _run(fmu_paths[GEAR], 300, True, monkeypatch)
+    python, calls_p, log_p = _run(fmu_paths[GEAR], 300, False, monkeypatch)
+    assert "serves the Real inputs and outputs in C" in log_n, log_n
+    assert "PRHTS_FMU_NATIVE=0: called from Python" in log_p, log_p
+    assert calls_n == {"do_step": 0, "get_real": 0, "set_real": 0}
+    assert calls_p == {"do_step": 300, "get_real": 300, "set_real": 300}
+    assert np.ptp(native[:, 0]) > 0  # the run moves: the comparison means something
+    np.testing.assert_array_equal(native, python)  # the same compiled code on both paths
+
+
+def _host(fmu_paths):
+    host = Host(fmu_paths[GEAR], "handoff")
+    host.init()
+    for k in range(20):
+        _drive(host, k)
+    return host
+
+
+def test_bad_input_is_refused_by_python_with_its_reason(fmu_paths):
+    host = _host(fmu_paths)
+    with pytest.raises(FMICallException) as err:
+        host.fmu.setReal([host.vr["tau_input"], host.vr["tau_sun"]], [410.0, math.nan])
+    assert err.value.status == 3  # fmi2Error
+    assert "tau_sun must be finite" in host.messages()
+    _drive(host, 20)
+    assert all(math.isfinite(v) for v in host.get(*OUTPUTS))
+    host.close()
+
+
+def test_other_variables_mixed_with_outputs_go_through_python(fmu_paths):
+    host = _host(fmu_paths)
+    host.fmu.setReal([host.vr["tau_sun"]], [-260.0])
+    omega_n, tau_sun, x = host.get("omega_n", "tau_sun", "x")  # parameter, input, output
+    assert tau_sun == -260.0
+    assert omega_n > 0
+    assert x == host.get("x")[0]
+    host.close()
+
+
+def test_fmu_state_round_trip_and_restarted_time(fmu_paths, monkeypatch):
+    """Restore a saved state, run again: identical; a step from another communication
+    point (the master restarted time) agrees with the Python path doing the same."""
+
+    def run(native):
+        monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
+        host = _host(fmu_paths)
+        state = host.fmu.getFMUstate()
+        first = []
+        for k in range(20, 40):
+            _drive(host, k)
+            first.append(host.get(*OUTPUTS))
+        host.fmu.setFMUstate(state)
+        again = []
+        for k in range(20, 40):
+            _drive(host, k)
+            again.append(host.get(*OUTPUTS))
+        host.fmu.freeFMUstate(state)
+        host.fmu.doStep(1.0, H)  # another communication point: time restarts at 1 s
+        restarted = host.get(*OUTPUTS)
+        host.close()
+        return np.array(first), np.array(again), np.array(restarted)
+
+    native, python = run(True), run(False)
+    np.testing.assert_array_equal(native[0], native[1])
+    for a, b in zip(native, python, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_failing_step_is_reported_by_python(fmu_paths):
+    host = _host(fmu_paths)
+    host.fmu.setReal([host.vr["tau_sun"]], [1e300])  # finite, but the state overflows
+    with pytest.raises(FMICallException) as err:
+        host.fmu.doStep(20 * H, H)
+    assert err.value.status == 3
+    assert "state became non-finite" in host.messages()
+    with pytest.raises(FMICallException):  # in Error now: no more steps, natively or not
+        host.fmu.doStep(20 * H, H)
+    assert "not allowed in Error" in host.messages()
+    host.close()
