@@ -207,66 +207,54 @@ class PlainRK4:
 
 
 class CompiledRK4:
-    """The compiled step and outputs, called through ctypes on arrays converted from and
-    back to lists (the export library calls them directly: ``Native``)."""
+    """The compiled step and outputs, called through ctypes on arrays it keeps, converted
+    from and back to lists (the export library calls them directly: ``Native``)."""
 
     def __init__(self, kernels: Kernels, size: int) -> None:
-        import numpy
-
-        self.np = numpy
         self.kernels = kernels
-        self.work = numpy.empty((fmu_ode.WORK_ROWS, size))
-        self._work_at = self.work.ctypes.data
-        self._p = self._p_array = None
-        self._state = numpy.empty(size)
-        self._state_at = self._state.ctypes.data
-        self._returned = None  # the list this stepper returned last (its values are _state)
+        self._arrays = {}  # name -> (array, address), allocated once
+        self.work, self._work_at = self._array("work", (fmu_ode.WORK_ROWS, size))
+        self._p = None
+        self._returned = None  # the list this stepper returned last (its values are state)
+
+    def _array(self, name, shape):
+        entry = self._arrays.get(name)
+        if entry is None or entry[0].shape != shape:
+            import numpy  # (numba is importable, so numpy is)
+
+            array = numpy.zeros(shape)
+            entry = self._arrays[name] = (array, array.ctypes.data)
+        return entry
+
+    def _load(self, name, values):
+        array, at = self._array(name, (len(values),))
+        array[:] = values
+        return at
 
     def _parameters(self, p):
         if p is not self._p:  # the parameter vector is fixed after initialisation
-            self._p, self._p_array = p, self.np.array(p, dtype=self.np.float64)
-        return self._p_array
+            self._p = p
+            self._load("p", p)
+        return self._arrays["p"][1]
 
     def __call__(self, model, t, y, h, n, u, p):
-        p_array = self._parameters(p)
-        state = self._state
+        p_at = self._parameters(p)
+        state, state_at = self._array("state", (len(y),))
         if y is not self._returned:  # a state from elsewhere (start, restore): copy it in
             state[:] = y
-        u_array = self.np.array(u, dtype=self.np.float64)
+        u_at = self._load("u", u)
         self.kernels.step(
-            model,
-            t,
-            self._state_at,
-            state.size,
-            h,
-            n,
-            u_array.ctypes.data,
-            u_array.size,
-            p_array.ctypes.data,
-            p_array.size,
-            self._work_at,
+            model, t, state_at, state.size, h, n, u_at, len(u), p_at, len(p), self._work_at
         )
         self._returned = state.tolist()
         return self._returned
 
     def outputs(self, model, t, y, u, p, n_out):
-        np = self.np
-        p_array = self._parameters(p)
-        y_array = np.array(y, dtype=np.float64)
-        u_array = np.array(u, dtype=np.float64)
-        out = np.empty(n_out)
+        p_at = self._parameters(p)
+        out, out_at = self._array("out", (n_out,))
+        y_at, u_at = self._load("y", y), self._load("u", u)
         self.kernels.outputs(
-            model,
-            t,
-            y_array.ctypes.data,
-            y_array.size,
-            u_array.ctypes.data,
-            u_array.size,
-            p_array.ctypes.data,
-            p_array.size,
-            out.ctypes.data,
-            n_out,
-            self._work_at,
+            model, t, y_at, len(y), u_at, len(u), p_at, len(p), out_at, n_out, self._work_at
         )
         return out.tolist()
 
