@@ -1,11 +1,13 @@
-"""do_step's RK4 compiled by numba when the host process can import numba.
+"""do_step's RK4 and the outputs compiled by numba when the host process can import numba.
 
 Bundled into each FMU as ``<core package>/compiled.py``.  The FMU's equations are plain
-Python (``fmu_ode.rk4`` and what it calls); when numba is importable, they are compiled
-from that same bundled source, so both paths agree to round-off.  The bundle's
-``_kernel.kernel`` records every equation function; numba learns them here with
-``register_jitable``, under this FMU's private package name (``prhts_pgt`` or
-``prhts_tc``), so an FMU never imports the project.
+Python (``fmu_ode.rk4``, ``fmu_ode.outputs`` and what they call); when numba is
+importable, they are compiled from that same bundled source, so both paths agree to
+round-off.  The bundle's ``_kernel.kernel`` records every equation function; numba learns
+them here with ``register_jitable``, under this FMU's private package name (``prhts_pgt``
+or ``prhts_tc``), so an FMU never imports the project.  The compiled step and outputs are
+C-callable (numba cfuncs): the export library calls them directly on the buffers of
+``Native`` (its native path), the Python path through ctypes (``CompiledRK4``).
 
 The compiled code is cached per user, never inside the unpacked FMU (a temporary
 directory): under ``$NUMBA_CACHE_DIR/prhts-fmu`` if that is set, else
@@ -16,7 +18,8 @@ cache, each process compiles once).
 
 The plain-Python path runs when the FMU parameter ``compiled`` is false, when the
 environment variable ``PRHTS_FMU_PLAIN`` is set to anything but ``0`` or empty, when
-numba is not importable, or if compilation fails; the FMU logs which path it runs.
+numba is not importable, or if compilation fails; ``PRHTS_FMU_NATIVE=0`` keeps the
+compiled code but calls it from Python only.  The FMU logs which path it runs.
 Two FMUs with the same model identifier in one process share the module imported first
 (the export library imports the slave module by name), hence share its compiled code too: the log names
 the package directory the code runs from.
@@ -82,13 +85,15 @@ def _cache_for(py_func, directory: Path):
 
 # The two C-callable entry points (numba cfuncs), for the export library and for ctypes.
 # Their bodies turn the pointers into arrays and call the allocation-free compiled
-# equations; ``_build`` binds the three globals they use (numba is optional here).
+# equations; ``_build`` binds the three globals they use (numba is optional here).  They
+# return 0, or 1 if the equations raised (a division by zero): a cfunc would otherwise
+# only print the exception and return with half-written results.
 STEP_SIGNATURE = (
-    "void(int64, float64, CPointer(float64), int64, float64, int64, CPointer(float64), "
+    "int64(int64, float64, CPointer(float64), int64, float64, int64, CPointer(float64), "
     "int64, CPointer(float64), int64, CPointer(float64))"
 )
 OUTPUTS_SIGNATURE = (
-    "void(int64, float64, CPointer(float64), int64, CPointer(float64), int64, "
+    "int64(int64, float64, CPointer(float64), int64, CPointer(float64), int64, "
     "CPointer(float64), int64, CPointer(float64), int64, CPointer(float64))"
 )
 _carray = _rk4 = _outputs = None
@@ -96,29 +101,37 @@ _carray = _rk4 = _outputs = None
 
 def _step_entry(model, t, y, m, h, n_steps, u, nu, p, n_p, work):
     """fmu_ode.rk4 on y[m] (in place), inputs u[nu], parameters p[n_p], work[5, m]."""
-    _rk4(
-        model,
-        t,
-        _carray(y, m),
-        h,
-        n_steps,
-        _carray(u, nu),
-        _carray(p, n_p),
-        _carray(work, (fmu_ode.WORK_ROWS, m)),
-    )
+    try:
+        _rk4(
+            model,
+            t,
+            _carray(y, m),
+            h,
+            n_steps,
+            _carray(u, nu),
+            _carray(p, n_p),
+            _carray(work, (fmu_ode.WORK_ROWS, m)),
+        )
+    except Exception:  # noqa: BLE001 - reported by the caller (see above)
+        return 1
+    return 0
 
 
 def _outputs_entry(model, t, y, m, u, nu, p, n_p, out, n_out, scratch):
     """fmu_ode.outputs into out[n_out]; scratch[m]."""
-    _outputs(
-        model,
-        t,
-        _carray(y, m),
-        _carray(u, nu),
-        _carray(p, n_p),
-        _carray(out, n_out),
-        _carray(scratch, m),
-    )
+    try:
+        _outputs(
+            model,
+            t,
+            _carray(y, m),
+            _carray(u, nu),
+            _carray(p, n_p),
+            _carray(out, n_out),
+            _carray(scratch, m),
+        )
+    except Exception:  # noqa: BLE001 - reported by the caller (see above)
+        return 1
+    return 0
 
 
 class Kernels:
@@ -132,12 +145,12 @@ class Kernels:
         self.step_address = step.address
         self.outputs_address = outputs.address
         i64, f64, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
-        self.step = ctypes.CFUNCTYPE(None, i64, f64, ptr, i64, f64, i64, ptr, i64, ptr, i64, ptr)(
+        self.step = ctypes.CFUNCTYPE(i64, i64, f64, ptr, i64, f64, i64, ptr, i64, ptr, i64, ptr)(
             self.step_address
         )
-        self.outputs = ctypes.CFUNCTYPE(
-            None, i64, f64, ptr, i64, ptr, i64, ptr, i64, ptr, i64, ptr
-        )(self.outputs_address)
+        self.outputs = ctypes.CFUNCTYPE(i64, i64, f64, ptr, i64, ptr, i64, ptr, i64, ptr, i64, ptr)(
+            self.outputs_address
+        )
 
 
 def _build() -> Kernels:
@@ -243,9 +256,11 @@ class CompiledRK4:
         if y is not self._returned:  # a state from elsewhere (start, restore): copy it in
             state[:] = y
         u_at = self._load("u", u)
-        self.kernels.step(
+        if self.kernels.step(
             model, t, state_at, state.size, h, n, u_at, len(u), p_at, len(p), self._work_at
-        )
+        ):
+            self._returned = None  # the state array is half-stepped
+            _raise_as_python(PlainRK4(len(y)), model, t, y, h, n, u, p)
         self._returned = state.tolist()
         return self._returned
 
@@ -253,10 +268,17 @@ class CompiledRK4:
         p_at = self._parameters(p)
         out, out_at = self._array("out", (n_out,))
         y_at, u_at = self._load("y", y), self._load("u", u)
-        self.kernels.outputs(
+        if self.kernels.outputs(
             model, t, y_at, len(y), u_at, len(u), p_at, len(p), out_at, n_out, self._work_at
-        )
+        ):
+            _raise_as_python(PlainRK4(len(y)).outputs, model, t, y, u, p, n_out)
         return out.tolist()
+
+
+def _raise_as_python(plain, *args):
+    """The compiled code raised: run the plain-Python code for the exception and its text."""
+    plain(*args)
+    raise ArithmeticError("the compiled code raised an arithmetic error that Python did not")
 
 
 class Native:

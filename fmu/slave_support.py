@@ -1,6 +1,7 @@
 """What both PythonFMU slaves share: parameters from the dataclasses, RK4 sub-stepping
-(fmu_ode.rk4, compiled when numba is importable: compiled.py), input checks and outputs
-that are computed when read.
+(fmu_ode.rk4, compiled when numba is importable: compiled.py), input checks, outputs
+(fmu_ode.outputs) computed when read, and the hand-over of state, time and inputs to the
+export library's native path and back.
 
 Bundled into each FMU as ``<core package>/slave.py`` next to the physics core.
 """

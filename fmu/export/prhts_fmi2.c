@@ -207,10 +207,12 @@ typedef struct {
  * Complete and takes them back (_native_leave) before the next call into Python.  What
  * the native path cannot serve (another variable, a non-finite value or result) goes to
  * Python, which handles it or reports why it fails. */
-typedef void (*step_fn)(int64_t model, double t, double *y, int64_t m, double h, int64_t n,
-                        double *u, int64_t nu, double *p, int64_t np, double *work);
-typedef void (*outputs_fn)(int64_t model, double t, double *y, int64_t m, double *u, int64_t nu,
-                           double *p, int64_t np, double *out, int64_t nout, double *scratch);
+/* both return 0, or 1 if the equations raised (a division by zero): then Python takes over */
+typedef int64_t (*step_fn)(int64_t model, double t, double *y, int64_t m, double h, int64_t n,
+                           double *u, int64_t nu, double *p, int64_t np, double *work);
+typedef int64_t (*outputs_fn)(int64_t model, double t, double *y, int64_t m, double *u,
+                              int64_t nu, double *p, int64_t np, double *out, int64_t nout,
+                              double *scratch);
 
 typedef struct {
     PyObject *handle; /* what _native_enter returned (keeps the buffers alive); NULL: off */
@@ -660,8 +662,9 @@ static int native_get(Component *c, const fmi2ValueReference vr[], size_t nvr, f
         if (native_output(n, vr[i]) < 0)
             return 0;
     if (!n->fresh) {
-        n->outputs(n->model, n->clock[0], n->y, n->m, n->u, n->nu, n->p, n->np, n->out, n->nout,
-                   n->work);
+        if (n->outputs(n->model, n->clock[0], n->y, n->m, n->u, n->nu, n->p, n->np, n->out,
+                       n->nout, n->work) != 0)
+            return 0; /* Python says what raised */
         n->fresh = 1;
     }
     for (size_t i = 0; i < nvr; i++)
@@ -684,8 +687,9 @@ static int native_step(Component *c, fmi2Real t, fmi2Real h)
         n->clock[0] = t;
     }
     memcpy(n->trial, n->y, (size_t)n->m * sizeof *n->y);
-    n->step(n->model, t, n->trial, n->m, h / (double)n->substeps, n->substeps, n->u, n->nu, n->p,
-            n->np, n->work);
+    if (n->step(n->model, t, n->trial, n->m, h / (double)n->substeps, n->substeps, n->u, n->nu,
+                n->p, n->np, n->work) != 0)
+        return 0; /* Python takes the same step again and reports what raised */
     for (int64_t j = 0; j < n->m; j++)
         if (!isfinite(n->trial[j]))
             return 0; /* Python takes the same step again and reports the failure */
