@@ -442,6 +442,10 @@ static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObj
     PyObject *result = NULL;
     c->reported = 0;
     native_leave(c);
+    if (c->broken) { /* (logged by native_leave) */
+        xdecref(args);
+        return NULL;
+    }
     if (args != NULL) {
         PyObject *m = api.PyObject_GetAttrString(c->instance, method);
         if (m != NULL) {
@@ -515,9 +519,11 @@ static void native_leave(Component *c)
     if (c->native.handle == NULL)
         return;
     PyObject *r = call_method(c, "_native_leave");
-    if (r == NULL) {
+    if (r == NULL) { /* Python would go on from a stale state: the instance is done */
         char *text = exception_text();
-        logf_(c, fmi2Error, "native path: _native_leave failed: %s", text ? text : "?");
+        c->broken = 1;
+        logf_(c, fmi2Fatal, "native path: the state could not be handed back to Python: %s",
+              text ? text : "?");
         free(text);
     }
     xdecref(r);
