@@ -51,6 +51,13 @@ def check_agreement(ck: CKernel, pg, pc, y0, dt, steps) -> str:
         p = pg.copy()  # every planet slot exercised: a random static offset on each planet
         for i in range(int(p[gt.N_PLANETS])):
             p[gt.PHASES + gt.PLANET_SLOTS * i + 4] = 5e-6 * rng.standard_normal()
+        # the clearance damping and the stiffness harmonics exercised too
+        p[gt.CLEARANCE_DAMPING] = rng.choice([1.0, rng.random()])
+        p[gt.HARMONICS] = rng.integers(1, gt.MAX_HARMONICS + 1)
+        for first, k_mean in ((gt.KH_S, p[gt.K_SP]), (gt.KH_R, p[gt.K_RP])):
+            p[first + 1 : first + gt.MAX_HARMONICS] = (
+                0.05 * k_mean * rng.random(gt.MAX_HARMONICS - 1)
+            )
         ref = [0.0] * y.size
         system.rhs(t, y.tolist(), p.tolist(), pc.tolist(), ref)  # plain Python
         c = ck.rhs(t, y, p, pc)

@@ -229,12 +229,19 @@ def rhs(t, y, tau_sun, tau_input, p, dy):
     ``tau_sun`` is the torque the pump shaft applies to the sun, ``tau_input`` the
     torque the turbine shaft applies to the input shaft (carrier), both N m.
     """
+    c, s = mesh_clock(t, p)
+    rhs_clocked(c, s, y, tau_sun, tau_input, p, dy)
+
+
+@kernel
+def rhs_clocked(c, s, y, tau_sun, tau_input, p, dy):
+    """:func:`rhs` given the mesh clock ``c, s`` = :func:`mesh_clock` (t, p), the only
+    place where the derivative depends on time (so RK4's two stages at t + h/2 share it)."""
     n_pl = int(p[N_PLANETS])
     m = 3 + n_pl
     ca = p[COS_A]
     sum_s = 0.0
     sum_r = 0.0
-    c, s = mesh_clock(t, p)
     for n in range(n_pl):
         f_s, f_r = forces(y, p, n, planet_excitation(c, s, p, n))
         sum_s += f_s

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from . import gear_train as gt
 from . import system
 from . import torque_converter as tc
 from .operating_point import initial_state
@@ -43,16 +44,20 @@ def rk4_step(y, t, dt, pg, pc, work):
     """One classical RK4 step of the monolithic model, in place; ``work``: (5, n) scratch."""
     n = y.size
     k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    system.rhs(t, y, pg, pc, k1)
+    # the time-only excitation once per distinct stage time: stages 2 and 3 share t + dt/2
+    c1, s1 = gt.mesh_clock(t, pg)
+    c2, s2 = gt.mesh_clock(t + 0.5 * dt, pg)
+    c4, s4 = gt.mesh_clock(t + dt, pg)
+    system.rhs_clocked(c1, s1, y, pg, pc, k1)
     for j in range(n):
         tmp[j] = y[j] + 0.5 * dt * k1[j]
-    system.rhs(t + 0.5 * dt, tmp, pg, pc, k2)
+    system.rhs_clocked(c2, s2, tmp, pg, pc, k2)
     for j in range(n):
         tmp[j] = y[j] + 0.5 * dt * k2[j]
-    system.rhs(t + 0.5 * dt, tmp, pg, pc, k3)
+    system.rhs_clocked(c2, s2, tmp, pg, pc, k3)
     for j in range(n):
         tmp[j] = y[j] + dt * k3[j]
-    system.rhs(t + dt, tmp, pg, pc, k4)
+    system.rhs_clocked(c4, s4, tmp, pg, pc, k4)
     for j in range(n):
         y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 

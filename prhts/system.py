@@ -47,10 +47,17 @@ def interface_torques(y, pg, pc):
 @kernel
 def rhs(t, y, pg, pc, dy):
     """Time derivative of the monolithic state."""
+    c, s = gt.mesh_clock(t, pg)
+    rhs_clocked(c, s, y, pg, pc, dy)
+
+
+@kernel
+def rhs_clocked(c, s, y, pg, pc, dy):
+    """:func:`rhs` given the mesh clock ``c, s`` = ``gear_train.mesh_clock(t, pg)``."""
     n = n_gear_states(pg)
     w_c, w_r, w_s, w_p, w_e = gt.speeds(y, pg)
     t_p, t_t = tc.shaft_torques_at(y, n, w_s, w_c, pc)
-    gt.rhs(t, y, -t_p, -t_t, pg, dy)
+    gt.rhs_clocked(c, s, y, -t_p, -t_t, pg, dy)
     tc.rhs_at(y, n, w_s, w_c, pc, dy, n)
 
 

@@ -20,6 +20,14 @@ static double dead_zone(double delta, double b)
     return 0.0;
 }
 
+/* gt.mesh_damping: the packed fraction of the damping acts inside the clearance */
+static double mesh_damping(double delta, double c, const double *pg)
+{
+    if (delta > pg[GT_BACKLASH] || delta < -pg[GT_BACKLASH])
+        return c;
+    return c * pg[GT_CLEARANCE_DAMPING];
+}
+
 /* gt.stiffness_wave without the derivative (the right-hand side needs k only):
  * k = k_mean + sum_h a_h cos(h theta), harmonics by the angle-addition recurrence */
 static double stiffness(double c1, double s1, double k_mean, const double *pg, int first, int n_h)
@@ -35,7 +43,9 @@ static double stiffness(double c1, double s1, double k_mean, const double *pg, i
     return k;
 }
 
-void prhts_rhs(double t, const double *y, const double *pg, const double *pc, double *dy)
+/* system.rhs_clocked: the derivative given the mesh clock c, s = cos, sin(w_m t) */
+static void rhs_clocked(double c, double s, const double *y, const double *pg, const double *pc,
+                        double *dy)
 {
     const int n_pl = (int)pg[GT_N_PLANETS];
     const int m = 3 + n_pl;
@@ -50,10 +60,8 @@ void prhts_rhs(double t, const double *y, const double *pg, const double *pc, do
     const double t_t = pc[TC_K_TS] * yc[TC_PHI_T] + pc[TC_C_TS] * (w_c - yc[TC_N_T]);
     const double tau_sun = -t_p, tau_input = -t_t;
 
-    /* gear train (gt.rhs): the mesh clock once, then each planet's phased excitation */
+    /* gear train (gt.rhs_clocked): each planet's phased excitation from the mesh clock */
     const double w = pg[GT_OMEGA_M];
-    const double a = w * t;
-    const double c = cos(a), s = sin(a);
     const double ca = pg[GT_COS_A];
     const double b = pg[GT_BACKLASH];
     const int n_h = (int)pg[GT_HARMONICS];
@@ -72,8 +80,8 @@ void prhts_rhs(double t, const double *y, const double *pg, const double *pc, do
         const double d_r = y[GT_R] - y[GT_C] * ca - y[GT_P1 + i] + e_r;
         const double v_s = y[m + GT_S] - y[m + GT_C] * ca + y[m + GT_P1 + i] + de_s;
         const double v_r = y[m + GT_R] - y[m + GT_C] * ca - y[m + GT_P1 + i] + de_r;
-        const double f_s = k_s * dead_zone(d_s, b) + pg[GT_C_S] * v_s;
-        const double f_r = k_r * dead_zone(d_r, b) + pg[GT_C_R] * v_r;
+        const double f_s = k_s * dead_zone(d_s, b) + mesh_damping(d_s, pg[GT_C_S], pg) * v_s;
+        const double f_r = k_r * dead_zone(d_r, b) + mesh_damping(d_r, pg[GT_C_R], pg) * v_r;
         sum_s += f_s;
         sum_r += f_r;
         dy[m + GT_P1 + i] = (f_r - f_s) / pg[GT_M_P];
@@ -142,7 +150,24 @@ void prhts_rhs(double t, const double *y, const double *pg, const double *pc, do
     dc[TC_PHI_T] = w_c - yc[TC_N_T];
 }
 
-/* n_steps classical RK4 steps from t0, in place; work: 5 * size doubles. */
+/* gt.mesh_clock */
+static void mesh_clock(double t, const double *pg, double *c, double *s)
+{
+    const double a = pg[GT_OMEGA_M] * t;
+    *c = cos(a);
+    *s = sin(a);
+}
+
+/* system.rhs */
+void prhts_rhs(double t, const double *y, const double *pg, const double *pc, double *dy)
+{
+    double c, s;
+    mesh_clock(t, pg, &c, &s);
+    rhs_clocked(c, s, y, pg, pc, dy);
+}
+
+/* n_steps classical RK4 steps from t0, in place; work: 5 * size doubles.  As in
+ * monolithic.rk4_step, the mesh clock once per distinct stage time (t + dt/2 twice). */
 void prhts_rk4(double *y, int size, double t0, double dt, long n_steps, const double *pg,
                const double *pc, double *work)
 {
@@ -150,16 +175,20 @@ void prhts_rk4(double *y, int size, double t0, double dt, long n_steps, const do
     double *tmp = work + 4 * size;
     for (long i = 0; i < n_steps; i++) {
         const double t = t0 + i * dt;
-        prhts_rhs(t, y, pg, pc, k1);
+        double c1, s1, c2, s2, c4, s4;
+        mesh_clock(t, pg, &c1, &s1);
+        mesh_clock(t + 0.5 * dt, pg, &c2, &s2);
+        mesh_clock(t + dt, pg, &c4, &s4);
+        rhs_clocked(c1, s1, y, pg, pc, k1);
         for (int j = 0; j < size; j++)
             tmp[j] = y[j] + 0.5 * dt * k1[j];
-        prhts_rhs(t + 0.5 * dt, tmp, pg, pc, k2);
+        rhs_clocked(c2, s2, tmp, pg, pc, k2);
         for (int j = 0; j < size; j++)
             tmp[j] = y[j] + 0.5 * dt * k2[j];
-        prhts_rhs(t + 0.5 * dt, tmp, pg, pc, k3);
+        rhs_clocked(c2, s2, tmp, pg, pc, k3);
         for (int j = 0; j < size; j++)
             tmp[j] = y[j] + dt * k3[j];
-        prhts_rhs(t + dt, tmp, pg, pc, k4);
+        rhs_clocked(c4, s4, tmp, pg, pc, k4);
         for (int j = 0; j < size; j++)
             y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     }
