@@ -39,7 +39,7 @@ def outputs_compiled(t, y, pg, pc):
 HOT = {"cache": True, "_nrt": False}
 
 
-@numba.njit(**HOT)
+@numba.njit(forceinline=True, **HOT)
 def rk4_step(y, t, dt, pg, pc, work):
     """One classical RK4 step of the monolithic model, in place; ``work``: (5, n) scratch."""
     n = y.size

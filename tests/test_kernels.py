@@ -1,5 +1,7 @@
 """The plain-Python equations (what the FMUs run) and their numba compilation agree."""
 
+import re
+
 import numba
 import numpy as np
 import pytest
@@ -63,8 +65,9 @@ def test_system_pure_equals_compiled():
         np.testing.assert_allclose(pure, rhs_compiled(t, y, pg, pc), rtol=1e-13, atol=0)
 
 
-def test_hot_loop_counts_no_references():
-    """The RK4 hot loop is compiled without reference counting (its cost dominated)."""
+def test_hot_loop_counts_no_references_and_inlines_the_equations():
+    """The RK4 hot loop is compiled without reference counting (its cost dominated) and
+    with every equation function inlined (numba's calls cost about a sixth of it)."""
     from prhts import monolithic as mono
 
     for kernel in (mono.rk4_step, mono.advance):
@@ -75,6 +78,11 @@ def test_hot_loop_counts_no_references():
     fresh(y0.copy(), 0.0, 1e-6, 4, 2, pg, pc, mono.work_buffer(y0.size), out[0], out)
     llvm = "".join(fresh.inspect_llvm().values())
     assert "NRT_incref" not in llvm and "NRT_decref" not in llvm
+    # mangled names of prhts functions: _ZN5prhts10gear_train..., _ZN5prhts6system...
+    called = re.findall(r"call [^\n]*?@\"?(_ZN5prhts\w+)", llvm)
+    assert called, "no call found at all: the pattern no longer matches numba's IR"
+    hot = ("10gear_train", "16torque_converter", "6system", "10monolithic8rk4_step")
+    assert not [name for name in called if name[len("_ZN5prhts") :].startswith(hot)], called
 
 
 def test_compiled_rk4_equals_plain_python_rk4():
