@@ -1,6 +1,6 @@
 """Sweep wall time on 1 and 2 Dask workers, both engines, and a sweep point's memory.
 
-    python bench/sweep_scaling.py [--points 200] [--cosim-points 40] [--repeats 3]
+    python bench/sweep_scaling.py [--points 200] [--cosim-points 200] [--repeats 3]
                                   [--transient 800] [--record 200] [--cosim-transient 100]
 
 Prints wall times measured side by side in one run (medians of repeats on started, warmed
@@ -83,7 +83,7 @@ def peak_memory(engine, record, ssp):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=200)
-    parser.add_argument("--cosim-points", type=int, default=40)
+    parser.add_argument("--cosim-points", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--transient", type=int, default=800)
     parser.add_argument("--record", type=int, default=200)

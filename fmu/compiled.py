@@ -162,7 +162,7 @@ def _build() -> Kernels:
     from numba.extending import register_jitable
 
     for function in _kernel.KERNELS:
-        register_jitable(function)
+        register_jitable(forceinline=True)(function)  # LLVM inlines every equation
     _carray = numba.carray
     # allocation-free: no reference counting in the hot loop (only in the thin entries)
     _rk4 = numba.njit(_nrt=False)(fmu_ode.rk4)
