@@ -76,6 +76,7 @@ class FmuUnit:
         )
         self._fresh = True
         self.time = 0.0
+        self._do_step = self.fmu.dll.fmi2DoStep  # FMPy's ctypes prototype, without its wrapper
 
     # --- names ------------------------------------------------------------------------
     def variable(self, name: str):
@@ -186,7 +187,7 @@ class FmuUnit:
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
-        status = self.fmu.dll.fmi2DoStep(self.fmu.component, t, h, fmi2True)
+        status = self._do_step(self.fmu.component, t, h, fmi2True)
         if status > 1:
             raise self._error("fmi2DoStep", status)
         self.time = t + h

@@ -133,20 +133,26 @@ class CoSimulation:
             by_source[id(t.source)][2].append(id(t))
         return [(source.real_reader(vrs), keys) for source, vrs, keys in by_source.values()]
 
-    def read(self, transfers) -> dict:
-        """Current source values of ``transfers`` (id -> value), one fmi2GetReal per
-        source FMU."""
+    @staticmethod
+    def _read_with(plan) -> dict:
         values = {}
-        for reader, keys in self._plan("read", transfers, self._read_plan):
+        for reader, keys in plan:
             values.update(zip(keys, reader(), strict=True))
         return values
 
-    @staticmethod
-    def _groups(transfers):
-        return (
+    def read(self, transfers) -> dict:
+        """Current source values of ``transfers`` (id -> value), one fmi2GetReal per
+        source FMU."""
+        return self._read_with(self._plan("read", transfers, self._read_plan))
+
+    def _exchange_plan(self, transfers):
+        """(group, read plan, write plan) of the transfers from sources without
+        feedthrough, then of those from feedthrough sources."""
+        groups = (
             [t for t in transfers if not t.feedthrough],
             [t for t in transfers if t.feedthrough],
         )
+        return [(g, self._read_plan(g), self._write_plan(g)) for g in groups if g]
 
     def exchange(self, transfers, rate_mode: str, h: float) -> None:
         """Move output values to inputs; feedthrough sources after their own inputs.
@@ -154,17 +160,16 @@ class CoSimulation:
         rate_mode "hold" sets the input slopes to 0, "extrapolate" to the slope from the
         value exchanged one macro step earlier.
         """
-        for group in self._plan("groups", transfers, self._groups):
-            if not group:
-                continue
-            values = self.read(group)
+        hold = rate_mode == "hold"
+        for group, reads, writes in self._plan("exchange", transfers, self._exchange_plan):
+            values = self._read_with(reads)
             entries = []
             for t in group:
                 v = values[id(t)]
-                slope = 0.0 if rate_mode == "hold" or t.last is None else (v - t.last) / h
+                slope = 0.0 if hold or t.last is None else (v - t.last) / h
                 entries.append((t, v, slope))
                 t.current = v
-            self.write(entries)
+            self._write_with(writes, entries)
 
     @staticmethod
     def _write_plan(transfers):
@@ -182,7 +187,10 @@ class CoSimulation:
         """Set, for each (transfer, value, slope), the transfer's input to value and its slope
         input (if it has one) to slope: one fmi2SetReal per target FMU."""
         entries = list(entries)
-        plan = self._plan("write", [t for t, _, _ in entries], self._write_plan)
+        self._write_with(self._plan("write", [t for t, _, _ in entries], self._write_plan), entries)
+
+    @staticmethod
+    def _write_with(plan, entries) -> None:
         for writer, slots in plan:
             values = []
             for i, with_rate in slots:
