@@ -9,7 +9,8 @@
  *    here, then the GIL is released.  Every Python C-API function is looked up at run time
  *    (dlsym), so the library names no libpython: it loads in any process, and a Python
  *    host never gets a second interpreter.  Every entry point holds the GIL
- *    (PyGILState_Ensure / Release) while it touches Python.
+ *    (PyGILState_Ensure / Release) while it touches Python; the native path (see Native)
+ *    touches none, and runs without it.
  *  - The slave: the module named in resources/slavemodule.txt, imported once (Python
  *    caches it; the resources folder goes to the front of sys.path only if missing); the
  *    class named like this library file (the model identifier); one instance per
