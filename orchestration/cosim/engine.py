@@ -64,6 +64,7 @@ class CoSimEngine:
         return self.params.gear.mesh_period
 
     def reset(self) -> None:
+        self._known = None
         self.sim.start(
             self.period / self.steps_per_period, algorithm=self.algorithm, values=self._values
         )
@@ -73,6 +74,7 @@ class CoSimEngine:
             raise ValueError(f"periods must be >= 0 (got {periods})")
         rec = self._recorder
         rec.reset()
+        self._known = None
         self.sim.advance(periods * self.steps_per_period, rec if sample else None)
         if not sample or not periods:
             return Section(np.empty(0), np.empty(0), np.empty(0))
@@ -86,23 +88,35 @@ class CoSimEngine:
             for name, blob in self.sim.snapshots().items()
         }
 
+    # The FMU states read by get_state are kept until the engine moves (advance, reset,
+    # restore): a Lyapunov loop sets each state it has just read, and reading the FMUs'
+    # serialized states costs more than the period it advances.
+    def _current(self) -> tuple[dict, np.ndarray]:
+        if self._known is None:
+            docs = self._documents()
+            y = np.array(
+                [v for name in (GEAR, CONVERTER) for v in docs[name]["y"][: self._sizes[name]]],
+                dtype=float,
+            )
+            self._known = (docs, y)
+        return self._known
+
     def get_state(self) -> np.ndarray:
-        docs = self._documents()
-        return np.array(
-            [v for name in (GEAR, CONVERTER) for v in docs[name]["y"][: self._sizes[name]]],
-            dtype=float,
-        )
+        return self._current()[1].copy()
 
     def set_state(self, y: np.ndarray) -> None:
         y = np.asarray(y, dtype=float)
         total = sum(self._sizes.values())
         if y.shape != (total,):
             raise ValueError(f"state must have {total} entries (got {y.size})")
-        docs, blobs, i = self._documents(), {}, 0
+        docs, current = self._current()
+        if np.array_equal(y, current):  # the state it is in: restoring it would only
+            self.sim.restart_exchange()  # restart the exchange
+            return
+        blobs, i = {}, 0
         for name in (GEAR, CONVERTER):
             n = self._sizes[name]
-            doc = docs[name]
-            doc["y"] = [float(v) for v in y[i : i + n]] + doc["y"][n:]
+            doc = dict(docs[name], y=[float(v) for v in y[i : i + n]] + docs[name]["y"][n:])
             blobs[name] = json.dumps(doc).encode("utf-8")
             i += n
         self.restore(blobs)
@@ -112,6 +126,7 @@ class CoSimEngine:
         return self.sim.snapshots()
 
     def restore(self, snapshots: dict) -> None:
+        self._known = None
         for name, blob in snapshots.items():
             self.sim.units[name].restore(blob, self.sim.time)
         self.sim.restart_exchange()
