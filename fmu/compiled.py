@@ -250,7 +250,12 @@ class CompiledRK4:
             self._load("p", p)
         return self._arrays["p"][1]
 
+    def _check(self, y) -> None:
+        if len(y) != self.work.shape[1]:  # the compiled code would index past its buffers
+            raise ValueError(f"state of {len(y)} entries, the stepper's {self.work.shape[1]}")
+
     def __call__(self, model, t, y, h, n, u, p):
+        self._check(y)
         p_at = self._parameters(p)
         state, state_at = self._array("state", (len(y),))
         if y is not self._returned:  # a state from elsewhere (start, restore): copy it in
@@ -265,6 +270,7 @@ class CompiledRK4:
         return self._returned
 
     def outputs(self, model, t, y, u, p, n_out):
+        self._check(y)
         p_at = self._parameters(p)
         out, out_at = self._array("out", (n_out,))
         y_at, u_at = self._load("y", y), self._load("u", u)
@@ -319,6 +325,8 @@ class Native:
         )
 
     def load(self, y, holds, time_) -> None:
+        if len(y) != self.y.size:  # (numpy would broadcast a single value)
+            raise ValueError(f"state of {len(y)} entries, the native buffers' {self.y.size}")
         self.y[:] = y
         self.u[:] = [x for hold in holds for x in hold]
         self.clock[0] = time_

@@ -124,6 +124,7 @@ class ModelSlave(Fmi2Slave):
         self.p = None
         self.initialized = False  # True after fmi2ExitInitializationMode
         self.y = None  # physical states followed by the port-work quadratures
+        self.state_size = None  # len(y), fixed at fmi2ExitInitializationMode
         self.time = 0.0
         self.inputs = {}
         self.substeps = 8
@@ -526,11 +527,13 @@ class ModelSlave(Fmi2Slave):
         if "invalid" in state:
             self.fail(f"the FMU state is invalid: {state['invalid']}")
         y, t, inputs = state.get("y"), state.get("time"), state.get("inputs")
-        if y is not None:
-            if not (isinstance(y, list) and all(_finite(v) for v in y)):
-                self.fail("FMU state: y must be a list of finite numbers")
-            if self.y is not None and len(y) != len(self.y):
-                self.fail(f"FMU state has {len(y)} states, this instance {len(self.y)}")
+        if y is not None and not (isinstance(y, list) and all(_finite(v) for v in y)):
+            self.fail("FMU state: y must be a list of finite numbers")
+        if self.initialized:  # the size of its state is fixed (its parameters fix it)
+            if y is None:
+                self.fail("FMU state: taken before initialization, it holds no state")
+            if len(y) != self.state_size:
+                self.fail(f"FMU state has {len(y)} states, this instance {self.state_size}")
         if not _finite(t):
             self.fail(f"FMU state: time must be finite (got {t!r})")
         if not (
@@ -544,7 +547,8 @@ class ModelSlave(Fmi2Slave):
             self.fail(f"FMU state: inputs must hold {sorted(self.inputs)} as [value, rate, time]")
         self.y = None if y is None else [float(v) for v in y]
         self.time = float(t)
-        self.inputs = {k: [float(x) for x in v] for k, v in inputs.items()}
+        # in this instance's order of inputs (the model's), whatever the state's order
+        self.inputs = {k: [float(x) for x in inputs[k]] for k in self.inputs}
         if self.mode == ERROR and self.initialized:
             self.mode = STEP_COMPLETE  # FMI 2.0: a stored state is the way out of Error
 
@@ -607,6 +611,7 @@ class ModelSlave(Fmi2Slave):
             self.mode = ERROR
             self.fail(str(err))
         self.initialized = True
+        self.state_size = len(self.y)
         self.mode = STEP_COMPLETE
         self._step_inputs = {
             vr: (self.validators.get(var.name, _accept), var.setter)

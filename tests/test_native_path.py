@@ -4,6 +4,7 @@ The results are those of the Python path; what the native path does not serve (o
 variables, bad values, failed steps, another communication point, FMU states) still reaches
 Python and behaves as before."""
 
+import json
 import math
 import sys
 
@@ -12,6 +13,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from prhts import SystemParams
+from prhts import gear_train as gt
 
 from .fmu_host import Host
 
@@ -134,3 +136,58 @@ def test_a_failing_step_is_reported_by_python(fmu_paths):
         host.fmu.doStep(20 * H, H)
     assert "not allowed in Error" in host.messages()
     host.close()
+
+
+def test_a_state_of_another_size_or_from_before_initialization_is_refused(fmu_paths):
+    """A state with another number of states (another planet count) or none (taken before
+    initialization) would let the compiled code index past its buffers: refused."""
+    size = lambda n: gt.n_states(n) + 2  # noqa: E731 - the physical states and the port work
+    default = SystemParams().gear.n_planets
+    assert default != 2
+    small = Host(fmu_paths[GEAR], "two_planets")
+    small.init(n_planets=2)
+    _drive(small, 0)
+    foreign = small.fmu.getFMUstate()
+    host = Host(fmu_paths[GEAR], "three_planets")
+    early = host.fmu.getFMUstate()  # in Instantiated: no integrated state yet
+    host.init()
+    _drive(host, 0)
+    for state, reason in (
+        (foreign, f"FMU state has {size(2)} states, this instance {size(default)}"),
+        (early, "taken before initialization"),
+    ):
+        with pytest.raises(FMICallException) as err:
+            host.fmu.setFMUstate(state)
+        assert err.value.status == 3
+        assert reason in host.messages(), host.messages()
+    _drive(host, 1)  # refused restores leave the instance as it was
+    assert all(math.isfinite(v) for v in host.get(*OUTPUTS))
+    for h, s in ((small, foreign), (host, early)):
+        h.fmu.freeFMUstate(s)
+        h.close()
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_a_state_lists_its_inputs_in_any_order(fmu_paths, monkeypatch, native):
+    """The inputs of a serialized state are matched by name: reordered (as sort_keys would
+    for the gear train), they restore the same dynamics."""
+    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
+
+    def run(reorder):
+        host = _host(fmu_paths)
+        state = host.fmu.getFMUstate()
+        blob = bytes(host.fmu.serializeFMUstate(state))
+        host.fmu.freeFMUstate(state)
+        doc = json.loads(blob)
+        if reorder:
+            doc["inputs"] = dict(reversed(list(doc["inputs"].items())))
+        state = host.fmu.deSerializeFMUstate(json.dumps(doc).encode())
+        host.fmu.setFMUstate(state)
+        host.fmu.freeFMUstate(state)
+        for k in range(20, 70):
+            _drive(host, k)
+        out = host.get("tau_sun", "tau_input", *OUTPUTS)
+        host.close()
+        return out
+
+    assert run(True) == run(False)

@@ -65,6 +65,7 @@
     X(PyErr_Clear)                                                                          \
     X(PyObject_Str)                                                                         \
     X(PyObject_GetAttrString)                                                               \
+    X(PyObject_HasAttrString)                                                               \
     X(PyObject_Call)                                                                        \
     X(PyObject_IsTrue)                                                                      \
     X(PyCallable_Check)                                                                     \
@@ -244,6 +245,7 @@ typedef struct {
     int broken;           /* no slave: every call is fmi2Fatal */
     int reported;         /* an error-level message was logged in this call */
     int no_native;        /* the slave has no native path (no _native_enter) */
+    int native_warned;    /* _native_enter failed once: said so (once per slave) */
     Native native;
 } Component;
 
@@ -556,15 +558,17 @@ static void native_enter(Component *c)
         return;
     if (api.PyErr_Occurred())
         api.PyErr_Clear();
+    if (!api.PyObject_HasAttrString(c->instance, "_native_enter")) {
+        c->no_native = 1; /* a slave without the native path (another PythonFMU slave) */
+        return;
+    }
     PyObject *h = call_method(c, "_native_enter");
-    if (h == NULL) {
+    if (h == NULL) { /* the Python path serves every call; say why once */
         char *text = exception_text();
         drain(c);
-        if (text != NULL && strncmp(text, "AttributeError", 14) == 0) {
-            c->no_native = 1; /* a slave without the native path */
-        } else {
+        if (!c->native_warned)
             logf_(c, fmi2Warning, "native path: not taken (%s)", text ? text : "?");
-        }
+        c->native_warned = 1;
         free(text);
         return;
     }
@@ -915,7 +919,7 @@ static int find_class(Component *c, char *why, size_t n)
 static void release_slave(Component *c)
 {
     native_drop(c);
-    c->no_native = 0;
+    c->no_native = c->native_warned = 0;
     xdecref(c->queue);
     xdecref(c->instance);
     c->queue = NULL;
