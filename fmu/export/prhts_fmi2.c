@@ -678,11 +678,11 @@ static int native_get(Component *c, const fmi2ValueReference vr[], size_t nvr, f
             return 0; /* Python says what raised */
         n->fresh = 1;
     }
-    for (size_t i = 0; i < nvr; i++)
-        if (!isfinite(n->out[native_output(n, vr[i])]))
-            return 0; /* Python says which output and why */
-    for (size_t i = 0; i < nvr; i++)
+    for (size_t i = 0; i < nvr; i++) { /* (on 0, Python fills value[] or says why not) */
         value[i] = n->out[native_output(n, vr[i])];
+        if (!isfinite(value[i]))
+            return 0; /* Python says which output and why */
+    }
     return 1;
 }
 
@@ -1660,27 +1660,29 @@ PRHTS_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c,
 }
 
 /* --- status inquiry ------------------------------------------------------------------------- */
+/* A status inquiry with nothing to report: fmi2Discard, with why. */
+static fmi2Status no_status(fmi2Component comp, const char *fmi, const char *why)
+{
+    Component *c = comp;
+    if (c == NULL)
+        return fmi2Error;
+    logf_(c, fmi2Discard, "%s: %s", fmi, why);
+    return fmi2Discard;
+}
+
 PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s,
                                       fmi2Status *value)
 {
     (void)s, (void)value;
-    Component *c = comp;
-    if (c == NULL)
-        return fmi2Error;
-    logf_(c, fmi2Discard, "fmi2GetStatus: no asynchronous step, no status to report");
-    return fmi2Discard;
+    return no_status(comp, "fmi2GetStatus", "no asynchronous step, no status to report");
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s,
                                           fmi2Real *value)
 {
     Component *c = comp;
-    if (c == NULL)
-        return fmi2Error;
-    if (s != fmi2LastSuccessfulTime || value == NULL) {
-        logf_(c, fmi2Discard, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is reported");
-        return fmi2Discard;
-    }
+    if (c == NULL || s != fmi2LastSuccessfulTime || value == NULL)
+        return no_status(comp, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is reported");
     *value = c->last_time;
     return fmi2OK;
 }
@@ -1689,23 +1691,15 @@ PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2Statu
                                              fmi2Integer *value)
 {
     (void)s, (void)value;
-    Component *c = comp;
-    if (c == NULL)
-        return fmi2Error;
-    logf_(c, fmi2Discard, "fmi2GetIntegerStatus: no integer status to report");
-    return fmi2Discard;
+    return no_status(comp, "fmi2GetIntegerStatus", "no integer status to report");
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s,
                                              fmi2Boolean *value)
 {
     Component *c = comp;
-    if (c == NULL)
-        return fmi2Error;
-    if (s != fmi2Terminated || value == NULL) {
-        logf_(c, fmi2Discard, "fmi2GetBooleanStatus: only fmi2Terminated is reported");
-        return fmi2Discard;
-    }
+    if (c == NULL || s != fmi2Terminated || value == NULL)
+        return no_status(comp, "fmi2GetBooleanStatus", "only fmi2Terminated is reported");
     *value = c->wants_terminate ? fmi2True : fmi2False;
     return fmi2OK;
 }
@@ -1714,9 +1708,5 @@ PRHTS_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2Status
                                             fmi2String *value)
 {
     (void)s, (void)value;
-    Component *c = comp;
-    if (c == NULL)
-        return fmi2Error;
-    logf_(c, fmi2Discard, "fmi2GetStringStatus: no asynchronous step, no status to report");
-    return fmi2Discard;
+    return no_status(comp, "fmi2GetStringStatus", "no asynchronous step, no status to report");
 }
