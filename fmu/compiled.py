@@ -324,11 +324,11 @@ class Native:
             self,  # keeps the buffers alive while the library holds the handle
         )
 
-    def load(self, y, holds, time_) -> None:
+    def load(self, y, u, time_) -> None:
         if len(y) != self.y.size:  # (numpy would broadcast a single value)
             raise ValueError(f"state of {len(y)} entries, the native buffers' {self.y.size}")
         self.y[:] = y
-        self.u[:] = [x for hold in holds for x in hold]
+        self.u[:] = u
         self.clock[0] = time_
 
     def unload(self):

@@ -220,10 +220,9 @@ class ModelSlave(Fmi2Slave):
         self.validators[name] = lambda v: self.check_finite(name, v)
         self.validators[name + "_rate"] = lambda v: self.check_finite(name + "_rate", v)
 
-    def u(self, name, t):
-        """Value of input ``name`` at time t (first-order hold)."""
-        value, rate, t_set = self.inputs[name]
-        return value + rate * (t - t_set)
+    def held_inputs(self):
+        """(value, rate, time set) of every input, in fmu_ode's order, as one list."""
+        return [x for hold in self.inputs.values() for x in hold]
 
     def add_start(self, name, start, unit, description, minimum=None):
         """A start-value parameter (finite; >= ``minimum`` when given)."""
@@ -276,7 +275,7 @@ class ModelSlave(Fmi2Slave):
         """Every output (fmu_ode.outputs), evaluated once per fmi2GetReal."""
         values = self._outputs
         if values is None:
-            u = [x for hold in self.inputs.values() for x in hold]
+            u = self.held_inputs()
             stepper = self._rk4 or compiled_rk4.PlainRK4(len(self.y))
             n_out = len(fmu_ode.OUTPUTS[self.ode_model])
             values = stepper.outputs(self.ode_model, self.time, self.y, u, self.p, n_out)
@@ -473,7 +472,7 @@ class ModelSlave(Fmi2Slave):
         physics plus the port work (fmu_ode), compiled when possible (compiled.py)."""
         if self._rk4 is None:
             self._choose_stepper()
-        u = [x for hold in self.inputs.values() for x in hold]
+        u = self.held_inputs()
         return self._rk4(self.ode_model, t, self.y, step / self.substeps, self.substeps, u, self.p)
 
     # --- the native path (fmu/export/prhts_fmi2.c) ---------------------------------------
@@ -493,7 +492,7 @@ class ModelSlave(Fmi2Slave):
             self._choose_stepper()
         if self._native is None:
             return None
-        self._native.load(self.y, self.inputs.values(), self.time)
+        self._native.load(self.y, self.held_inputs(), self.time)
         return self._native.handle
 
     def _native_leave(self):
@@ -502,10 +501,6 @@ class ModelSlave(Fmi2Slave):
         self.y = y
         for hold, values in zip(self.inputs.values(), holds, strict=True):
             hold[:] = values
-
-    def port_work(self, i):
-        """Work (J) done on this FMU through port i since the start."""
-        return self.y[len(self.y) - len(self.port_names) + i]
 
     # --- state save / restore (rollback, continuation) -----------------------------
     # The FMU state is the dynamic state: the integrated states with the port work, the

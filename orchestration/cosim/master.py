@@ -125,13 +125,17 @@ class CoSimulation:
         return plan
 
     @staticmethod
-    def _read_plan(transfers):
-        by_source = {}
-        for t in transfers:
-            by_source.setdefault(id(t.source), (t.source, [], []))
-            by_source[id(t.source)][1].append(t.source_vr)
-            by_source[id(t.source)][2].append(id(t))
-        return [(source.real_reader(vrs), keys) for source, vrs, keys in by_source.values()]
+    def _readers(reads):
+        """One reader per FMU for (unit, value reference, key) triples: [(reader, keys)]."""
+        by_unit = {}
+        for unit, vr, key in reads:
+            _, vrs, keys = by_unit.setdefault(id(unit), (unit, [], []))
+            vrs.append(vr)
+            keys.append(key)
+        return [(unit.real_reader(vrs), keys) for unit, vrs, keys in by_unit.values()]
+
+    def _read_plan(self, transfers):
+        return self._readers((t.source, t.source_vr, id(t)) for t in transfers)
 
     @staticmethod
     def _read_with(plan) -> dict:
@@ -265,15 +269,13 @@ class CoSimulation:
                 sample(self.time)
 
     def _sampler(self, recorder: Recorder):
-        by_unit = {}  # one fmi2GetReal per FMU: unit -> (its value references, columns)
+        reads = []  # one fmi2GetReal per FMU: (unit, value reference, column)
         for col, var in enumerate(recorder.variables):
             comp, name = var.split(".", 1)
             unit = self._unit(comp, f"recorded variable {var}")
-            by_unit.setdefault(id(unit), (unit, [], []))
-            by_unit[id(unit)][1].append(unit.vr(name))
-            by_unit[id(unit)][2].append(col)
+            reads.append((unit, unit.vr(name), col))
         n = len(recorder.variables)
-        readers = [(unit.real_reader(vrs), cols) for unit, vrs, cols in by_unit.values()]
+        readers = self._readers(reads)
 
         def sample(t):
             row = [0.0] * n
