@@ -189,8 +189,8 @@ def range_table() -> str:
                 allowed = f"{_bound(lo, unit)} <= value < {_bound(hi, unit)}"
             rows.append(f"| `{f.name}` | {allowed} | {unit} | {RANGE_REASONS[f.name]} |")
     rows.append(
-        "| `substeps` | integer 1 to 1000 | 1 | one doStep costs 4 model evaluations per sub-step:"
-        " bounded time; finer steps come from a smaller communication step |"
+        "| `substeps` | integer 1 to 1000 | 1 | the least RK4 steps per doStep (a longer step"
+        " takes more: section 9); at most 1000 so that a short step stays cheap |"
     )
     return "\n".join(rows)
 

@@ -77,6 +77,7 @@ def build(model: str, dest: Path, library: Path) -> Path:
             needsExecutionTool=False,
             canGetAndSetFMUstate=True,
             canSerializeFMUstate=True,
+            canInterpolateInputs=True,
         )
         sys.modules.pop(model, None)
     install_library(Path(fmu), model, library, lambda xml: complete(xml, units, dependencies))

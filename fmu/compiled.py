@@ -89,32 +89,33 @@ def _cache_for(py_func, directory: Path):
 # return 0, or 1 if the equations raised (a division by zero): a cfunc would otherwise
 # only print the exception and return with half-written results.
 STEP_SIGNATURE = (
-    "int64(int64, float64, CPointer(float64), int64, float64, int64, CPointer(float64), "
-    "int64, CPointer(float64), int64, CPointer(float64))"
+    "int64(int64, float64, CPointer(float64), int64, float64, int64, float64, "
+    "CPointer(float64), int64, CPointer(float64), int64, CPointer(float64))"
 )
 OUTPUTS_SIGNATURE = (
     "int64(int64, float64, CPointer(float64), int64, CPointer(float64), int64, "
     "CPointer(float64), int64, CPointer(float64), int64, CPointer(float64))"
 )
-_carray = _rk4 = _outputs = None
+_carray = _advance = _outputs = None
 
 
-def _step_entry(model, t, y, m, h, n_steps, u, nu, p, n_p, work):
-    """fmu_ode.rk4 on y[m] (in place), inputs u[nu], parameters p[n_p], work[5, m]."""
+def _step_entry(model, t, y, m, step, substeps, h_max, u, nu, p, n_p, work):
+    """fmu_ode.advance on y[m] (in place), inputs u[nu], parameters p[n_p], work[5, m];
+    returns its code (fmu_ode.TOO_MANY_STEPS: y untouched)."""
     try:
-        _rk4(
+        return _advance(
             model,
             t,
             _carray(y, m),
-            h,
-            n_steps,
+            step,
+            substeps,
+            h_max,
             _carray(u, nu),
             _carray(p, n_p),
             _carray(work, (fmu_ode.WORK_ROWS, m)),
         )
     except Exception:  # noqa: BLE001 - reported by the caller (see above)
         return 1
-    return 0
 
 
 def _outputs_entry(model, t, y, m, u, nu, p, n_p, out, n_out, scratch):
@@ -145,9 +146,9 @@ class Kernels:
         self.step_address = step.address
         self.outputs_address = outputs.address
         i64, f64, ptr = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
-        self.step = ctypes.CFUNCTYPE(i64, i64, f64, ptr, i64, f64, i64, ptr, i64, ptr, i64, ptr)(
-            self.step_address
-        )
+        self.step = ctypes.CFUNCTYPE(
+            i64, i64, f64, ptr, i64, f64, i64, f64, ptr, i64, ptr, i64, ptr
+        )(self.step_address)
         self.outputs = ctypes.CFUNCTYPE(i64, i64, f64, ptr, i64, ptr, i64, ptr, i64, ptr, i64, ptr)(
             self.outputs_address
         )
@@ -155,7 +156,7 @@ class Kernels:
 
 def _build() -> Kernels:
     """Compile (or load from the cache) the step and outputs entry points."""
-    global _carray, _rk4, _outputs
+    global _carray, _advance, _outputs
     import numba
     from numba.core.ccallback import CFunc
     from numba.core.sigutils import normalize_signature
@@ -165,7 +166,7 @@ def _build() -> Kernels:
         register_jitable(forceinline=True)(function)  # LLVM inlines every equation
     _carray = numba.carray
     # allocation-free: no reference counting in the hot loop (only in the thin entries)
-    _rk4 = numba.njit(_nrt=False)(fmu_ode.rk4)
+    _advance = numba.njit(_nrt=False)(fmu_ode.advance)
     _outputs = numba.njit(_nrt=False)(fmu_ode.outputs)
     # built as numba.cfunc builds them, but compiled only once the cache is in place
     step = CFunc(_step_entry, normalize_signature(STEP_SIGNATURE), locals={}, options={})
@@ -201,16 +202,19 @@ def _kernels() -> Kernels:
 
 
 class PlainRK4:
-    """fmu_ode.rk4 and fmu_ode.outputs run by the interpreter on lists."""
+    """fmu_ode.advance and fmu_ode.outputs run by the interpreter on lists."""
 
     kernels = None
+    # internal steps one communication step may take: about 4 s here (30 us each for the
+    # gear train), as the compiled path's MAX_INTERNAL_STEPS is about 1 s there
+    max_steps = 1 << 17
 
     def __init__(self, size: int) -> None:
         self.work = [[0.0] * size for _ in range(fmu_ode.WORK_ROWS)]
 
-    def __call__(self, model, t, y, h, n, u, p):
+    def __call__(self, model, t, y, step, substeps, h_max, u, p):
         y = list(y)
-        fmu_ode.rk4(model, t, y, h, n, u, p, self.work)
+        _check_advanced(fmu_ode.advance(model, t, y, step, substeps, h_max, u, p, self.work))
         return y
 
     def outputs(self, model, t, y, u, p, n_out):
@@ -222,6 +226,8 @@ class PlainRK4:
 class CompiledRK4:
     """The compiled step and outputs, called through ctypes on arrays it keeps, converted
     from and back to lists (the export library calls them directly: ``Native``)."""
+
+    max_steps = fmu_ode.MAX_INTERNAL_STEPS
 
     def __init__(self, kernels: Kernels, size: int) -> None:
         self.kernels = kernels
@@ -254,18 +260,31 @@ class CompiledRK4:
         if len(y) != self.work.shape[1]:  # the compiled code would index past its buffers
             raise ValueError(f"state of {len(y)} entries, the stepper's {self.work.shape[1]}")
 
-    def __call__(self, model, t, y, h, n, u, p):
+    def __call__(self, model, t, y, step, substeps, h_max, u, p):
         self._check(y)
         p_at = self._parameters(p)
         state, state_at = self._array("state", (len(y),))
         if y is not self._returned:  # a state from elsewhere (start, restore): copy it in
             state[:] = y
         u_at = self._load("u", u)
-        if self.kernels.step(
-            model, t, state_at, state.size, h, n, u_at, len(u), p_at, len(p), self._work_at
-        ):
-            self._returned = None  # the state array is half-stepped
-            _raise_as_python(PlainRK4(len(y)), model, t, y, h, n, u, p)
+        code = self.kernels.step(
+            model,
+            t,
+            state_at,
+            state.size,
+            step,
+            substeps,
+            h_max,
+            u_at,
+            len(u),
+            p_at,
+            len(p),
+            self._work_at,
+        )
+        if code:
+            self._returned = None  # the state array may be half-stepped
+            _check_advanced(code)
+            _raise_as_python(PlainRK4(len(y)), model, t, y, step, substeps, h_max, u, p)
         self._returned = state.tolist()
         return self._returned
 
@@ -281,48 +300,108 @@ class CompiledRK4:
         return out.tolist()
 
 
+def _check_advanced(code) -> None:
+    """Raise if fmu_ode.advance refused the step (the slave checks before it steps)."""
+    if code == fmu_ode.TOO_MANY_STEPS:
+        raise ValueError(
+            f"the step needs more than {fmu_ode.MAX_INTERNAL_STEPS} internal RK4 steps"
+        )
+
+
 def _raise_as_python(plain, *args):
     """The compiled code raised: run the plain-Python code for the exception and its text."""
     plain(*args)
     raise ArithmeticError("the compiled code raised an arithmetic error that Python did not")
 
 
+NATIVE_VERSION = 2  # PRHTS_NATIVE_VERSION of the export library's header
+
+
+def _native_struct():
+    """ctypes mirror of ``prhts_native`` (fmu/export/prhts_fmi2.h): the one contract
+    between the export library and this module."""
+    import ctypes
+
+    i64, f64 = ctypes.c_int64, ctypes.c_double
+    doubles, vrs = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_uint32)
+
+    class NativeStruct(ctypes.Structure):
+        _fields_ = [
+            ("version", i64),
+            ("advance", ctypes.c_void_p),
+            ("outputs", ctypes.c_void_p),
+            ("model", i64),
+            ("substeps", i64),
+            ("m", i64),
+            ("n_inputs", i64),
+            ("np", i64),
+            ("nout", i64),
+            ("h_max", f64),
+            ("time_tolerance", f64),
+            ("y", doubles),
+            ("trial", doubles),
+            ("u", doubles),
+            ("p", doubles),
+            ("work", doubles),
+            ("out", doubles),
+            ("clock", doubles),
+            ("in_vr", vrs),
+            ("out_vr", vrs),
+        ]
+
+    return NativeStruct
+
+
 class Native:
     """The buffers through which the export library steps the FMU and serves its Real
     inputs and outputs itself, in C, without entering Python (see the export library's
     "native path").  The slave loads them on entering the path and reads them back on
-    leaving it; ``handle`` tells the library where everything is."""
+    leaving it; ``address`` is that of the ``prhts_native`` struct that tells the
+    library where everything is (this object keeps it and the buffers alive)."""
 
-    def __init__(self, kernels: Kernels, model, p, size, input_vrs, output_vrs, substeps):
+    def __init__(
+        self, kernels: Kernels, model, p, size, input_vrs, output_vrs, substeps, h_max, tolerance
+    ):
+        import ctypes
+
         import numpy as np
 
         self.y = np.zeros(size)
         self.trial = np.zeros(size)
-        self.u = np.zeros(3 * (len(input_vrs) // 2))
+        self.u = np.zeros(3 * len(input_vrs))  # (value, derivative, time set) of each input
         self.p = np.array(p, dtype=np.float64)
         self.work = np.zeros((fmu_ode.WORK_ROWS, size))
         self.out = np.zeros(len(output_vrs))
         self.clock = np.zeros(1)  # the FMU's time
-        self.handle = (
+        self.in_vr = np.array(input_vrs, dtype=np.uint32)  # in fmu_ode's input order
+        self.out_vr = np.array(output_vrs, dtype=np.uint32)  # in fmu_ode.OUTPUTS order
+
+        def at(array, kind=ctypes.c_double):
+            return array.ctypes.data_as(ctypes.POINTER(kind))
+
+        self.struct = _native_struct()(
+            NATIVE_VERSION,
             kernels.step_address,
             kernels.outputs_address,
             model,
             substeps,
             size,
-            self.u.size,
+            len(input_vrs),
             self.p.size,
             self.out.size,
-            self.y.ctypes.data,
-            self.trial.ctypes.data,
-            self.u.ctypes.data,
-            self.p.ctypes.data,
-            self.work.ctypes.data,
-            self.out.ctypes.data,
-            self.clock.ctypes.data,
-            tuple(input_vrs),  # value, rate, value, rate ... in fmu_ode's input order
-            tuple(output_vrs),  # in fmu_ode.OUTPUTS order
-            self,  # keeps the buffers alive while the library holds the handle
+            h_max,
+            tolerance,
+            at(self.y),
+            at(self.trial),
+            at(self.u),
+            at(self.p),
+            at(self.work),
+            at(self.out),
+            at(self.clock),
+            at(self.in_vr, ctypes.c_uint32),
+            at(self.out_vr, ctypes.c_uint32),
         )
+        self.address = ctypes.addressof(self.struct)
 
     def load(self, y, u, time_) -> None:
         if len(y) != self.y.size:  # (numpy would broadcast a single value)

@@ -1,7 +1,9 @@
 """Complete the modelDescription.xml that PythonFMU writes.
 
 PythonFMU 0.7 writes no units and no <InitialUnknowns>, so `fmpy validate` fails and
-importers show bare numbers.  This adds <UnitDefinitions> (SI base-unit exponents),
+importers show bare numbers, and it names itself as the generation tool although the
+binary is ours (bug reports would go to the wrong project).  This sets generationTool
+and adds <UnitDefinitions> (SI base-unit exponents),
 a ``unit`` on every Real, output dependencies (direct feedthrough stated, nothing else)
 and <InitialUnknowns> listing every output and calculated parameter.
 """
@@ -9,7 +11,13 @@ and <InitialUnknowns> listing every output and calculated parameter.
 import xml.etree.ElementTree as ET
 from xml.dom.minidom import parseString
 
+import pythonfmu
+
+from prhts import __version__
 from prhts.units import BASE_UNITS
+
+# the binary and the bundle are ours; PythonFMU provides the slave API the model code uses
+GENERATION_TOOL = f"prhts {__version__} (slave API: PythonFMU {pythonfmu.__version__})"
 
 
 def complete(xml: bytes, units: dict, feedthrough: dict) -> bytes:
@@ -19,6 +27,7 @@ def complete(xml: bytes, units: dict, feedthrough: dict) -> bytes:
     ``feedthrough`` maps output name -> names of the inputs it depends on directly.
     """
     root = ET.fromstring(xml)
+    root.set("generationTool", GENERATION_TOOL)
     variables = root.find("ModelVariables")
     index = {}  # name -> 1-based index
     for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):

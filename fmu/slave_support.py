@@ -25,7 +25,11 @@ from . import compiled as compiled_rk4
 # (naming the call and the variable) and raised, and the library returns fmi2Error: the
 # instance stays usable.
 
-MAX_SUBSTEPS = 1000  # one doStep costs 4 model evaluations per sub-step (bounded time)
+MAX_SUBSTEPS = 1000  # the least RK4 steps per doStep a host may ask for (bounded time)
+
+# a communication point within this fraction of max(|time|, step) of the instance's time
+# is that time (a host that counts t = n h rather than adding h rounds differently)
+TIME_TOLERANCE = 1e-9
 
 # the life cycle of FMI 2.0 co-simulation (section 4.2.4 of the standard)
 INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR = (
@@ -35,8 +39,6 @@ INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR = (
     "Terminated",
     "Error",
 )
-
-RATE_UNITS = {"N.m": "N.m/s", "rad/s": "rad/s2"}
 
 
 def _accept(value):
@@ -89,6 +91,7 @@ FMI_NAMES = {
     "set_string": "fmi2SetString",
     "_get_fmu_state": "fmi2GetFMUstate",
     "_set_fmu_state": "fmi2SetFMUstate",
+    "set_real_input_derivatives": "fmi2SetRealInputDerivatives",
 }
 
 
@@ -128,6 +131,8 @@ class ModelSlave(Fmi2Slave):
         self.time = 0.0
         self.inputs = {}
         self.substeps = 8
+        self.h_max = None  # the largest internal RK4 step, s (fmu_ode.max_step)
+        self._input_vrs = {}  # value reference -> name of each Real input
         defaults = self.params_class()
         check = sys.modules[self.params_class.__module__]._check
         owner = self.params_class.__name__
@@ -151,7 +156,9 @@ class ModelSlave(Fmi2Slave):
                 "substeps",
                 causality=Fmi2Causality.parameter,
                 variability=Fmi2Variability.fixed,
-                description=f"RK4 sub-steps per communication step (1 to {MAX_SUBSTEPS})",
+                description=f"least RK4 steps per communication step (1 to {MAX_SUBSTEPS}); a "
+                "step takes more where its length needs them: no internal step is longer "
+                "than the calculated parameter max_internal_step",
             ),
             None,
         )
@@ -169,6 +176,13 @@ class ModelSlave(Fmi2Slave):
             ),
             None,
         )
+        self.add_calculated(
+            "max_internal_step",
+            self.max_internal_step,
+            "s",
+            "longest internal RK4 step, set by the dynamics (fmu_ode.max_step): a "
+            "communication step takes as many of them as it needs, and at least substeps",
+        )
 
     # --- registration ----------------------------------------------------------------
     def add(self, var, unit):
@@ -178,22 +192,18 @@ class ModelSlave(Fmi2Slave):
         self.register_variable(var)
 
     def add_input(self, name, start, unit, description):
-        """A continuous input ``name`` plus its slope ``name_rate``.
+        """A continuous input ``name``, held to first order over a communication step.
 
-        Within a communication step the model sees u(t) = u + rate (t - t_set), t_set
-        being when u was last set: a first-order hold, the job of FMI's
-        fmi2SetRealInputDerivatives, which these FMUs do not implement.  With the rate
-        left at 0 the input is held constant over the step, as usual: the rate inputs are
-        optional and need no connection.
+        Within a step the model sees u(t) = u + du (t - t_set), t_set being when u was
+        last set and du its first derivative from fmi2SetRealInputDerivatives (order 1;
+        canInterpolateInputs).  du stays until it is set again; never set, it is 0 and
+        the input is held constant over the step, as usual.
         """
-        self.inputs[name] = [start, 0.0, 0.0]  # value, rate, time it was set
+        self.inputs[name] = [start, 0.0, 0.0]  # value, derivative, time it was set
 
         def set_value(v):
             self.inputs[name][0] = v
             self.inputs[name][2] = self.time
-
-        def set_rate(v):
-            self.inputs[name][1] = v
 
         self.add(
             Real(
@@ -206,19 +216,12 @@ class ModelSlave(Fmi2Slave):
             ),
             unit,
         )
-        self.add(
-            Real(
-                name + "_rate",
-                causality=Fmi2Causality.input,
-                variability=Fmi2Variability.continuous,
-                description=f"optional slope of {name} within a communication step (0: held constant)",
-                getter=lambda: self.inputs[name][1],
-                setter=set_rate,
-            ),
-            RATE_UNITS[unit],
-        )
+        self._input_vrs[self.vars_index(name)] = name
         self.validators[name] = lambda v: self.check_finite(name, v)
-        self.validators[name + "_rate"] = lambda v: self.check_finite(name + "_rate", v)
+
+    def vars_index(self, name):
+        """The value reference of the variable registered as ``name``."""
+        return next(vr for vr, var in self.vars.items() if var.name == name)
 
     def held_inputs(self):
         """(value, rate, time set) of every input, in fmu_ode's order, as one list."""
@@ -251,8 +254,8 @@ class ModelSlave(Fmi2Slave):
         ``depends_on``: the inputs it reads directly (direct feedthrough), declared in
         the model structure so that a master reads it after setting them.
         """
-        for inp in depends_on:  # (no str.removesuffix: the FMU code runs on Python >= 3.8)
-            if inp not in self.inputs and inp[: -len("_rate")] not in self.inputs:
+        for inp in depends_on:
+            if inp not in self.inputs:
                 raise ValueError(f"output {name}: depends on unknown input {inp}")
         self.dependencies[name] = tuple(depends_on)
         index = fmu_ode.OUTPUTS[self.ode_model].index(name)
@@ -328,7 +331,7 @@ class ModelSlave(Fmi2Slave):
             if not math.isfinite(value):
                 self.fail(f"input {name} must be finite (got {value})")
             if not math.isfinite(rate):
-                self.fail(f"input {name}_rate must be finite (got {rate})")
+                self.fail(f"the derivative of input {name} must be finite (got {rate})")
 
     # --- variable access (replaces PythonFMU's, which raises unlogged KeyError/TypeError) --
     def variable(self, vr, kind):
@@ -436,6 +439,28 @@ class ModelSlave(Fmi2Slave):
     def set_string(self, vrs, values):
         self.write(vrs, values, String)
 
+    @guarded
+    def set_real_input_derivatives(self, vrs, orders, values):
+        """fmi2SetRealInputDerivatives: the slope of each input's first-order hold (in
+        the modes where fmi2SetReal may set an input)."""
+        self.require_mode(INSTANTIATED, INITIALIZATION, STEP_COMPLETE)
+        if not len(vrs) == len(orders) == len(values):
+            self.fail(f"{len(vrs)} value references, {len(orders)} orders, {len(values)} values")
+        slopes = []
+        for vr, order, value in zip(vrs, orders, values, strict=True):
+            name = self._input_vrs.get(vr)
+            if name is None:
+                self.fail(f"value reference {vr % 2**32} is not a Real input")
+            if order != 1:
+                self.fail(
+                    f"{name}: derivative of order {order}: the inputs are interpolated to "
+                    "first order only (order 1)"
+                )
+            self.check_finite(f"the derivative of {name}", value)
+            slopes.append((name, value))
+        for name, value in slopes:  # all or nothing
+            self.inputs[name][1] = value
+
     # --- life cycle --------------------------------------------------------------------
     @guarded
     def setup_experiment(self, start_time, stop_time, tolerance):
@@ -462,18 +487,21 @@ class ModelSlave(Fmi2Slave):
                 self.ode_model,
                 self.p,
                 len(self.y),
-                [vr[n + suffix] for n in self.inputs for suffix in ("", "_rate")],
+                [vr[n] for n in self.inputs],
                 [vr[n] for n in fmu_ode.OUTPUTS[self.ode_model]],
                 self.substeps,
+                self.h_max,
+                TIME_TOLERANCE,
             )
 
     def _advance(self, t, step):
-        """The state after one communication step from t: substeps RK4 steps of the
-        physics plus the port work (fmu_ode), compiled when possible (compiled.py)."""
+        """The state after one communication step from t: fmu_ode.advance (RK4 steps of
+        the physics plus the port work, none longer than h_max), compiled when possible
+        (compiled.py)."""
         if self._rk4 is None:
             self._choose_stepper()
         u = self.held_inputs()
-        return self._rk4(self.ode_model, t, self.y, step / self.substeps, self.substeps, u, self.p)
+        return self._rk4(self.ode_model, t, self.y, step, self.substeps, self.h_max, u, self.p)
 
     # --- the native path (fmu/export/prhts_fmi2.c) ---------------------------------------
     # In Step Complete, with the compiled RK4, the export library serves fmi2SetReal of
@@ -493,7 +521,7 @@ class ModelSlave(Fmi2Slave):
         if self._native is None:
             return None
         self._native.load(self.y, self.held_inputs(), self.time)
-        return self._native.handle
+        return self._native
 
     def _native_leave(self):
         """Take back the state, time and inputs from the native path."""
@@ -507,12 +535,17 @@ class ModelSlave(Fmi2Slave):
     # time and the input holds.  Parameters are configuration, fixed at initialisation:
     # restoring a state into an instance initialised with other parameter values (a
     # continuation sweep does this) keeps that instance's parameters.
+    # A state records the mode it was taken in and restores it (as the Reference-FMUs
+    # do): a state of Step Complete restored into an instance not yet initialised (a
+    # fresh one, as fmusim's --initial-fmu-state-file makes) initialises it from its own
+    # parameter values first.
     @guarded
     def _get_fmu_state(self):
         return {
             "y": None if self.y is None else list(self.y),
             "time": self.time,
             "inputs": {k: list(v) for k, v in self.inputs.items()},
+            "mode": self.mode if self.initialized else INSTANTIATED,
         }
 
     @guarded
@@ -522,6 +555,12 @@ class ModelSlave(Fmi2Slave):
         if "invalid" in state:
             self.fail(f"the FMU state is invalid: {state['invalid']}")
         y, t, inputs = state.get("y"), state.get("time"), state.get("inputs")
+        # (a state without a mode, from before modes were recorded: initialised if it has y)
+        mode = state.get("mode", INSTANTIATED if y is None else STEP_COMPLETE)
+        if mode not in (INSTANTIATED, STEP_COMPLETE, TERMINATED, ERROR):
+            self.fail(f"FMU state: unknown mode {mode!r}")
+        if (mode == INSTANTIATED) != (y is None):
+            self.fail(f"FMU state: a state of {mode} must {'not ' * (y is None)}hold y")
         if y is not None and not (isinstance(y, list) and all(_finite(v) for v in y)):
             self.fail("FMU state: y must be a list of finite numbers")
         if self.initialized:  # the size of its state is fixed (its parameters fix it)
@@ -540,12 +579,16 @@ class ModelSlave(Fmi2Slave):
             )
         ):
             self.fail(f"FMU state: inputs must hold {sorted(self.inputs)} as [value, rate, time]")
+        if y is not None and not self.initialized:
+            self._initialize(check_size=len(y))  # a fresh instance: as exit_initialization_mode
         self.y = None if y is None else [float(v) for v in y]
         self.time = float(t)
         # in this instance's order of inputs (the model's), whatever the state's order
         self.inputs = {k: [float(x) for x in inputs[k]] for k in self.inputs}
-        if self.mode == ERROR and self.initialized:
-            self.mode = STEP_COMPLETE  # FMI 2.0: a stored state is the way out of Error
+        if self.initialized:
+            # FMI 2.0: the mode the state was taken in (a stored state is also the way out
+            # of Error); an Error state resumes as Step Complete (its step was not taken)
+            self.mode = TERMINATED if mode == TERMINATED else STEP_COMPLETE
 
     # Static (PythonFMU's interface; the export library calls them on the instance).  They
     # never raise: bytes that do not hold a state deserialize to a marker that
@@ -596,14 +639,25 @@ class ModelSlave(Fmi2Slave):
     @guarded
     def exit_initialization_mode(self):
         self.require_mode(INITIALIZATION)
+        self._initialize()
+
+    def _initialize(self, check_size=None):
+        """The start state from the parameters, and Step Complete (or Error, and why).
+
+        ``check_size``: the state size a restored FMU state needs (checked first)."""
         try:
             self.check_substeps(self.substeps)
             self.check_inputs()
             self.start(self.parameters())
+            if check_size is not None and check_size != len(self.y):
+                self.fail(f"FMU state has {check_size} states, this instance {len(self.y)}")
             if not all(math.isfinite(v) for v in self.y):
                 self.fail("the start state is not finite")
+            self.h_max = self._max_step()
         except (ValueError, ArithmeticError) as err:
-            self.mode = ERROR
+            if check_size is None:
+                self.mode = ERROR
+            self.y = None
             self.fail(str(err))
         self.initialized = True
         self.state_size = len(self.y)
@@ -619,6 +673,14 @@ class ModelSlave(Fmi2Slave):
             if isinstance(var, Real) and var.causality == Fmi2Causality.output
         }
 
+    def _max_step(self):
+        return fmu_ode.max_step(self.ode_model, self.time, self.y, self.held_inputs(), self.p)
+
+    def max_internal_step(self):
+        """The calculated parameter: h_max, or before initialisation that of the start
+        state the parameters set so far imply."""
+        return self.h_max if self.initialized else self._max_step()
+
     @guarded
     def do_step(self, current_time, step_size):
         self.require_mode(STEP_COMPLETE)
@@ -626,10 +688,27 @@ class ModelSlave(Fmi2Slave):
             self.fail(f"communication step size must be finite and > 0 (got {step_size})")
         if not _finite(current_time):
             self.fail(f"communication point must be finite (got {current_time})")
+        gap = current_time - self.time
+        if abs(gap) > TIME_TOLERANCE * max(abs(self.time), step_size):
+            self.fail(
+                f"communication point t = {current_time!r} s is not the instance's time "
+                f"{self.time!r} s (the end of the last step, or the time of the restored "
+                "FMU state)"
+            )
         self.check_inputs()
-        if current_time != self.time:  # the master restarted time (e.g. after a restore):
-            for entry in self.inputs.values():  # keep each input hold where it was
-                entry[2] += current_time - self.time
+        if self._rk4 is None:
+            self._choose_stepper()
+        n = fmu_ode.internal_steps(step_size, self.substeps, self.h_max)
+        if not n <= self._rk4.max_steps:  # (bounded time per call)
+            self.fail(
+                f"a step of {step_size!r} s needs {n:.3g} internal RK4 steps of at most "
+                f"{self.h_max:.3g} s (max_internal_step), more than the "
+                f"{self._rk4.max_steps} one fmi2DoStep may take here: use shorter "
+                "communication steps"
+            )
+        if gap != 0.0:  # the host's time, within round-off: each input hold stays put
+            for entry in self.inputs.values():
+                entry[2] += gap
             self.time = current_time
         try:
             y = self._advance(current_time, step_size)

@@ -22,6 +22,15 @@ TORQUE_CONVERTER = 1
 N_PORTS = 2
 WORK_ROWS = 5  # k1..k4 and the trial state of RK4
 
+# The internal RK4 step is bounded by the dynamics, never by the host's communication
+# step (max_step): at most the monolithic reference's step, a 128th of the mesh period
+# (gear train), and a 32nd of the period 2 pi / rate of the fastest rate bound.  A
+# communication step takes as many internal steps as it needs, up to MAX_INTERNAL_STEPS.
+STEPS_PER_MESH_PERIOD = 128
+STEPS_PER_FASTEST_PERIOD = 32
+MAX_INTERNAL_STEPS = 1 << 21  # about 1 s of a compiled step; a longer one is refused
+TOO_MANY_STEPS = 2  # advance's code for a step that would need more
+
 # the Real outputs of each FMU, in the order ``outputs`` writes them
 OUTPUTS = {
     GEAR_TRAIN: (
@@ -116,6 +125,44 @@ def rk4(model, t, y, h, n_steps, u, p, work):
         augmented(model, ti + h, tmp, u, p, k4)
         for j in range(m):
             y[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+def max_step(model, t, y, u, p) -> float:
+    """The largest internal RK4 step (s) of the FMU's subsystem at state ``y``, inputs
+    ``u`` and time t (see STEPS_PER_MESH_PERIOD).  Plain Python: called once, when the
+    FMU initialises."""
+    if model == GEAR_TRAIN:
+        mesh = 2.0 * math.pi / (p[gt.OMEGA_M] * STEPS_PER_MESH_PERIOD)
+        rate = gt.fastest_rate(p)
+    else:
+        mesh = math.inf
+        rate = tc.fastest_rate(y, held(u, 0, t), held(u, 1, t), p)
+    return min(mesh, 2.0 * math.pi / (STEPS_PER_FASTEST_PERIOD * rate))
+
+
+@kernel
+def internal_steps(step, substeps, h_max):
+    """RK4 steps for a communication step: at least ``substeps``, and enough that none
+    is longer than h_max.  A float (the count may exceed any integer type)."""
+    # (1 - 1e-9): a step that is a whole number of h_max, up to round-off, gets that number
+    r = step / h_max * (1.0 - 1e-9)
+    if not r <= MAX_INTERNAL_STEPS:
+        return r  # (not rounded: too many anyway, and it may exceed every integer type)
+    return float(max(substeps, math.ceil(r)))
+
+
+@kernel
+def advance(model, t, y, step, substeps, h_max, u, p, work):
+    """Advance ``y`` in place over a communication step from t: internal_steps RK4 steps.
+
+    Returns 0, or TOO_MANY_STEPS (y untouched) if that is more than MAX_INTERNAL_STEPS.
+    """
+    n = internal_steps(step, substeps, h_max)
+    if not n <= MAX_INTERNAL_STEPS:
+        return TOO_MANY_STEPS
+    count = int(n)
+    rk4(model, t, y, step / count, count, u, p, work)
+    return 0
 
 
 @kernel

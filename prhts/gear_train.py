@@ -261,6 +261,46 @@ def rhs_clocked(c, s, y, tau_sun, tau_input, p, dy):
     dy[2 * m + 1] = w_e - y[m + C] / p[R_C]
 
 
+def fastest_rate(p) -> float:
+    """An upper bound (1/s) of |lambda| over the eigenvalues of the gear train's
+    linearisation, at any mesh angle and in or out of contact: what bounds an explicit
+    integrator's step (``fmu_ode.max_step``).
+
+    With M, K, C the mass, stiffness and damping matrices, an eigenvalue obeys
+    ``lambda^2 v = -(M^-1 K + lambda M^-1 C) v``, so in any induced norm
+    ``|lambda| <= (c + sqrt(c^2 + 4 k)) / 2`` with k = ||M^-1 K||, c = ||M^-1 C||.  Here
+    the max-row-sum norm, each mesh at its largest stiffness k_m + sum |a_h| and its
+    larger damping (contact or clearance); the row of a gear sums its own mesh
+    stiffnesses and their couplings (carrier: through cos(alpha)).  Plain Python, called
+    once per FMU initialisation.
+    """
+    n_pl = p[N_PLANETS]
+    ca = p[COS_A]
+    arm = 2.0 + ca  # |coefficients| of a mesh deflection in the coordinates it couples
+    h = int(p[HARMONICS])
+    k_s = p[K_SP] + sum(abs(p[KH_S + i]) for i in range(h))
+    k_r = p[K_RP] + sum(abs(p[KH_R + i]) for i in range(h))
+    gap = max(1.0, p[CLEARANCE_DAMPING])
+    c_s = p[C_S] * gap
+    c_r = p[C_R] * gap
+
+    def row_norm(a_s, a_r):
+        return max(
+            (a_s + a_r) * arm / p[M_P],
+            n_pl * a_s * arm / p[M_S],
+            n_pl * a_r * arm / p[M_R],
+            n_pl * (a_s + a_r) * ca * arm / p[M_C],
+        )
+
+    k = row_norm(k_s, k_r)
+    c = row_norm(c_s, c_r)
+    # the engine on its damper against the carrier (soft next to the meshes)
+    inv_j = 1.0 / p[J_E] + 1.0 / (p[R_C] * p[R_C] * p[M_C])
+    k = max(k, 2.0 * p[K_D] * inv_j)
+    c = max(c, 2.0 * p[C_D] * inv_j + p[D_GOV] / p[J_E])
+    return 0.5 * (c + math.sqrt(c * c + 4.0 * k))
+
+
 @kernel
 def speeds(y, p):
     """(omega_carrier, omega_ring, omega_sun, omega_planet_1 (absolute), omega_engine), rad/s."""

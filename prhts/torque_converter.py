@@ -193,6 +193,45 @@ def rhs(y, omega_pump, omega_turbine, p, dy):
     return rhs_at(y, 0, omega_pump, omega_turbine, p, dy, 0)
 
 
+def fastest_rate(y, omega_pump, omega_turbine, p) -> float:
+    """An upper bound (1/s) of |lambda| over the eigenvalues of the converter's Jacobian
+    at state ``y`` and the given shaft speeds: what bounds an explicit integrator's step
+    (``fmu_ode.max_step``).
+
+    The Jacobian comes from central differences of :func:`rhs`; its eigenvalues are
+    bounded by the max-row-sum norm of any diagonal similarity of it, here the one that
+    balances its rows and columns (Osborne's iteration, as LAPACK's gebal), which brings
+    that norm close to the spectral radius (exact for a lone shaft mode).  The stator is
+    left out while its one-way clutch holds it (a constraint, not a degree of freedom).
+    Plain Python, called once per FMU initialisation.
+    """
+    keep = [i for i in range(N_STATES) if not (i == N_ST and y[N_ST] <= 0.0)]
+    up = [0.0] * N_STATES
+    dn = [0.0] * N_STATES
+    a = [[0.0] * len(keep) for _ in keep]
+    for col, j in enumerate(keep):
+        step = 1e-6 * max(abs(y[j]), 1e-3)
+        yp = list(y)
+        ym = list(y)
+        yp[j] += step
+        ym[j] -= step
+        rhs(yp, omega_pump, omega_turbine, p, up)
+        rhs(ym, omega_pump, omega_turbine, p, dn)
+        for row, i in enumerate(keep):
+            a[row][col] = (up[i] - dn[i]) / (2.0 * step)
+    n = len(keep)
+    for _ in range(50):
+        for i in range(n):
+            r = sum(abs(a[i][j]) for j in range(n) if j != i)
+            c = sum(abs(a[j][i]) for j in range(n) if j != i)
+            if r > 0.0 and c > 0.0:
+                f = math.sqrt(r / c)
+                for j in range(n):
+                    a[i][j] /= f
+                    a[j][i] *= f
+    return max(sum(abs(v) for v in row) for row in a)
+
+
 @kernel
 def dissipation_at(y, o, omega_pump, omega_turbine, p):
     """Power (W, >= 0) dissipated by the torus-flow losses and the two shaft dampers."""

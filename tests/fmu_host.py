@@ -48,6 +48,13 @@ class Host:
             else:
                 self.fmu.setReal([self.vr[name]], [float(value)])
 
+    def slopes(self, **values):
+        """The first derivatives of inputs (fmi2SetRealInputDerivatives, order 1)."""
+        names = list(values)
+        self.fmu.setRealInputDerivatives(
+            [self.vr[n] for n in names], [1] * len(names), [float(values[n]) for n in names]
+        )
+
     def get(self, *names):
         return self.fmu.getReal([self.vr[n] for n in names])
 

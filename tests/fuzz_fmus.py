@@ -454,14 +454,24 @@ class Expect:
     """The FMI 2.0 co-simulation state machine as the FMUs enforce it: which calls of a
     case must fail.  Tracks the mode the FMU should be in after each call."""
 
+    # refusals that leave the instance as it was (a legal call that fails is FMI's Error)
+    KEEP_MODE = ("is not the instance's time", "internal RK4 steps", "not UTF-8")
+
     def __init__(self, vars_):
         self.vars = {v[1]: v for v in vars_}
-        self.mode = "instantiated"
+        self.mode = "instantiated"  # "unknown" after a restored FMU state (its own mode)
         self.has_state = False
+        self.t = 0.0  # the child's clock ("now")
+        self.time = 0.0  # the FMU's time; None: unknown (after a restored state)
+
+    def _point(self, op) -> float:
+        return self.t if op[1] == "now" else op[1]
 
     def must_fail(self, op) -> str | None:
         """Why op must be refused, or None when it may pass."""
         kind, mode = op[0], self.mode
+        if mode == "unknown" and kind not in ("get", "set"):
+            return None
         if kind == "setup" and mode != "instantiated":
             return "setupExperiment outside Instantiated"
         if kind == "enter" and mode != "instantiated":
@@ -475,6 +485,9 @@ class Expect:
                 return "doStep with a step size that is not finite and > 0"
             if op[1] != "now" and not (isinstance(op[1], float) and math.isfinite(op[1])):
                 return "doStep at a non-finite time"
+            now = self._point(op)
+            if self.time is not None and abs(now - self.time) > 1e-9 * max(abs(self.time), op[2]):
+                return "doStep from another time than the instance's"
         if kind in ("set", "get"):
             var = self.vars.get(op[2])
             if var is None:
@@ -486,7 +499,7 @@ class Expect:
             if (
                 kind == "set"
                 and var[3] == "parameter"
-                and mode not in ("instantiated", "initialization")
+                and mode not in ("instantiated", "initialization", "unknown")
             ):
                 return "fixed parameter set after initialization"
             if kind == "set" and mode == "terminated":
@@ -504,24 +517,31 @@ class Expect:
             return "restoring an invalid serialized state"
         return None
 
-    def after(self, op, status) -> None:
-        """Move to the mode after op returned status."""
+    def after(self, op, status, errors=()) -> None:
+        """Move to the mode (and time) after op returned status with these error lines."""
         kind = op[0]
         failed = status not in (OK, WARNING)
+        kept = any(k in text for k in self.KEEP_MODE for text in errors)
         if kind == "renew" or kind == "reset":
             self.mode = "instantiated"
             self.has_state = False
+            self.t = self.time = 0.0
         elif failed:
-            if kind in ("step", "exit") and not self.must_fail(op):
+            if kind in ("step", "exit") and not self.must_fail(op) and not kept:
                 self.mode = "error"  # a legal call that failed: FMI 2.0 Error state
+        elif kind == "setup":
+            self.t = self.time = op[1]
         elif kind == "enter":
             self.mode = "initialization"
         elif kind == "exit":
             self.mode = "stepComplete"
+        elif kind == "step":
+            self.mode = "stepComplete"
+            self.t = self.time = self._point(op) + op[2]
         elif kind == "terminate":
             self.mode = "terminated"
-        elif kind in ("setstate", "deserialize") and self.mode == "error":
-            self.mode = "stepComplete"
+        elif kind in ("setstate", "deserialize"):
+            self.mode, self.time = "unknown", None  # the state's own mode and time
 
 
 def violations(case: dict, results: list, vars_by_model: dict) -> list:
@@ -546,7 +566,7 @@ def violations(case: dict, results: list, vars_by_model: dict) -> list:
                 out.append(f"refused without naming the variable: {op}: {errors}")
         if op[0] == "get" and status == OK and isinstance(value, str) and op[1] == "Real":
             out.append(f"getReal returned {value} with OK: {op}")
-        expect.after(op, status)
+        expect.after(op, status, errors)
     return out
 
 

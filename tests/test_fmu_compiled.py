@@ -32,9 +32,11 @@ def _run(path, compiled, steps=1000):
     for k in range(steps):
         wobble = float(np.sin(0.37 * k))
         if path.stem == "PlanetaryGearTrain":
-            host.set(tau_sun=-250.0 + 20.0 * wobble, tau_sun_rate=1e4 * wobble, tau_input=400.0)
+            host.set(tau_sun=-250.0 + 20.0 * wobble, tau_input=400.0)
+            host.slopes(tau_sun=1e4 * wobble)
         else:
-            host.set(omega_pump=430.0 + 5.0 * wobble, omega_pump_rate=1e3 * wobble)
+            host.set(omega_pump=430.0 + 5.0 * wobble)
+            host.slopes(omega_pump=1e3 * wobble)
         host.fmu.doStep(k * H, H)
         if (k + 1) % 100 == 0:
             rows.append(host.get(*names))

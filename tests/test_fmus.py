@@ -47,8 +47,8 @@ def test_every_variable_has_description_and_unit(fmu_paths, model):
 def test_direct_feedthrough_is_declared(fmu_paths):
     md = read_model_description(str(fmu_paths["TorqueConverter"]))
     deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
-    assert deps["tau_pump"] == {"omega_pump", "omega_pump_rate"}
-    assert deps["tau_turbine"] == {"omega_turbine", "omega_turbine_rate"}
+    assert deps["tau_pump"] == {"omega_pump"}
+    assert deps["tau_turbine"] == {"omega_turbine"}
     assert deps["Q"] == set()
     gt = read_model_description(str(fmu_paths["PlanetaryGearTrain"]))
     assert all(not u.dependencies for u in gt.outputs)
@@ -226,14 +226,16 @@ def test_state_save_restore_rolls_back_exactly(fmu_paths, model):
     host.close()
 
 
-def test_input_rate_is_a_first_order_hold(fmu_paths):
-    """A ramp given as value + rate equals the same ramp sampled finely and held."""
+def test_input_derivative_is_a_first_order_hold(fmu_paths):
+    """A ramp given as value + derivative (fmi2SetRealInputDerivatives) equals the same
+    ramp sampled finely and held."""
     h = 2e-5
     ramp = Host(fmu_paths["TorqueConverter"], "ramp")
     ramp.init()
     w0 = ramp.get("omega_pump")[0]
     rate = 2.0e6  # 40 rad/s over the step: a tenth of the speed
-    ramp.set(omega_pump=w0, omega_pump_rate=rate)
+    ramp.set(omega_pump=w0)
+    ramp.slopes(omega_pump=rate)
     ramp.fmu.doStep(0.0, h)
     held = Host(fmu_paths["TorqueConverter"], "held")
     held.init(substeps=1)

@@ -23,11 +23,11 @@ OUTPUTS = ("x", "x_dot", "omega_sun", "omega_carrier", "F_sun_total", "load_shar
 
 
 def _drive(host, k):
-    """Set the inputs and slopes for step k (one fmi2SetReal) and take the step."""
+    """Set the inputs (one fmi2SetReal) and their slopes (one
+    fmi2SetRealInputDerivatives) for step k and take the step."""
     wobble = math.sin(0.37 * k)
-    names = ("tau_sun", "tau_sun_rate", "tau_input", "tau_input_rate")
-    values = (-250.0 + 20.0 * wobble, 1e4 * wobble, 400.0, -50.0 * wobble)
-    host.fmu.setReal([host.vr[n] for n in names], list(values))
+    host.fmu.setReal([host.vr["tau_sun"], host.vr["tau_input"]], [-250.0 + 20.0 * wobble, 400.0])
+    host.slopes(tau_sun=1e4 * wobble, tau_input=-50.0 * wobble)
     host.fmu.doStep(k * H, H)
 
 
@@ -37,7 +37,7 @@ def _run(path, steps, native, monkeypatch):
     host = Host(path, f"native_{native}")
     host.init()
     cls = sys.modules[GEAR].PlanetaryGearTrain  # the slave class the export library runs
-    calls = {"do_step": 0, "get_real": 0, "set_real": 0}
+    calls = {"do_step": 0, "get_real": 0, "set_real": 0, "set_real_input_derivatives": 0}
     for name in calls:
         original = getattr(cls, name)
 
@@ -61,8 +61,8 @@ def test_native_path_serves_the_step_without_python_and_agrees(fmu_paths, monkey
     python, calls_p, log_p = _run(fmu_paths[GEAR], 300, False, monkeypatch)
     assert "serves the Real inputs and outputs in C" in log_n, log_n
     assert "PRHTS_FMU_NATIVE=0: called from Python" in log_p, log_p
-    assert calls_n == {"do_step": 0, "get_real": 0, "set_real": 0}
-    assert calls_p == {"do_step": 300, "get_real": 300, "set_real": 300}
+    assert calls_n == dict.fromkeys(calls_n, 0)
+    assert calls_p == dict.fromkeys(calls_p, 300)
     assert np.ptp(native[:, 0]) > 0  # the run moves: the comparison means something
     np.testing.assert_array_equal(native, python)  # the same compiled code on both paths
 
@@ -96,9 +96,9 @@ def test_other_variables_mixed_with_outputs_go_through_python(fmu_paths):
     host.close()
 
 
-def test_fmu_state_round_trip_and_restarted_time(fmu_paths, monkeypatch):
-    """Restore a saved state, run again: identical; a step from another communication
-    point (the master restarted time) agrees with the Python path doing the same."""
+def test_fmu_state_round_trip_and_wrong_communication_points(fmu_paths, monkeypatch):
+    """Restore a saved state, run again: identical, on both paths; a step from another
+    communication point than the instance's time is refused, and the instance goes on."""
 
     def run(native):
         monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
@@ -114,10 +114,17 @@ def test_fmu_state_round_trip_and_restarted_time(fmu_paths, monkeypatch):
             _drive(host, k)
             again.append(host.get(*OUTPUTS))
         host.fmu.freeFMUstate(state)
-        host.fmu.doStep(1.0, H)  # another communication point: time restarts at 1 s
-        restarted = host.get(*OUTPUTS)
+        for t in (0.0, 41 * H, -5.0, 1.0):  # the instance is at 40 H
+            with pytest.raises(FMICallException) as err:
+                host.fmu.doStep(t, H)
+            assert err.value.status == 3
+            assert f"communication point t = {t!r} s is not the instance's time" in (
+                host.messages()
+            )
+        host.fmu.doStep(40 * H, H)  # and from its time it goes on
+        after = host.get(*OUTPUTS)
         host.close()
-        return np.array(first), np.array(again), np.array(restarted)
+        return np.array(first), np.array(again), np.array(after)
 
     native, python = run(True), run(False)
     np.testing.assert_array_equal(native[0], native[1])
@@ -147,12 +154,15 @@ def test_a_state_of_another_size_or_from_before_initialization_is_refused(fmu_pa
     small = Host(fmu_paths[GEAR], "two_planets")
     small.init(n_planets=2)
     _drive(small, 0)
-    foreign = small.fmu.getFMUstate()
+    theirs = small.fmu.getFMUstate()
     host = Host(fmu_paths[GEAR], "three_planets")
     early = host.fmu.getFMUstate()  # in Instantiated: no integrated state yet
     host.init()
     _drive(host, 0)
+    # another instance's state pointer is not this one's; its serialized bytes are
+    foreign = host.fmu.deSerializeFMUstate(small.fmu.serializeFMUstate(theirs))
     for state, reason in (
+        (theirs, "not a live FMU state of this instance"),
         (foreign, f"FMU state has {size(2)} states, this instance {size(default)}"),
         (early, "taken before initialization"),
     ):
@@ -162,9 +172,10 @@ def test_a_state_of_another_size_or_from_before_initialization_is_refused(fmu_pa
         assert reason in host.messages(), host.messages()
     _drive(host, 1)  # refused restores leave the instance as it was
     assert all(math.isfinite(v) for v in host.get(*OUTPUTS))
-    for h, s in ((small, foreign), (host, early)):
+    for h, s in ((small, theirs), (host, foreign), (host, early)):
         h.fmu.freeFMUstate(s)
-        h.close()
+    small.close()
+    host.close()
 
 
 @pytest.mark.parametrize("native", [True, False])

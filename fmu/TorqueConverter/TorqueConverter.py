@@ -58,13 +58,13 @@ class TorqueConverter(ModelSlave):
             "tau_pump",
             "N.m",
             "torque the pump shaft applies to the sun (= minus the torque driving the pump)",
-            depends_on=("omega_pump", "omega_pump_rate"),  # through the shaft damping
+            depends_on=("omega_pump",),  # through the shaft damping
         )
         self.add_output(
             "tau_turbine",
             "N.m",
             "torque the turbine shaft applies to the input shaft",
-            depends_on=("omega_turbine", "omega_turbine_rate"),
+            depends_on=("omega_turbine",),
         )
         self.add_output("omega_pump_impeller", "rad/s", "pump impeller speed n_p")
         self.add_output("omega_turbine_impeller", "rad/s", "turbine speed n_t")
@@ -78,7 +78,7 @@ class TorqueConverter(ModelSlave):
             "torque_stator",
             "N.m",
             "torque from the housing on the stator (one-way clutch reaction)",
-            depends_on=("omega_pump", "omega_pump_rate", "omega_turbine", "omega_turbine_rate"),
+            depends_on=("omega_pump", "omega_turbine"),
         )
         self.add_output(
             "work_pump",

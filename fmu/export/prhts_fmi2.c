@@ -38,6 +38,7 @@
 #include <string.h>
 
 #include "prhts_fmi2.h"
+#include "prhts_native.h"
 
 #ifndef PRHTS_LIBPYTHON
 #define PRHTS_LIBPYTHON "libpython3.so"
@@ -194,11 +195,12 @@ static PyObject *incref(PyObject *o)
 }
 
 /* --- the component -------------------------------------------------------------------- */
-#define STATE_MAGIC 0x70726873u /* "prhs" */
-
-typedef struct {
-    unsigned magic;
-    PyObject *obj; /* what the slave's _get_fmu_state returned */
+/* An FMU state: what the slave's _get_fmu_state returned.  Each instance keeps a list of
+ * its live states, and a pointer a host hands back is checked against that list by its
+ * value: never read through (it may be freed, or not a state at all). */
+typedef struct State {
+    PyObject *obj;
+    struct State *next;
 } State;
 
 /* The native path: in Step Complete, with the slave's compiled RK4, fmi2SetReal of Real
@@ -209,22 +211,10 @@ typedef struct {
  * Complete and takes them back (_native_leave) before the next call into Python.  What
  * the native path cannot serve (another variable, a non-finite value or result) goes to
  * Python, which handles it or reports why it fails. */
-/* both return 0, or 1 if the equations raised (a division by zero): then Python takes over */
-typedef int64_t (*step_fn)(int64_t model, double t, double *y, int64_t m, double h, int64_t n,
-                           double *u, int64_t nu, double *p, int64_t np, double *work);
-typedef int64_t (*outputs_fn)(int64_t model, double t, double *y, int64_t m, double *u,
-                              int64_t nu, double *p, int64_t np, double *out, int64_t nout,
-                              double *scratch);
-
 typedef struct {
     PyObject *handle; /* what _native_enter returned (keeps the buffers alive); NULL: off */
-    step_fn step;
-    outputs_fn outputs;
-    int64_t model, substeps, m, nu, np, nout;
-    double *y, *trial, *u, *p, *work, *out, *clock;
-    fmi2ValueReference *in_vr;  /* value, rate, value, rate, ... (nu / 3 inputs) */
-    fmi2ValueReference *out_vr; /* nout outputs */
-    int fresh;                  /* out holds the outputs of the current state and inputs */
+    prhts_native k;   /* a copy of the slave's prhts_native (prhts_native.h) */
+    int fresh;        /* k.out holds the outputs of the current state and inputs */
 } Native;
 
 typedef struct {
@@ -246,8 +236,11 @@ typedef struct {
     int reported;         /* an error-level message was logged in this call */
     int no_native;        /* the slave has no native path (no _native_enter) */
     int native_warned;    /* _native_enter failed once: said so (once per slave) */
+    State *states;        /* its live FMU states */
     Native native;
 } Component;
+
+static void drop_state(Component *c, State *state);
 
 static const char *category_of(fmi2Status s)
 {
@@ -444,19 +437,21 @@ static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObj
 {
     PyObject *result = NULL;
     c->reported = 0;
+    if (args == NULL) { /* not called: say why (the native path, if any, stays as it is) */
+        python_failed(c, fmi);
+        return NULL;
+    }
     native_leave(c);
     if (c->broken) { /* (logged by native_leave) */
         xdecref(args);
         return NULL;
     }
-    if (args != NULL) {
-        PyObject *m = api.PyObject_GetAttrString(c->instance, method);
-        if (m != NULL) {
-            result = api.PyObject_Call(m, args, NULL);
-            api.Py_DecRef(m);
-        }
-        api.Py_DecRef(args);
+    PyObject *m = api.PyObject_GetAttrString(c->instance, method);
+    if (m != NULL) {
+        result = api.PyObject_Call(m, args, NULL);
+        api.Py_DecRef(m);
     }
+    api.Py_DecRef(args);
     if (result == NULL) {
         python_failed(c, fmi);
         native_enter(c);
@@ -498,8 +493,6 @@ static fmi2Status usable(Component *c, const char *fmi)
 static void native_drop(Component *c)
 {
     xdecref(c->native.handle);
-    free(c->native.in_vr);
-    free(c->native.out_vr);
     memset(&c->native, 0, sizeof c->native);
 }
 
@@ -533,24 +526,6 @@ static void native_leave(Component *c)
     native_drop(c);
 }
 
-static int vr_array(PyObject *seq, fmi2ValueReference **out, Py_ssize_t n)
-{
-    if (api.PySequence_Size(seq) != n)
-        return -1;
-    *out = calloc(n ? (size_t)n : 1, sizeof **out);
-    if (*out == NULL)
-        return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *item = api.PySequence_GetItem(seq, i);
-        long v = item ? api.PyLong_AsLong(item) : -1;
-        xdecref(item);
-        if (v < 0 || v > (long)UINT_MAX)
-            return -1;
-        (*out)[i] = (fmi2ValueReference)v;
-    }
-    return 0;
-}
-
 /* Take the state from Python (GIL held) after a call into it, if the slave allows. */
 static void native_enter(Component *c)
 {
@@ -577,72 +552,43 @@ static void native_enter(Component *c)
         api.Py_DecRef(h);
         return;
     }
-    Native *n = &c->native;
-    void *ptr[9];
-    long num[6];
-    int bad = api.PySequence_Size(h) != 18;
-    for (int i = 0; !bad && i < 17; i++) {
-        PyObject *item = api.PySequence_GetItem(h, i);
-        if (item == NULL) {
-            bad = 1;
-        } else if (i < 2) {
-            ptr[i] = api.PyLong_AsVoidPtr(item);
-        } else if (i < 8) {
-            num[i - 2] = api.PyLong_AsLong(item);
-        } else if (i < 15) {
-            ptr[i - 6] = api.PyLong_AsVoidPtr(item);
-        } else if (i == 15) {
-            bad = vr_array(item, &n->in_vr, (Py_ssize_t)(num[3] / 3 * 2));
-        } else {
-            bad = vr_array(item, &n->out_vr, (Py_ssize_t)num[5]);
-        }
-        xdecref(item);
-        if (api.PyErr_Occurred())
-            bad = 1;
-    }
-    if (!bad) {
-        for (int i = 0; i < 9; i++)
-            bad |= ptr[i] == NULL;
-        bad |= num[1] < 1 || num[2] < 1 || num[3] % 3 != 0 || num[4] < 0 || num[5] < 0;
-    }
-    if (bad) {
+    /* the slave's Native: its address attribute is that of a prhts_native */
+    PyObject *address = api.PyObject_GetAttrString(h, "address");
+    const prhts_native *k = address ? api.PyLong_AsVoidPtr(address) : NULL;
+    xdecref(address);
+    const char *bad = NULL;
+    if (k == NULL)
+        bad = "the slave's handle has no address";
+    else if (k->version != PRHTS_NATIVE_VERSION)
+        bad = "the slave's handle is of another version";
+    else if (!k->advance || !k->outputs || !k->y || !k->trial || !k->u || !k->p || !k->work ||
+             !k->out || !k->clock || !k->in_vr || !k->out_vr || k->substeps < 1 || k->m < 1 ||
+             k->n_inputs < 0 || k->np < 0 || k->nout < 0 || !(k->h_max > 0.0))
+        bad = "the slave's handle is malformed";
+    if (bad != NULL) {
         api.PyErr_Clear();
-        logf_(c, fmi2Warning, "native path: not taken (the slave's handle is malformed)");
+        logf_(c, fmi2Warning, "native path: not taken (%s)", bad);
         api.Py_DecRef(h);
-        native_drop(c);
         return;
     }
-    n->step = (step_fn)ptr[0];
-    n->outputs = (outputs_fn)ptr[1];
-    n->model = num[0];
-    n->substeps = num[1];
-    n->m = num[2];
-    n->nu = num[3];
-    n->np = num[4];
-    n->nout = num[5];
-    n->y = ptr[2];
-    n->trial = ptr[3];
-    n->u = ptr[4];
-    n->p = ptr[5];
-    n->work = ptr[6];
-    n->out = ptr[7];
-    n->clock = ptr[8];
-    n->fresh = 0;
-    n->handle = h;
+    c->native.k = *k;
+    c->native.fresh = 0;
+    c->native.handle = h;
 }
 
-static long native_input(const Native *n, fmi2ValueReference vr)
+/* The slot of input vr's hold in u (value; derivative at +1, time set at +2), or -1. */
+static long native_input(const prhts_native *k, fmi2ValueReference vr)
 {
-    for (int64_t i = 0; i < n->nu / 3 * 2; i++)
-        if (n->in_vr[i] == vr)
-            return (long)(i / 2 * 3 + i % 2); /* value: hold slot 0, rate: slot 1 */
+    for (int64_t i = 0; i < k->n_inputs; i++)
+        if (k->in_vr[i] == vr)
+            return (long)(3 * i);
     return -1;
 }
 
-static long native_output(const Native *n, fmi2ValueReference vr)
+static long native_output(const prhts_native *k, fmi2ValueReference vr)
 {
-    for (int64_t i = 0; i < n->nout; i++)
-        if (n->out_vr[i] == vr)
+    for (int64_t i = 0; i < k->nout; i++)
+        if (k->out_vr[i] == vr)
             return (long)i;
     return -1;
 }
@@ -651,62 +597,81 @@ static long native_output(const Native *n, fmi2ValueReference vr)
 static int native_set(Component *c, const fmi2ValueReference vr[], size_t nvr,
                       const fmi2Real value[])
 {
-    Native *n = &c->native;
+    prhts_native *k = &c->native.k;
     for (size_t i = 0; i < nvr; i++)
-        if (!isfinite(value[i]) || native_input(n, vr[i]) < 0)
+        if (!isfinite(value[i]) || native_input(k, vr[i]) < 0)
             return 0;
     for (size_t i = 0; i < nvr; i++) {
-        long slot = native_input(n, vr[i]);
-        n->u[slot] = value[i];
-        if (slot % 3 == 0)
-            n->u[slot + 2] = n->clock[0]; /* the hold starts now */
+        long slot = native_input(k, vr[i]);
+        k->u[slot] = value[i];
+        k->u[slot + 2] = k->clock[0]; /* the hold starts now */
     }
-    n->fresh = 0;
+    c->native.fresh = 0;
+    return 1;
+}
+
+/* fmi2SetRealInputDerivatives natively (order 1): 1 if done, 0 if Python must. */
+static int native_set_derivatives(Component *c, const fmi2ValueReference vr[], size_t nvr,
+                                  const fmi2Integer order[], const fmi2Real value[])
+{
+    prhts_native *k = &c->native.k;
+    for (size_t i = 0; i < nvr; i++)
+        if (order[i] != 1 || !isfinite(value[i]) || native_input(k, vr[i]) < 0)
+            return 0;
+    for (size_t i = 0; i < nvr; i++)
+        k->u[native_input(k, vr[i]) + 1] = value[i];
+    c->native.fresh = 0;
     return 1;
 }
 
 /* fmi2GetReal natively: 1 if done, 0 if Python must. */
 static int native_get(Component *c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    Native *n = &c->native;
+    prhts_native *k = &c->native.k;
     for (size_t i = 0; i < nvr; i++)
-        if (native_output(n, vr[i]) < 0)
+        if (native_output(k, vr[i]) < 0)
             return 0;
-    if (!n->fresh) {
-        if (n->outputs(n->model, n->clock[0], n->y, n->m, n->u, n->nu, n->p, n->np, n->out,
-                       n->nout, n->work) != 0)
+    if (!c->native.fresh) {
+        if (k->outputs(k->model, k->clock[0], k->y, k->m, k->u, 3 * k->n_inputs, k->p, k->np,
+                       k->out, k->nout, k->work) != 0)
             return 0; /* Python says what raised */
-        n->fresh = 1;
+        c->native.fresh = 1;
     }
     for (size_t i = 0; i < nvr; i++) { /* (on 0, Python fills value[] or says why not) */
-        value[i] = n->out[native_output(n, vr[i])];
+        value[i] = k->out[native_output(k, vr[i])];
         if (!isfinite(value[i]))
             return 0; /* Python says which output and why */
     }
     return 1;
 }
 
-/* fmi2DoStep natively: 1 if done, 0 if Python must (the state is untouched). */
+/* fmi2DoStep natively: 1 if done, 0 if Python must (the state is untouched): a step
+ * that is not from the instance's time, that raised, that needs too many internal steps
+ * or whose result is not finite goes to Python, which refuses it with the reason. */
 static int native_step(Component *c, fmi2Real t, fmi2Real h)
 {
-    Native *n = &c->native;
+    prhts_native *k = &c->native.k;
+    double now = k->clock[0];
     if (!(isfinite(t) && isfinite(h) && h > 0.0))
         return 0;
-    if (t != n->clock[0]) { /* the master restarted time: each input hold stays where it was */
-        for (int64_t i = 2; i < n->nu; i += 3)
-            n->u[i] += t - n->clock[0];
-        n->clock[0] = t;
+    double scale = fabs(now) > h ? fabs(now) : h; /* (no libm: the library links none) */
+    if (fabs(t - now) > k->time_tolerance * scale)
+        return 0;
+    if (t != now) { /* the host's time, within round-off: each input hold stays put */
+        for (int64_t i = 0; i < k->n_inputs; i++)
+            k->u[3 * i + 2] += t - now;
+        k->clock[0] = t;
     }
-    memcpy(n->trial, n->y, (size_t)n->m * sizeof *n->y);
-    if (n->step(n->model, t, n->trial, n->m, h / (double)n->substeps, n->substeps, n->u, n->nu,
-                n->p, n->np, n->work) != 0)
-        return 0; /* Python takes the same step again and reports what raised */
-    for (int64_t j = 0; j < n->m; j++)
-        if (!isfinite(n->trial[j]))
-            return 0; /* Python takes the same step again and reports the failure */
-    memcpy(n->y, n->trial, (size_t)n->m * sizeof *n->y);
-    n->clock[0] = t + h;
-    n->fresh = 0;
+    memcpy(k->trial, k->y, (size_t)k->m * sizeof *k->y);
+    if (k->advance(k->model, t, k->trial, k->m, h, k->substeps, k->h_max, k->u, 3 * k->n_inputs,
+                   k->p, k->np, k->work) != 0)
+        return 0;
+    for (int64_t j = 0; j < k->m; j++)
+        if (!isfinite(k->trial[j]))
+            return 0;
+    memcpy(k->y, k->trial, (size_t)k->m * sizeof *k->y);
+    k->clock[0] = t + h;
+    c->native.fresh = 0;
     c->last_time = t + h;
     return 1;
 }
@@ -946,8 +911,6 @@ static void free_categories(Component *c)
 
 static void free_component(Component *c)
 {
-    free(c->native.in_vr); /* (already freed, and NULL, unless the interpreter is gone) */
-    free(c->native.out_vr);
     free_strings(c);
     free_categories(c);
     free(c->name);
@@ -1062,8 +1025,12 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
         release_slave(c);
         xdecref(c->cls);
         c->cls = NULL;
+        while (c->states != NULL) /* states the host did not free end with the instance */
+            drop_state(c, c->states);
         api.PyGILState_Release(gil);
     } /* else the interpreter is gone, and with it what the slave held */
+    while (c->states != NULL)
+        drop_state(c, c->states);
     free_component(c);
 }
 
@@ -1329,8 +1296,10 @@ static PyObject *value_list(Component *c, enum kind k, const void *values, size_
         case STRING: {
             fmi2String s = ((const fmi2String *)values)[i];
             o = s ? api.PyUnicode_FromString(s) : NULL;
-            if (s == NULL) {
-                logf_(c, fmi2Error, "fmi2SetString: value %zu is NULL", i);
+            if (o == NULL) { /* nothing reaches the slave: the instance stays as it was */
+                api.PyErr_Clear();
+                logf_(c, fmi2Error, "fmi2SetString: value %zu is %s", i,
+                      s ? "not UTF-8 text" : "NULL");
                 api.Py_DecRef(list);
                 return NULL;
             }
@@ -1424,35 +1393,53 @@ PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference 
 }
 
 /* --- FMU states ------------------------------------------------------------------------- */
+/* The live state of c that s points to, or NULL (then logged): s is compared, not read. */
 static State *valid_state(Component *c, const char *fmi, fmi2FMUstate s)
 {
-    State *state = s;
-    if (state == NULL || state->magic != STATE_MAGIC || state->obj == NULL) {
-        logf_(c, fmi2Error, "%s: not an FMU state of this FMU (NULL or freed)", fmi);
-        return NULL;
-    }
-    return state;
+    for (State *state = c->states; state != NULL; state = state->next)
+        if (state == s)
+            return state;
+    logf_(c, fmi2Error, "%s: not a live FMU state of this instance (NULL, freed or foreign)",
+          fmi);
+    return NULL;
 }
 
-/* Store obj (stolen) in *slot: the state there is reused, or a new one made. */
+/* Store obj (stolen) in *slot: the state there is reused if it is one of c's, or a new
+ * one made. */
 static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, PyObject *obj)
 {
-    State *state = *slot;
-    if (state != NULL && state->magic == STATE_MAGIC) {
-        xdecref(state->obj);
-        state->obj = obj;
-        return fmi2OK;
+    for (State *state = c->states; state != NULL; state = state->next) {
+        if (state == *slot) {
+            xdecref(state->obj);
+            state->obj = obj;
+            return fmi2OK;
+        }
     }
-    state = malloc(sizeof *state);
+    State *state = malloc(sizeof *state);
     if (state == NULL) {
         api.Py_DecRef(obj);
         logf_(c, fmi2Error, "%s: out of memory", fmi);
         return fmi2Error;
     }
-    state->magic = STATE_MAGIC;
     state->obj = obj;
+    state->next = c->states;
+    c->states = state;
     *slot = state;
     return fmi2OK;
+}
+
+/* Unlink and free a state of c (GIL held, or the interpreter gone). */
+static void drop_state(Component *c, State *state)
+{
+    for (State **at = &c->states; *at != NULL; at = &(*at)->next) {
+        if (*at == state) {
+            *at = state->next;
+            break;
+        }
+    }
+    if (api_ready && api.Py_IsInitialized())
+        xdecref(state->obj);
+    free(state);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
@@ -1499,12 +1486,11 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUst
         return fmi2Error;
     if (api.Py_IsInitialized()) {
         PyGILState_STATE gil = api.PyGILState_Ensure();
-        api.Py_DecRef(state->obj);
+        drop_state(c, state);
         api.PyGILState_Release(gil);
+    } else {
+        drop_state(c, state);
     }
-    state->magic = 0;
-    state->obj = NULL;
-    free(state);
     *FMUstate = NULL;
     return fmi2OK;
 }
@@ -1638,15 +1624,41 @@ PRHTS_EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
                        "not provided (providesDirectionalDerivative is false)");
 }
 
-PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c,
+/* The slope of each input's first-order hold (canInterpolateInputs, order 1). */
+PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
                                                     const fmi2ValueReference vr[], size_t nvr,
                                                     const fmi2Integer order[],
                                                     const fmi2Real value[])
 {
-    (void)vr, (void)nvr, (void)order, (void)value;
-    return unsupported(c, "fmi2SetRealInputDerivatives",
-                       "not provided (canInterpolateInputs is false; set the <input>_rate "
-                       "inputs instead)");
+    static const char *fmi = "fmi2SetRealInputDerivatives";
+    Component *c = comp;
+    int arrays = nvr == 0 || (vr && order && value);
+    if (c != NULL && c->native.handle != NULL && arrays && api.Py_IsInitialized() &&
+        native_set_derivatives(c, vr, nvr, order, value))
+        return fmi2OK;
+    fmi2Status st = usable(c, fmi);
+    if (st == fmi2OK && !arrays) {
+        logf_(c, fmi2Error, "%s: %zu value references but a NULL array", fmi, nvr);
+        st = fmi2Error;
+    }
+    if (st != fmi2OK)
+        return st;
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *orders = api.PyList_New((Py_ssize_t)nvr);
+    for (size_t i = 0; orders != NULL && i < nvr; i++) {
+        PyObject *o = api.PyLong_FromLong(order[i]);
+        if (o == NULL) {
+            api.Py_DecRef(orders);
+            orders = NULL;
+        } else {
+            api.PyList_SetItem(orders, (Py_ssize_t)i, o);
+        }
+    }
+    PyObject *args = orders ? pack(3, vr_list(vr, nvr), orders, value_list(c, REAL, value, nvr))
+                            : NULL;
+    st = invoke_status(c, fmi, "set_real_input_derivatives", args);
+    api.PyGILState_Release(gil);
+    return st;
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c,

@@ -4,8 +4,8 @@
 * ``GaussSeidel``: the FMUs step one after the other, each from the newest outputs (in
   the order of the components in the system, or reversed).
 * ``Extrapolation``: Jacobi, plus each input ramps over the step with the slope of its
-  last two exchanged values (first-order hold through the FMUs' ``<input>_rate``
-  inputs): second order instead of first.
+  last two exchanged values (the FMUs' first-order hold, set by
+  fmi2SetRealInputDerivatives): second order instead of first.
 * ``Iterative``: predictor-corrector waveform relaxation with rollback: the extrapolated
   step is taken, the outputs at t + H give each input's slope over the step, every FMU
   is restored (fmi2SetFMUstate) and steps again; ``iterations`` corrector passes.
@@ -32,7 +32,7 @@ class MasterAlgorithm:
     """One macro step from t0 to t0 + h of every FMU of ``sim``."""
 
     name = ""
-    needs_rates = False  # uses the FMUs' <input>_rate slope inputs
+    needs_rates = False  # sets input derivatives: needs FMUs that interpolate their inputs
 
     def step(self, sim: CoSimulation, t0: float, h: float) -> None:
         raise NotImplementedError

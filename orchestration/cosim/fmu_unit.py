@@ -18,6 +18,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2Integer,
     fmi2Real,
     fmi2True,
     fmi2ValueReference,
@@ -176,6 +177,28 @@ class FmuUnit:
             status = raw(comp, refs, n, values)
             if status > 1:
                 raise self._error("fmi2SetReal", status)
+
+        return write
+
+    @property
+    def interpolates(self) -> bool:
+        """Whether the FMU takes input derivatives (canInterpolateInputs)."""
+        cs = self.md.coSimulation
+        return bool(cs is not None and cs.canInterpolateInputs)
+
+    def real_derivative_writer(self, vrs: list):
+        """A function that sets the first derivatives of the Real inputs ``vrs`` (one
+        fmi2SetRealInputDerivatives) to the n values it is given."""
+        n = len(vrs)
+        refs, orders, values = (fmi2ValueReference * n)(*vrs), (fmi2Integer * n)(), (fmi2Real * n)()
+        orders[:] = [1] * n
+        raw, comp = self.fmu.dll.fmi2SetRealInputDerivatives, self.fmu.component
+
+        def write(new_values) -> None:
+            values[:] = new_values
+            status = raw(comp, refs, n, orders, values)
+            if status > 1:
+                raise self._error("fmi2SetRealInputDerivatives", status)
 
         return write
 

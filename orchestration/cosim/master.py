@@ -56,7 +56,7 @@ class _Transfer:
     source_vr: int
     target: FmuUnit
     target_vr: int
-    rate_vr: int | None
+    interpolates: bool  # the target takes input derivatives (canInterpolateInputs)
     feedthrough: bool  # the source output depends directly on an input
     last: float | None = None  # value exchanged at the previous macro step
     current: float | None = None  # value exchanged at this macro step
@@ -103,14 +103,8 @@ class CoSimulation:
             raise CoSimulationError(f"connection {conn}: {dst.name}.{inp.name} is not an input")
         deps = {u.variable.name: u.dependencies for u in src.md.outputs}
         feedthrough = bool(deps[out.name]) if out.name in deps else True
-        rate = inp.name + "_rate"
         return _Transfer(
-            src,
-            out.valueReference,
-            dst,
-            inp.valueReference,
-            dst.vr(rate) if dst.has(rate) else None,
-            feedthrough,
+            src, out.valueReference, dst, inp.valueReference, dst.interpolates, feedthrough
         )
 
     # --- exchange ------------------------------------------------------------------------
@@ -161,8 +155,8 @@ class CoSimulation:
     def exchange(self, transfers, rate_mode: str, h: float) -> None:
         """Move output values to inputs; feedthrough sources after their own inputs.
 
-        rate_mode "hold" sets the input slopes to 0, "extrapolate" to the slope from the
-        value exchanged one macro step earlier.
+        rate_mode "hold" sets the input slopes (fmi2SetRealInputDerivatives) to 0,
+        "extrapolate" to the slope from the value exchanged one macro step earlier.
         """
         hold = rate_mode == "hold"
         for group, reads, writes in self._plan("exchange", transfers, self._exchange_plan):
@@ -179,30 +173,28 @@ class CoSimulation:
     def _write_plan(transfers):
         by_target = {}
         for i, t in enumerate(transfers):
-            by_target.setdefault(id(t.target), (t.target, [], []))
-            _, vrs, slots = by_target[id(t.target)]
-            vrs.append(t.target_vr)
-            if t.rate_vr is not None:
-                vrs.append(t.rate_vr)
-            slots.append((i, t.rate_vr is not None))
-        return [(target.real_writer(vrs), slots) for target, vrs, slots in by_target.values()]
+            _, slots = by_target.setdefault(id(t.target), (t.target, []))
+            slots.append(i)
+        plan = []
+        for target, slots in by_target.values():
+            vrs = [transfers[i].target_vr for i in slots]
+            slopes = target.real_derivative_writer(vrs) if target.interpolates else None
+            plan.append((target.real_writer(vrs), slopes, slots))
+        return plan
 
     def write(self, entries) -> None:
-        """Set, for each (transfer, value, slope), the transfer's input to value and its slope
-        input (if it has one) to slope: one fmi2SetReal per target FMU."""
+        """Set, for each (transfer, value, slope), the transfer's input to value and, if
+        its FMU interpolates inputs, the input's derivative to slope: one fmi2SetReal and
+        one fmi2SetRealInputDerivatives per target FMU."""
         entries = list(entries)
         self._write_with(self._plan("write", [t for t, _, _ in entries], self._write_plan), entries)
 
     @staticmethod
     def _write_with(plan, entries) -> None:
-        for writer, slots in plan:
-            values = []
-            for i, with_rate in slots:
-                _, value, slope = entries[i]
-                values.append(value)
-                if with_rate:
-                    values.append(slope)
-            writer(values)
+        for writer, slopes, slots in plan:
+            writer([entries[i][1] for i in slots])
+            if slopes is not None:
+                slopes([entries[i][2] for i in slots])
 
     def _read_bonds(self):
         reports = []
@@ -230,10 +222,11 @@ class CoSimulation:
         if not step_size > 0:
             raise CoSimulationError(f"step size must be > 0 (got {step_size})")
         if algo.needs_rates:
-            missing = [t for t in self.transfers if t.rate_vr is None]
+            missing = [t for t in self.transfers if not t.interpolates]
             if missing:
                 raise CoSimulationError(
-                    f"{algo.name}: input {missing[0].target.name} has no <input>_rate slope input"
+                    f"{algo.name}: {missing[0].target.name} cannot interpolate its inputs "
+                    "(canInterpolateInputs is false): use jacobi or gauss-seidel"
                 )
         values = values or {}
         for name in values:

@@ -1,0 +1,213 @@
+"""The FMUs as a stranger's host uses them: any communication step, FMI's own input
+interpolation, FMU states restored into fresh instances, wrong communication points, bad
+strings and misused state pointers."""
+
+import ctypes
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+
+from prhts import SystemParams, fmu_ode
+
+from .fmu_host import Host
+
+MODELS = ("PlanetaryGearTrain", "TorqueConverter")
+STOP = 0.05  # s: about 420 mesh periods
+H = SystemParams().gear.mesh_period / 16
+
+
+def _outputs(path):
+    return [
+        v.name for v in read_model_description(str(path)).modelVariables if v.causality == "output"
+    ]
+
+
+@pytest.fixture(scope="module")
+def fine(fmu_paths):
+    """Each FMU standalone to STOP at a communication step of 1 us (internal steps finer
+    still), and the largest |value| of each output on the way."""
+    runs = {}
+    for model in MODELS:
+        names = _outputs(fmu_paths[model])
+        r = simulate_fmu(str(fmu_paths[model]), stop_time=STOP, output_interval=1e-6, output=names)
+        runs[model] = (r, {n: max(np.max(np.abs(r[n])), 1e-300) for n in names})
+    return runs
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("interval", [1e-5, 1e-4, 1e-3, 1e-2, STOP])
+def test_any_communication_step_gives_the_fine_answer(fmu_paths, fine, model, interval):
+    """The internal step is bounded by the dynamics, not by the host's step: at every
+    output interval, and in one step of 0.05 s, every output ends within 1 % (of its
+    largest value) of the fine-step run."""
+    ref, scale = fine[model]
+    names = list(scale)
+    r = simulate_fmu(str(fmu_paths[model]), stop_time=STOP, output_interval=interval, output=names)
+    assert r["time"][-1] == pytest.approx(STOP)
+    for n in names:
+        assert abs(r[n][-1] - ref[n][-1]) <= 0.01 * scale[n], (n, r[n][-1], ref[n][-1])
+
+
+@pytest.fixture
+def fmpy_derivative_slots(monkeypatch):
+    """FMPy 0.3.32's Input keeps 9 derivative slots per group of continuous inputs,
+    whatever their number, so set_input_derivatives=True fails ("Can only assign sequence
+    of same size") for any FMU without exactly 9: give each group one slot per input."""
+    import fmpy.simulation as simulation
+
+    original = simulation.Input.__init__
+
+    def init(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        if not hasattr(self, "continuous"):  # (no input signals)
+            return
+        self.continuous = [
+            c._replace(derivatives=(type(c.derivatives)._type_ * len(c.vrs))())
+            if len(c.derivatives) != len(c.vrs)
+            else c
+            for c in self.continuous
+        ]
+
+    monkeypatch.setattr(simulation.Input, "__init__", init)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_set_input_derivatives_is_accepted_by_fmpy(fmu_paths, fmpy_derivative_slots, model):
+    """canInterpolateInputs: FMPy's simulate_fmu(..., set_input_derivatives=True) runs
+    them, with a ramp on the first input, and the ramp moves the result."""
+    md = read_model_description(str(fmu_paths[model]))
+    assert md.coSimulation.canInterpolateInputs
+    assert not [v.name for v in md.modelVariables if v.name.endswith("_rate")]
+    inputs = [v for v in md.modelVariables if v.causality == "input"]
+    starts = [float(v.start) for v in inputs]
+    ramp_end = [starts[0] * 1.05, *starts[1:]]  # the first input ramps, the others are held
+    signal = np.array(
+        [(0.0, *starts), (2e-3, *ramp_end)],
+        dtype=[("time", float)] + [(v.name, float) for v in inputs],
+    )
+    runs = [
+        simulate_fmu(
+            str(fmu_paths[model]),
+            stop_time=2e-3,
+            output_interval=1e-4,
+            input=signal if ramp else None,
+            set_input_derivatives=ramp,
+        )
+        for ramp in (True, False)
+    ]
+    out = _outputs(fmu_paths[model])[0]
+    assert np.all(np.isfinite(runs[0][out]))
+    assert runs[0][out][-1] != runs[1][out][-1]
+
+
+def test_a_step_longer_than_allowed_is_refused_and_the_instance_goes_on(fmu_paths):
+    host = Host(fmu_paths["PlanetaryGearTrain"], "long")
+    host.init()
+    h_max = host.get("max_internal_step")[0]
+    assert (
+        0 < h_max <= SystemParams().gear.mesh_period / fmu_ode.STEPS_PER_MESH_PERIOD * (1 + 1e-12)
+    )
+    with pytest.raises(FMICallException) as err:
+        host.fmu.doStep(0.0, 1e4)
+    assert err.value.status == 3
+    assert "internal RK4 steps" in host.messages() and "use shorter" in host.messages()
+    host.fmu.doStep(0.0, H)
+    assert np.all(np.isfinite(host.get("x", "omega_sun")))
+    host.close()
+
+
+def test_input_derivatives_are_checked(fmu_paths):
+    host = Host(fmu_paths["TorqueConverter"], "derivatives")
+    host.init()
+    vr = host.vr["omega_pump"]
+    for vrs, orders, values, reason in (
+        ([vr], [2], [1.0], "first order only"),
+        ([host.vr["tau_pump"]], [1], [1.0], "is not a Real input"),
+        ([vr], [1], [float("nan")], "must be finite"),
+    ):
+        with pytest.raises(FMICallException) as err:
+            host.fmu.setRealInputDerivatives(vrs, orders, values)
+        assert err.value.status == 3
+        assert reason in host.messages(), host.messages()
+    host.fmu.doStep(0.0, H)  # refused derivatives leave the instance usable
+    host.close()
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_a_state_restores_into_a_fresh_instance(fmu_paths, monkeypatch, native):
+    """A serialized Step Complete state set into a just-instantiated instance brings it to
+    Step Complete at the state's time (fmusim's --initial-fmu-state-file); it goes on as
+    the original does."""
+    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
+    path = fmu_paths["PlanetaryGearTrain"]
+    first = Host(path, "original")
+    first.init()
+    for k in range(10):
+        first.fmu.doStep(k * H, H)
+    state = first.fmu.getFMUstate()
+    blob = bytes(first.fmu.serializeFMUstate(state))
+    first.fmu.freeFMUstate(state)
+    fresh = Host(path, "fresh")  # instantiated only
+    restored = fresh.fmu.deSerializeFMUstate(blob)
+    fresh.fmu.setFMUstate(restored)
+    fresh.fmu.freeFMUstate(restored)
+    for host in (first, fresh):
+        for k in range(10, 20):
+            host.fmu.doStep(k * H, H)
+    assert fresh.get("x", "x_dot", "omega_sun") == first.get("x", "x_dot", "omega_sun")
+    for host in (first, fresh):
+        host.close()
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_a_string_that_is_not_utf8_is_an_error_and_the_instance_stays(
+    fmu_paths, monkeypatch, native
+):
+    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
+    host = Host(fmu_paths["TorqueConverter"], "strings")
+    host.init()
+    host.fmu.doStep(0.0, H)
+    raw = host.fmu.dll.fmi2SetString
+    status = raw(
+        host.fmu.component,
+        (ctypes.c_uint * 1)(0),
+        1,
+        (ctypes.c_char_p * 1)(b"\xff\xfe not UTF-8"),
+    )
+    assert status == 3
+    assert "not UTF-8" in host.messages()
+    host.fmu.doStep(H, H)  # the instance goes on
+    host.fmu.reset()  # and resets
+    host.init()
+    host.fmu.doStep(0.0, H)
+    host.close()
+
+
+def test_state_pointers_are_checked_without_reading_through_them(fmu_paths):
+    """A freed state, and a state passed where its address belongs (as fmusim 0.0.39 does
+    to fmi2FreeFMUstate), are errors, not reads of freed or foreign memory."""
+    host = Host(fmu_paths["TorqueConverter"], "pointers")
+    host.init()
+    freed = host.fmu.getFMUstate()
+    host.fmu.freeFMUstate(freed)
+    with pytest.raises(FMICallException):
+        host.fmu.setFMUstate(freed)
+    live = host.fmu.getFMUstate()
+    misused = ctypes.cast(live, ctypes.POINTER(ctypes.c_void_p))
+    assert host.fmu.dll.fmi2FreeFMUstate(host.fmu.component, misused) == 3
+    assert "not a live FMU state" in host.messages()
+    host.fmu.setFMUstate(live)  # still live and usable
+    host.fmu.freeFMUstate(live)
+    host.fmu.doStep(0.0, H)
+    host.close()
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_generation_tool_names_this_project(fmu_paths, model):
+    import prhts
+
+    tool = read_model_description(str(fmu_paths[model])).generationTool
+    assert tool.startswith(f"prhts {prhts.__version__} "), tool
+    assert "PythonFMU" in tool  # the slave API it uses
