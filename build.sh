@@ -20,20 +20,25 @@ if ! ldconfig -p | grep -q 'libtbb.so.12'; then
     fi
 fi
 # the FMUs' export library (fmu/export/prhts_fmi2.c) is compiled by build-fmus: a C compiler
-# and this Python's headers (Python.h)
+# (linux64) and the mingw-w64 cross compiler (win64); the tests run the win64 DLL under Wine
 apt_missing=()
 if ! command -v "${CC:-gcc}" >/dev/null && ! command -v cc >/dev/null; then
     apt_missing+=(gcc libc6-dev)
 fi
-if ! "$PY" -c 'import os, sysconfig, sys; sys.exit(not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'; then
-    apt_missing+=(python3-dev)
+if ! command -v x86_64-w64-mingw32-gcc >/dev/null; then
+    apt_missing+=(gcc-mingw-w64-x86-64)
+fi
+if [ "${1:-main}" = test ] && ! command -v wine64 >/dev/null && [ ! -x /usr/lib/wine/wine64 ]; then
+    apt_missing+=(wine64)
 fi
 if [ ${#apt_missing[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${apt_missing[@]}" >/dev/null
-    else
-        echo "error: building the FMUs needs ${apt_missing[*]} (a C compiler, Python.h): apt-get install ${apt_missing[*]}" >&2
+        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${apt_missing[@]}" >/dev/null
+    elif ! command -v "${CC:-gcc}" >/dev/null && ! command -v cc >/dev/null; then
+        echo "error: building the FMUs needs a C compiler: apt-get install ${apt_missing[*]}" >&2
         exit 1
+    else
+        echo "warning: missing ${apt_missing[*]} (the win64 binary and its Wine test): apt-get install ${apt_missing[*]}" >&2
     fi
 fi
 if [ ! -x .venv/bin/python ]; then

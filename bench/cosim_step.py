@@ -64,7 +64,7 @@ def floor_system(real: SystemDescription, tmp: Path) -> SystemDescription:
     """Trivial FMUs with the interface of each component of ``real``, same connections."""
     from pythonfmu.builder import FmuBuilder
 
-    from fmu import export_library
+    from fmu import bundle, export_library
     from fmu.build import install_library
 
     library = export_library.build(tmp / "prhts_fmi2.so")
@@ -87,7 +87,12 @@ def floor_system(real: SystemDescription, tmp: Path) -> SystemDescription:
             )
         )
         fmu = FmuBuilder.build_FMU(script, dest=tmp, needsExecutionTool=False)
-        install_library(Path(fmu), f"Floor{model}", library)  # the real FMUs' runtime
+        # the real FMUs' runtime and layout: the slave in a package of its own
+        source = bundle.relative_imports(script.read_text(), f"Floor{model}").encode()
+        resources = bundle.package_resources(
+            f"floor_{model.lower()}", {"__init__.py": b"", "model.py": source}
+        )
+        install_library(Path(fmu), f"Floor{model}", {"linux64": library}, resources=resources)
         components[name] = Component(name, str(fmu))
     return SystemDescription("floor", components, list(real.connections))
 

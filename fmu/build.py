@@ -16,9 +16,9 @@ from . import bundle, export_library
 from .model_description import complete
 
 # PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
-# docs/pythonfmu_faults.md): the FMUs carry a linux64 binary only.  PythonFMU's win64 one
-# is dropped, as the Python side no longer works around its faults.
-PLATFORM = "linux64"
+# docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
+# compiler is there, binaries/win64/<model>.dll, from the same sources.
+SUFFIX = {"linux64": ".so", "win64": ".dll"}
 
 
 def _declarations(script: Path, model: str) -> tuple[dict, dict]:
@@ -37,11 +37,17 @@ def _declarations(script: Path, model: str) -> tuple[dict, dict]:
             del sys.modules[name]
 
 
-def install_library(fmu: Path, model: str, library: Path, description=None) -> None:
-    """Rewrite the PythonFMU-built ``fmu`` with our export ``library`` as its only binary
-    (``binaries/linux64/<model>.so``); ``description(xml bytes) -> bytes`` may rewrite
-    its modelDescription.xml."""
-    binary = f"binaries/{PLATFORM}/{model}.so"
+def install_library(
+    fmu: Path, model: str, libraries: dict, description=None, resources: dict | None = None
+) -> None:
+    """Rewrite the PythonFMU-built ``fmu`` with our export ``libraries`` (platform ->
+    file) as its only binaries (``binaries/linux64/<model>.so``, ...); ``description(xml
+    bytes) -> bytes`` may rewrite its modelDescription.xml, and ``resources`` (path ->
+    bytes) replaces its resources."""
+    binaries = {
+        f"binaries/{platform}/{model}{SUFFIX[platform]}": Path(library).read_bytes()
+        for platform, library in libraries.items()
+    }
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
         patched = Path(tmp) / "patched.fmu"
         with (
@@ -49,22 +55,22 @@ def install_library(fmu: Path, model: str, library: Path, description=None) -> N
             zipfile.ZipFile(patched, "w", zipfile.ZIP_DEFLATED) as out,
         ):
             for item in src.infolist():
-                if item.filename.startswith("binaries/") and item.filename != binary:
-                    continue  # PythonFMU's binaries for other platforms
+                if item.filename.startswith("binaries/"):
+                    continue  # PythonFMU's binaries: replaced by ours
+                if resources is not None and item.filename.startswith("resources/"):
+                    continue  # PythonFMU's layout: replaced by ours
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml" and description is not None:
                     data = description(data)
-                elif item.filename == binary:
-                    data = library.read_bytes()
                 out.writestr(item, data)
-            if binary not in src.namelist():
-                out.writestr(binary, library.read_bytes())
+            for name, data in {**binaries, **(resources or {})}.items():
+                out.writestr(name, data)
         Path(fmu).write_bytes(patched.read_bytes())
 
 
-def build(model: str, dest: Path, library: Path) -> Path:
-    """Build one FMU with our export ``library`` and complete its model description;
-    return the FMU path."""
+def build(model: str, dest: Path, libraries: dict) -> Path:
+    """Build one FMU with our export ``libraries`` (platform -> file) and complete its
+    model description; return the FMU path."""
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
         script = bundle.stage(model, Path(tmp) / "stage")
@@ -80,7 +86,10 @@ def build(model: str, dest: Path, library: Path) -> Path:
             canInterpolateInputs=True,
         )
         sys.modules.pop(model, None)
-    install_library(Path(fmu), model, library, lambda xml: complete(xml, units, dependencies))
+        resources = bundle.runtime_resources(model, script.parent)
+    install_library(
+        Path(fmu), model, libraries, lambda xml: complete(xml, units, dependencies), resources
+    )
     return Path(fmu)
 
 
@@ -100,9 +109,17 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         with tempfile.TemporaryDirectory(prefix="prhts_export_") as tmp:
-            library = export_library.build(Path(tmp) / "prhts_fmi2.so")
+            libraries = {"linux64": export_library.build(Path(tmp) / "prhts_fmi2.so")}
+            if export_library.windows_compiler() is not None:
+                libraries["win64"] = export_library.build(Path(tmp) / "prhts_fmi2.dll", "win64")
+            else:
+                print(
+                    f"warning: no {export_library.MINGW}: the FMUs get no win64 binary "
+                    "(apt-get install gcc-mingw-w64-x86-64)",
+                    file=sys.stderr,
+                )
             for model in bundle.MODELS:
-                print(build(model, args.out, library))
+                print(build(model, args.out, libraries))
     except export_library.ExportLibraryError as err:
         print(f"error: cannot build the FMUs' export library: {err}", file=sys.stderr)
         return 1

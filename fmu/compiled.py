@@ -1,11 +1,12 @@
-"""do_step's RK4 and the outputs compiled by numba when the host process can import numba.
+"""do_step's RK4 (fmu_ode.advance) and the outputs compiled by numba when the host process
+can import numba.
 
 Bundled into each FMU as ``<core package>/compiled.py``.  The FMU's equations are plain
-Python (``fmu_ode.rk4``, ``fmu_ode.outputs`` and what they call); when numba is
+Python (``fmu_ode.advance``, ``fmu_ode.outputs`` and what they call); when numba is
 importable, they are compiled from that same bundled source, so both paths agree to
 round-off.  The bundle's ``_kernel.kernel`` records every equation function; numba learns
-them here with ``register_jitable``, under this FMU's private package name (``prhts_pgt``
-or ``prhts_tc``), so an FMU never imports the project.  The compiled step and outputs are
+them here with ``register_jitable``, under this FMU's private package name (``prhts_pgt_<hash>``
+or ``prhts_tc_<hash>``), so an FMU never imports the project.  The compiled step and outputs are
 C-callable (numba cfuncs): the export library calls them directly on the buffers of
 ``Native`` (its native path), the Python path through ctypes (``CompiledRK4``).
 
@@ -20,11 +21,11 @@ The plain-Python path runs when the FMU parameter ``compiled`` is false, when th
 environment variable ``PRHTS_FMU_PLAIN`` is set to anything but ``0`` or empty, when
 numba is not importable, or if compilation fails; ``PRHTS_FMU_NATIVE=0`` keeps the
 compiled code but calls it from Python only.  The FMU logs which path it runs.
-Two FMUs with the same model identifier in one process share the module imported first
-(the export library imports the slave module by name), hence share its compiled code too: the log names
-the package directory the code runs from.
+Each build of an FMU runs its own code (its package name carries the build's hash), and
+the log names the package directory the code runs from.
 """
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -54,6 +55,7 @@ def cache_root() -> Path:
     return Path(xdg) / "prhts" / "fmu-numba"
 
 
+@functools.cache
 def _sources_digest() -> str:
     digest = hashlib.sha256(sys.version.encode())
     for path in sorted(HERE.glob("*.py")):
@@ -73,6 +75,11 @@ def _cache_for(py_func, directory: Path):
 
         def get_cache_path(self):
             return str(directory)
+
+        def get_source_stamp(self):
+            # the bundle's content, not the source file's mtime: every host unpacks the FMU
+            # anew (new mtimes), and numba before 0.62 would then never reuse the cache
+            return _sources_digest()
 
     class Impl(caching.CompileResultCacheImpl):
         _locator_classes = [Locator]

@@ -1,24 +1,27 @@
-"""Compile the FMUs' own FMI 2.0 export library (fmu/export/prhts_fmi2.c).
+"""Compile the FMUs' own FMI 2.0 export library (fmu/export/prhts_fmi2.c and
+python_runtime.c).
 
 The library replaces PythonFMU's prebuilt ``binaries/linux64/<model>.so`` in each FMU
 (docs/pythonfmu_faults.md says why).  It is compiled with the C compiler found here
-(``$CC``, else gcc, else cc) against the headers of the Python that runs the build, and
-records that Python's libpython and home for hosts that have no interpreter of their own.
+(``$CC``, else gcc, else cc) against no Python's headers: it declares the part of the
+Python C API it calls itself (``python_api.h``) and finds a libpython where the FMU runs
+(``python_runtime.c``), so the binary holds no path of the building machine.
 """
 
 import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
-SOURCE = Path(__file__).resolve().parent / "export" / "prhts_fmi2.c"
+EXPORT = Path(__file__).resolve().parent / "export"
+SOURCE = EXPORT / "prhts_fmi2.c"
+SOURCES = [SOURCE, EXPORT / "python_runtime.c"]
 FLAGS = ["-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-fvisibility=hidden", "-std=gnu11"]
 
 
 class ExportLibraryError(RuntimeError):
-    """The export library cannot be built (no compiler, no Python headers, a compile error)."""
+    """The export library cannot be built (no compiler, a compile error)."""
 
 
 def compiler() -> str:
@@ -32,51 +35,37 @@ def compiler() -> str:
     )
 
 
-def libpython() -> str:
-    """The shared libpython a host without Python should load: this interpreter's if it is
-    installed, else its soname (then the dynamic loader's search path decides)."""
-    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
-    if not name or not name.endswith(tuple(f".so{s}" for s in ("", ".1", ".1.0"))):
-        name = f"libpython{sys.version_info.major}.{sys.version_info.minor}.so.1.0"
-    for folder in (sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LIBPL")):
-        if folder and (Path(folder) / name).is_file():
-            return str(Path(folder) / name)
-    return name
+# the win64 DLL: cross-compiled with mingw-w64 (Debian's gcc-mingw-w64-x86-64); it links
+# only Windows' own DLLs (kernel32, advapi32, msvcrt)
+MINGW = "x86_64-w64-mingw32-gcc"
+WIN64_FLAGS = ["-O2", "-shared", "-Wall", "-Wextra", "-std=gnu11", "-D__USE_MINGW_ANSI_STDIO=1"]
 
 
-def _c_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def windows_compiler() -> str | None:
+    """The mingw-w64 cross compiler (``$PRHTS_MINGW_CC``, else x86_64-w64-mingw32-gcc)."""
+    return shutil.which(os.environ.get("PRHTS_MINGW_CC") or MINGW)
 
 
-def command(out: Path) -> list[str]:
-    include = sysconfig.get_paths()["include"]
-    if not (Path(include) / "Python.h").is_file():
-        raise ExportLibraryError(
-            f"Python.h not found in {include}: the export library needs this Python's "
-            "development headers (e.g. apt-get install python3-dev; ./build.sh does so when "
-            "run as root)"
-        )
-    return [
-        compiler(),
-        *FLAGS,
-        f"-I{include}",
-        f"-I{SOURCE.parent}",
-        f"-DPRHTS_LIBPYTHON={_c_string(libpython())}",
-        f"-DPRHTS_PYTHONHOME={_c_string(sys.base_prefix)}",
-        "-o",
-        str(out),
-        str(SOURCE),
-        "-ldl",
-        "-lpthread",
-    ]
+def command(out: Path, platform: str = "linux64") -> list[str]:
+    sources = [f"-I{EXPORT}", "-o", str(out), *map(str, SOURCES)]
+    if platform == "win64":
+        cc = windows_compiler()
+        if cc is None:
+            raise ExportLibraryError(
+                f"no mingw-w64 cross compiler ({MINGW}) for the win64 binary: apt-get install "
+                "gcc-mingw-w64-x86-64 (./build.sh does so when run as root)"
+            )
+        return [cc, *WIN64_FLAGS, *sources, "-static-libgcc", "-ladvapi32"]
+    return [compiler(), *FLAGS, *sources, "-ldl", "-lpthread"]
 
 
-def build(out: Path) -> Path:
-    """Compile the library to ``out``; warnings are printed (there should be none)."""
-    if not sys.platform.startswith("linux"):
-        raise ExportLibraryError(f"the export library is built for Linux only (not {sys.platform})")
+def build(out: Path, platform: str = "linux64") -> Path:
+    """Compile the library for ``platform`` (linux64, win64) to ``out``; warnings are
+    printed (there should be none)."""
+    if platform == "linux64" and not sys.platform.startswith("linux"):
+        raise ExportLibraryError(f"the linux64 library is built on Linux only (not {sys.platform})")
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = command(out)
+    cmd = command(out, platform)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise ExportLibraryError(

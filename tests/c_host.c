@@ -1,11 +1,16 @@
-/* A minimal native FMI 2.0 host for tests/test_export_library.py: loads an unpacked FMU's
- * binary with dlopen (no libpython in this process), instantiates it, initialises it,
- * steps it, provokes one refused call, and frees it.  Prints every log line and the last
- * values of value references 0..2.
+/* A minimal native FMI 2.0 host for the tests: loads an unpacked FMU's binary (dlopen, or
+ * LoadLibrary when built for Windows; no libpython in this process), instantiates it,
+ * initialises it, steps it, provokes one refused call, and frees it.  Prints every log
+ * line and the last values of value references 0..2.  C_HOST_LOGGING set: loggingOn.
  *
- *   c_host <binary.so> <resource URI> <guid> <steps>
+ *   c_host <binary> <resource URI> <guid> <steps>
  */
+#ifdef _WIN32
+#include <windows.h>
+#define dlsym(lib, name) ((void *)GetProcAddress((HMODULE)(lib), name))
+#else
 #include <dlfcn.h>
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -47,11 +52,19 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: c_host <binary.so> <resource URI> <guid> <steps>\n");
         return 2;
     }
+#ifdef _WIN32
+    void *lib = LoadLibraryA(argv[1]);
+    if (lib == NULL) {
+        fprintf(stderr, "LoadLibrary: Windows error %lu\n", (unsigned long)GetLastError());
+        return 2;
+    }
+#else
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (lib == NULL) {
         fprintf(stderr, "dlopen: %s\n", dlerror());
         return 2;
     }
+#endif
     LOAD(instantiate_t, fmi2Instantiate)
     LOAD(setup_t, fmi2SetupExperiment)
     LOAD(call_t, fmi2EnterInitializationMode)
@@ -63,9 +76,10 @@ int main(int argc, char **argv)
 
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2Component c = fmi2Instantiate("native", fmi2CoSimulation, argv[3], argv[2], &cb,
-                                      fmi2False, fmi2False);
+                                      fmi2False, getenv("C_HOST_LOGGING") != NULL);
     if (c == NULL) {
         printf("instantiate failed\n");
+        fflush(stdout);
         return 1;
     }
     int steps = atoi(argv[4]);

@@ -58,6 +58,15 @@ class Host:
     def get(self, *names):
         return self.fmu.getReal([self.vr[n] for n in names])
 
+    def slave_class(self):
+        """The slave class the export library runs (in the FMU's own package)."""
+        import sys
+        from pathlib import Path
+
+        resources = Path(self.fmu.unzipDirectory) / "resources"
+        package = (resources / "slavemodule.txt").read_text().strip()
+        return getattr(sys.modules[f"{package}.model"], self.md.coSimulation.modelIdentifier)
+
     def messages(self):
         return " | ".join(text for _, text in self.log)
 

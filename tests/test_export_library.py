@@ -4,8 +4,6 @@ built without warnings, loadable without libpython, and free of PythonFMU 0.7's 
 script runs once, sys.path gets the resources once, a native host needs no LD_PRELOAD."""
 
 import gc
-import os
-import re
 import shutil
 import subprocess
 import sys
@@ -29,12 +27,16 @@ def test_compiles_without_warnings(tmp_path):
 
 
 @pytest.mark.parametrize("model", ["PlanetaryGearTrain", "TorqueConverter"])
-def test_fmu_carries_our_linux64_binary_only(fmu_paths, model, tmp_path):
+def test_fmu_carries_our_linux64_and_win64_binaries(fmu_paths, model, tmp_path):
+    """Our library for both platforms, and nothing of the building machine in it (no
+    libpython path, no Python prefix: the Python is found where the FMU runs)."""
     with zipfile.ZipFile(fmu_paths[model]) as z:
         binaries = [n for n in z.namelist() if n.startswith("binaries/") and not n.endswith("/")]
-        assert binaries == [f"binaries/linux64/{model}.so"]
+        assert sorted(binaries) == [f"binaries/linux64/{model}.so", f"binaries/win64/{model}.dll"]
         lib = tmp_path / f"{model}.so"
-        lib.write_bytes(z.read(binaries[0]))
+        lib.write_bytes(z.read(f"binaries/linux64/{model}.so"))
+        for name in binaries:
+            assert sys.base_prefix.encode() not in z.read(name), name
     if shutil.which("nm") is None:
         pytest.skip("no nm")
     symbols = subprocess.run(["nm", "-D", str(lib)], capture_output=True, text=True).stdout
@@ -62,11 +64,14 @@ def test_error_is_fmi2Error_and_the_instance_survives_collections(fmu_paths):
         host.fmu.freeInstance()
 
 
-def test_script_runs_once_and_sys_path_grows_once(fmu_paths):
+def test_script_runs_once_and_the_host_path_and_imports_stay(fmu_paths):
     """PythonFMU 0.7 evaluated the FMU script again at every fmi2Instantiate and inserted
-    the resources folder each time (fault 2)."""
+    the resources folder each time (fault 2).  Ours imports the FMU's own package once,
+    from its folder, and leaves sys.path and the host's own pythonfmu as they were."""
+    import pythonfmu
+
+    path_before, api_before = list(sys.path), pythonfmu.__file__
     hosts = [Host(fmu_paths["PlanetaryGearTrain"], f"p{i}") for i in range(4)]
-    resources = str(Path(hosts[0].fmu.unzipDirectory) / "resources")
     for host in hosts:
         host.fmu.freeInstance()
     gc.collect()
@@ -76,7 +81,65 @@ def test_script_runs_once_and_sys_path_grows_once(fmu_paths):
         if issubclass(type(o), type) and o.__name__ == "PlanetaryGearTrain"
     ]
     assert len(classes) == 1
-    assert sys.path.count(resources) == 1
+    assert sys.path == path_before
+    assert "pythonfmu" not in [m.split(".")[0] for m in sys.modules if "prhts_pgt" in m]
+    del sys.modules["pythonfmu"]  # a fresh import by the host finds its own copy
+    import pythonfmu as again
+
+    assert again.__file__ == api_before
+    assert classes[0].__module__.startswith("prhts_pgt_") and classes[0].__module__.endswith(
+        ".model"
+    )
+
+
+def test_the_package_name_is_a_hash_of_the_build(tmp_path):
+    """The same sources give the same package name (a rebuild is reproducible); an edit
+    of any of them gives another (so an old and a new build never share a module)."""
+    from fmu import bundle
+
+    staged = bundle.stage("TorqueConverter", tmp_path / "a")
+    first = bundle.runtime_resources("TorqueConverter", staged.parent)
+    again = bundle.runtime_resources("TorqueConverter", staged.parent)
+    assert first == again
+    (staged.parent / "prhts_tc" / "fmu_ode.py").write_text(
+        (staged.parent / "prhts_tc" / "fmu_ode.py").read_text() + "\n# edited\n"
+    )
+    edited = bundle.runtime_resources("TorqueConverter", staged.parent)
+    names = [r["resources/slavemodule.txt"] for r in (first, edited)]
+    assert names[0] != names[1]
+    assert all(n.startswith(b"prhts_tc_") for n in names)
+    model = next(v for k, v in first.items() if k.endswith("/model.py")).decode()
+    assert "from . import fmu_ode" in model and "from .pythonfmu import" in model
+    assert "import pythonfmu" not in model.replace("from .pythonfmu import", "")
+
+
+def test_two_builds_of_one_fmu_run_their_own_code(fmu_paths, tmp_path):
+    """A second, different build of TorqueConverter in the same process runs its own code,
+    not the first one's (the package name carries a hash of the build: the second build
+    here is the first with an edited model and its own name, as a rebuild would give)."""
+    import zipfile
+
+    first = fmu_paths["TorqueConverter"]
+    other = tmp_path / "TorqueConverter.fmu"
+    with zipfile.ZipFile(first) as src, zipfile.ZipFile(other, "w") as out:
+        package = src.read("resources/slavemodule.txt").decode().strip()
+        renamed = package[:-12] + "0" * 12
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == f"resources/{package}/model.py":
+                data = data.replace(b'"PRHTS torque converter', b'"OTHER BUILD: PRHTS torque')
+            if item.filename == "resources/slavemodule.txt":
+                data = f"{renamed}\n".encode()
+            out.writestr(item.filename.replace(package, renamed), data)
+    hosts = Host(first, "first"), Host(other, "second")
+    first_class, second_class = (h.slave_class() for h in hosts)
+    assert first_class is not second_class
+    assert "OTHER BUILD" in second_class.description
+    assert "OTHER BUILD" not in first_class.description
+    for h in hosts:
+        h.init()
+        h.fmu.doStep(0.0, 1e-5)
+        h.close()
 
 
 def test_warnings_and_errors_are_logged_without_logging_on(fmu_paths):
@@ -121,35 +184,10 @@ def test_wrong_guid_is_refused(fmu_paths):
     assert log == [(3, f"fmi2Instantiate: GUID {{not-this-fmu}} is not this FMU's ({md.guid})")]
 
 
-def test_native_host_needs_no_libpython_preload(fmu_paths, tmp_path):
-    """A C program that dlopens the FMU binary, in an environment without LD_PRELOAD,
-    PYTHONHOME or a useful PATH: the library loads libpython and starts it itself."""
-    cc = shutil.which(os.environ.get("CC") or "gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    exe = tmp_path / "c_host"
-    subprocess.run(
-        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.SOURCE.parent}", "-o", str(exe)]
-        + [str(HERE / "c_host.c"), "-ldl"],
-        check=True,
-    )
-    unpacked = tmp_path / "fmu"
-    with zipfile.ZipFile(fmu_paths["TorqueConverter"]) as z:
-        z.extractall(unpacked)
-        guid = re.search(r' guid="([^"]+)"', z.read("modelDescription.xml").decode())[1]
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME")}
-    env["PATH"] = "/usr/bin:/bin"
-    binary = unpacked / "binaries" / "linux64" / "TorqueConverter.so"
-    proc = subprocess.run(
-        [str(exe), str(binary), (unpacked / "resources").as_uri(), guid, "20"],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    out = proc.stdout
-    assert "values " in out and "done" in out, out
-    assert "bad reference: status 3" in out, out
-    assert "fmi2GetReal: unknown value reference 4000000000" in out, out
-    assert "terminate: status 0" in out, out
+def test_a_python_host_runs_the_slave_in_its_own_interpreter(fmu_paths):
+    """In a Python process the library binds the host's interpreter, never a libpython of
+    its own finding (a second interpreter in one process)."""
+    host = Host(fmu_paths["TorqueConverter"], "own")
+    version = sys.version.split()[0]
+    assert f"the slave runs in the host's Python {version}" in host.messages()
+    host.close()

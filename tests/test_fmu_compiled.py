@@ -92,7 +92,7 @@ def test_compiled_code_is_cached_per_user_not_in_the_fmu(fmu_paths, tmp_path):
     first, second = run(), run()
     assert "compiled RK4 (numba" in first and ", compiled in " in first, first
     assert ", loaded in " in second, second
-    cached = list((tmp_path / "cache" / "prhts" / "fmu-numba").glob("prhts_tc-*/*.nbi"))
+    cached = list((tmp_path / "cache" / "prhts" / "fmu-numba").glob("prhts_tc_*/*.nbi"))
     assert cached, "no index file in the per-user cache"
     forced = run({"PRHTS_FMU_PLAIN": "1"})
     assert "plain-Python RK4 (PRHTS_FMU_PLAIN is set)" in forced, forced

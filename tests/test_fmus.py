@@ -121,7 +121,8 @@ SLAVE_SCRIPT = """
 import sys
 sys.path[:] = [p for p in sys.path if "site-packages" not in p] + [{resources!r}]
 import importlib
-model = importlib.import_module({model!r})
+package = open({resources!r} + "/slavemodule.txt").read().strip()
+model = importlib.import_module(package + ".model")
 slave = getattr(model, {model!r})(instance_name="bare", resources={resources!r})
 slave.enter_initialization_mode()
 slave.exit_initialization_mode()

@@ -6,7 +6,6 @@ Python and behaves as before."""
 
 import json
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -36,7 +35,7 @@ def _run(path, steps, native, monkeypatch):
     monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
     host = Host(path, f"native_{native}")
     host.init()
-    cls = sys.modules[GEAR].PlanetaryGearTrain  # the slave class the export library runs
+    cls = host.slave_class()
     calls = {"do_step": 0, "get_real": 0, "set_real": 0, "set_real_input_derivatives": 0}
     for name in calls:
         original = getattr(cls, name)

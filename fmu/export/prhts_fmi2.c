@@ -1,19 +1,22 @@
 /* prhts_fmi2.c -- the FMI 2.0 Co-Simulation export library of the prhts FMUs.
  *
- * Built by fmu/build.py (gcc, against the building Python's headers) and shipped in each
- * FMU as binaries/linux64/<modelIdentifier>.so.  It runs the FMU's Python slave (a
- * pythonfmu.Fmi2Slave subclass, fmu/slave_support.py) inside the host process:
+ * Built by fmu/build.py (with python_runtime.c; against no Python's headers) and shipped
+ * in each FMU as binaries/linux64/<modelIdentifier>.so and binaries/win64/...dll.  It runs
+ * the FMU's Python slave (a pythonfmu.Fmi2Slave subclass, fmu/slave_support.py) inside
+ * the host process:
  *
  *  - Python: a Python host's interpreter is used as it is (never finalized).  In a host
- *    without one (a C/C++ program) libpython is loaded with RTLD_GLOBAL and initialised
- *    here, then the GIL is released.  Every Python C-API function is looked up at run time
- *    (dlsym), so the library names no libpython: it loads in any process, and a Python
- *    host never gets a second interpreter.  Every entry point holds the GIL
- *    (PyGILState_Ensure / Release) while it touches Python; the native path (see Native)
- *    touches none, and runs without it.
- *  - The slave: the module named in resources/slavemodule.txt, imported once (Python
- *    caches it; the resources folder goes to the front of sys.path only if missing); the
- *    class named like this library file (the model identifier); one instance per
+ *    without one (a C/C++ program) a libpython >= 3.10 is found on the machine and
+ *    started (python_runtime.c).  Every Python C-API function is looked up at run time,
+ *    so the library names no libpython: it loads in any process, and a Python host never
+ *    gets a second interpreter.  Every entry point holds the GIL (PyGILState_Ensure /
+ *    Release) while it touches Python; the native path (see Native) touches none, and
+ *    runs without it.
+ *  - The slave: resources/slavemodule.txt names the FMU's own package (its name carries
+ *    a hash of the build, resources/<package>/), which is imported from its folder under
+ *    that name, without touching sys.path; its module `model` holds the class named like
+ *    this library file (the model identifier).  A second build of the same model runs its
+ *    own code, and the host's imports stay as they were.  One slave instance per
  *    fmi2Instantiate, Class(instance_name=..., resources=..., visible=...).
  *  - Errors: a Python exception is an fmi2Error, logged through the FMI logger (unless the
  *    slave has logged an error-level reason itself during the call); the instance stays
@@ -25,12 +28,8 @@
  *    fmi2SetDebugLogging, optionally restricted to categories).
  *  - Every reference taken is released, once; fmi2FreeInstance frees everything it holds.
  */
-#include <Python.h> /* types and prototypes only: every function is called through api */
-
-#include <dlfcn.h>
 #include <limits.h>
 #include <math.h>
-#include <pthread.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -39,148 +38,7 @@
 
 #include "prhts_fmi2.h"
 #include "prhts_native.h"
-
-#ifndef PRHTS_LIBPYTHON
-#define PRHTS_LIBPYTHON "libpython3.so"
-#endif
-#ifndef PRHTS_PYTHONHOME
-#define PRHTS_PYTHONHOME ""
-#endif
-
-/* --- the Python C API, resolved at run time ------------------------------------------ */
-#define PY_API(X)                                                                           \
-    X(Py_IsInitialized)                                                                     \
-    X(Py_InitializeFromConfig)                                                              \
-    X(PyConfig_InitPythonConfig)                                                            \
-    X(PyConfig_SetBytesString)                                                              \
-    X(PyConfig_Clear)                                                                       \
-    X(PyStatus_Exception)                                                                   \
-    X(PyEval_SaveThread)                                                                    \
-    X(PyGILState_Ensure)                                                                    \
-    X(PyGILState_Release)                                                                   \
-    X(Py_IncRef)                                                                            \
-    X(Py_DecRef)                                                                            \
-    X(PyErr_Fetch)                                                                          \
-    X(PyErr_NormalizeException)                                                             \
-    X(PyErr_Occurred)                                                                       \
-    X(PyErr_Clear)                                                                          \
-    X(PyObject_Str)                                                                         \
-    X(PyObject_GetAttrString)                                                               \
-    X(PyObject_HasAttrString)                                                               \
-    X(PyObject_Call)                                                                        \
-    X(PyObject_IsTrue)                                                                      \
-    X(PyCallable_Check)                                                                     \
-    X(PyTuple_New)                                                                          \
-    X(PyTuple_SetItem)                                                                      \
-    X(PyDict_New)                                                                           \
-    X(PyDict_SetItemString)                                                                 \
-    X(PyList_New)                                                                           \
-    X(PyList_SetItem)                                                                       \
-    X(PyList_Insert)                                                                        \
-    X(PySequence_Size)                                                                      \
-    X(PySequence_GetItem)                                                                   \
-    X(PySequence_Contains)                                                                  \
-    X(PySequence_DelSlice)                                                                  \
-    X(PySys_GetObject)                                                                      \
-    X(PyImport_ImportModule)                                                                \
-    X(PyUnicode_FromString)                                                                 \
-    X(PyUnicode_DecodeFSDefault)                                                            \
-    X(PyUnicode_AsUTF8AndSize)                                                              \
-    X(PyLong_FromUnsignedLong)                                                              \
-    X(PyLong_FromLong)                                                                      \
-    X(PyLong_AsLong)                                                                        \
-    X(PyLong_AsVoidPtr)                                                                     \
-    X(PyFloat_FromDouble)                                                                   \
-    X(PyFloat_AsDouble)                                                                     \
-    X(PyBool_FromLong)                                                                      \
-    X(PyBytes_FromStringAndSize)                                                            \
-    X(PyBytes_AsStringAndSize)
-
-static struct {
-#define X(name) __typeof__(&name) name;
-    PY_API(X)
-#undef X
-    PyObject *None;
-} api;
-
-static pthread_once_t api_once = PTHREAD_ONCE_INIT;
-static pthread_mutex_t init_lock = PTHREAD_MUTEX_INITIALIZER;
-static int api_ready;
-static char api_problem[1024];
-
-static void load_api(void)
-{
-    void *lib = RTLD_DEFAULT; /* a Python process: the interpreter's symbols are global */
-    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
-        const char *path = getenv("PRHTS_FMU_LIBPYTHON");
-        if (path == NULL || *path == '\0')
-            path = PRHTS_LIBPYTHON;
-        /* RTLD_GLOBAL: the interpreter's extension modules resolve their Py* symbols */
-        lib = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
-        if (lib == NULL) {
-            snprintf(api_problem, sizeof api_problem,
-                     "cannot load libpython %s: %s (set PRHTS_FMU_LIBPYTHON to its path)", path,
-                     dlerror());
-            return;
-        }
-    }
-#define X(name)                                                                             \
-    *(void **)(&api.name) = dlsym(lib, #name);                                              \
-    if (api.name == NULL) {                                                                 \
-        snprintf(api_problem, sizeof api_problem, "libpython lacks %s", #name);            \
-        return;                                                                             \
-    }
-    PY_API(X)
-#undef X
-    api.None = (PyObject *)dlsym(lib, "_Py_NoneStruct");
-    if (api.None == NULL) {
-        snprintf(api_problem, sizeof api_problem, "libpython lacks _Py_NoneStruct");
-        return;
-    }
-    api_ready = 1;
-}
-
-/* Load the API and start an interpreter if the process has none.  0: ready. */
-static int python_ready(char *why, size_t n)
-{
-    pthread_once(&api_once, load_api);
-    if (!api_ready) {
-        snprintf(why, n, "%s", api_problem);
-        return -1;
-    }
-    int rc = 0;
-    pthread_mutex_lock(&init_lock);
-    if (!api.Py_IsInitialized()) {
-        PyConfig config;
-        PyStatus status;
-        api.PyConfig_InitPythonConfig(&config);
-        config.install_signal_handlers = 0; /* the host's signals stay the host's */
-        const char *home = getenv("PYTHONHOME");
-        if ((home == NULL || *home == '\0') && PRHTS_PYTHONHOME[0] != '\0') {
-            /* the standard library of the Python the FMU was built with, not whatever
-             * python3 comes first on PATH */
-            status = api.PyConfig_SetBytesString(&config, &config.home, PRHTS_PYTHONHOME);
-            if (api.PyStatus_Exception(status)) {
-                api.PyConfig_Clear(&config);
-                snprintf(why, n, "cannot set the Python home: %s",
-                         status.err_msg ? status.err_msg : "?");
-                pthread_mutex_unlock(&init_lock);
-                return -1;
-            }
-        }
-        status = api.Py_InitializeFromConfig(&config);
-        api.PyConfig_Clear(&config);
-        if (api.PyStatus_Exception(status)) {
-            snprintf(why, n, "cannot initialise Python: %s",
-                     status.err_msg ? status.err_msg : "?");
-            rc = -1;
-        } else {
-            api.PyEval_SaveThread(); /* release the GIL: every call takes it */
-        }
-    }
-    pthread_mutex_unlock(&init_lock);
-    return rc;
-}
+#include "python_api.h" /* api: the Python C API, found at run time (python_runtime.c) */
 
 static void xdecref(PyObject *o)
 {
@@ -296,8 +154,12 @@ static void emit(Component *c, fmi2Status s, const char *category, const char *m
     free(escaped);
 }
 
-static void logf_(Component *c, fmi2Status s, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
+#ifdef _WIN32 /* (built with __USE_MINGW_ANSI_STDIO: C99 formats such as %zu) */
+#define PRINTF_LIKE(f, a) __attribute__((format(gnu_printf, f, a)))
+#else
+#define PRINTF_LIKE(f, a) __attribute__((format(printf, f, a)))
+#endif
+static void logf_(Component *c, fmi2Status s, const char *fmt, ...) PRINTF_LIKE(3, 4);
 
 static void logf_(Component *c, fmi2Status s, const char *fmt, ...)
 {
@@ -705,6 +567,10 @@ static char *resource_path(const char *uri)
     } else if (strncmp(p, "file:", 5) == 0) {
         p += 5;
     }
+#ifdef _WIN32
+    if (p[0] == '/' && p[1] != '\0' && p[2] == ':') /* file:///C:/dir: the path is C:/dir */
+        p++;
+#endif
     size_t n = strlen(p);
     char *out = malloc(n + 1), *q = out;
     if (out == NULL)
@@ -748,18 +614,19 @@ static char *slave_module(const char *resources)
     return out;
 }
 
-/* The model identifier: this library's file name without ".so". */
+/* The model identifier: this library's file name without ".so" or ".dll". */
 static char *model_identifier(void)
 {
-    Dl_info info;
-    if (dladdr(&api, &info) == 0 || info.dli_fname == NULL)
+    char *path = own_library_path();
+    if (path == NULL)
         return NULL;
-    const char *base = strrchr(info.dli_fname, '/');
-    base = base ? base + 1 : info.dli_fname;
+    const char *slash = strrchr(path, '/'), *backslash = strrchr(path, '\\');
+    const char *base = slash > backslash ? slash + 1 : backslash ? backslash + 1 : path;
     char *out = strdup(base);
+    free(path);
     if (out != NULL) {
         char *dot = strrchr(out, '.');
-        if (dot != NULL && strcmp(dot, ".so") == 0)
+        if (dot != NULL && (strcmp(dot, ".so") == 0 || strcmp(dot, ".dll") == 0))
             *dot = '\0';
     }
     return out;
@@ -834,49 +701,113 @@ static int construct(Component *c)
     return 0;
 }
 
-/* Put the resources on sys.path (if missing), import the module, take the class.  -1
+/* func(*args, **kwargs) for a callable attribute of obj; args and kwargs stolen (either
+ * may be NULL: then the call fails, an error pending).  A new reference or NULL. */
+static PyObject *call_attr(PyObject *obj, const char *name, PyObject *args, PyObject *kwargs)
+{
+    PyObject *f = obj && args ? api.PyObject_GetAttrString(obj, name) : NULL;
+    PyObject *r = f ? api.PyObject_Call(f, args, kwargs) : NULL;
+    xdecref(f);
+    xdecref(args);
+    xdecref(kwargs);
+    return r;
+}
+
+/* The FMU's package, resources/<name>/, imported from its folder under its own name
+ * (importlib, as `import name` would if the folder were on sys.path, but without it);
+ * Python caches it in sys.modules, so it runs once per process.  NULL, error pending. */
+static PyObject *import_package(const char *resources, const char *name)
+{
+    PyObject *modules = api.PySys_GetObject("modules"); /* borrowed */
+    PyObject *cached = modules ? api.PyDict_GetItemString(modules, name) : NULL; /* borrowed */
+    if (cached != NULL)
+        return incref(cached);
+    size_t n = strlen(resources) + 2 * strlen(name) + 32;
+    char *dir = malloc(n), *init = malloc(n);
+    PyObject *util = NULL, *spec = NULL, *module = NULL, *loaded = NULL;
+    if (dir && init && modules) {
+        snprintf(dir, n, "%s/%s", resources, name);
+        snprintf(init, n, "%s/%s/__init__.py", resources, name);
+        util = api.PyImport_ImportModule("importlib.util");
+        PyObject *kwargs = api.PyDict_New(), *where = api.PyList_New(1);
+        PyObject *entry = api.PyUnicode_DecodeFSDefault(dir);
+        if (where && entry)
+            api.PyList_SetItem(where, 0, incref(entry));
+        if (kwargs && where && entry &&
+            api.PyDict_SetItemString(kwargs, "submodule_search_locations", where) == 0) {
+            spec = call_attr(util, "spec_from_file_location",
+                             pack(2, api.PyUnicode_FromString(name),
+                                  api.PyUnicode_DecodeFSDefault(init)),
+                             incref(kwargs));
+        }
+        xdecref(entry);
+        xdecref(where);
+        xdecref(kwargs);
+    }
+    if (spec != NULL && spec != api.None) {
+        module = call_attr(util, "module_from_spec", pack(1, incref(spec)), NULL);
+        if (module && api.PyDict_SetItemString(modules, name, module) == 0) {
+            PyObject *loader = api.PyObject_GetAttrString(spec, "loader");
+            loaded = call_attr(loader, "exec_module", pack(1, incref(module)), NULL);
+            xdecref(loader);
+            if (loaded == NULL) { /* as a failed import: no half-run module stays cached */
+                PyObject *type, *value, *tb;
+                api.PyErr_Fetch(&type, &value, &tb);
+                if (api.PyDict_DelItemString(modules, name) != 0)
+                    api.PyErr_Clear();
+                api.PyErr_Restore(type, value, tb); /* the import's own error */
+                xdecref(module);
+                module = NULL;
+            }
+        }
+    }
+    xdecref(loaded);
+    xdecref(spec);
+    xdecref(util);
+    free(dir);
+    free(init);
+    return module;
+}
+
+/* Import the FMU's package (named in resources/slavemodule.txt), take the class.  -1
  * with a message in `why` (a Python error, if any, has been turned into text). */
 static int find_class(Component *c, char *why, size_t n)
 {
-    char *module_name = slave_module(c->resources);
+    char *package = slave_module(c->resources);
     char *class_name = model_identifier();
-    if (module_name == NULL) {
-        snprintf(why, n, "cannot read %s/slavemodule.txt", c->resources);
+    if (package == NULL || class_name == NULL) {
+        snprintf(why, n, "cannot read %s/slavemodule.txt (or this library's own name)",
+                 c->resources);
+        free(package);
         free(class_name);
         return -1;
     }
-    if (class_name == NULL)
-        class_name = strdup(module_name);
     int rc = -1;
-    PyObject *path = api.PySys_GetObject("path"); /* borrowed */
-    PyObject *entry = api.PyUnicode_DecodeFSDefault(c->resources);
+    char *model_name = malloc(strlen(package) + 8);
     PyObject *module = NULL, *cls = NULL;
-    if (path != NULL && entry != NULL) {
-        int has = api.PySequence_Contains(path, entry);
-        if (has == 0)
-            has = api.PyList_Insert(path, 0, entry) == 0 ? 1 : -1;
-        if (has == 1)
-            module = api.PyImport_ImportModule(module_name);
+    PyObject *pkg = model_name ? import_package(c->resources, package) : NULL;
+    if (pkg != NULL) {
+        snprintf(model_name, strlen(package) + 8, "%s.model", package);
+        module = api.PyImport_ImportModule(model_name);
     }
-    if (module != NULL && class_name != NULL)
+    if (module != NULL)
         cls = api.PyObject_GetAttrString(module, class_name);
     if (cls != NULL && !api.PyCallable_Check(cls)) {
-        snprintf(why, n, "%s.%s is not a class", module_name, class_name);
+        snprintf(why, n, "%s.%s is not a class", model_name, class_name);
     } else if (cls != NULL) {
         c->cls = incref(cls);
         rc = 0;
-    } else if (api.PyErr_Occurred()) {
-        char *text = exception_text();
-        snprintf(why, n, "cannot load the slave class %s from module %s: %s",
-                 class_name ? class_name : "?", module_name, text ? text : "?");
-        free(text);
     } else {
-        snprintf(why, n, "cannot load the slave class (sys.path is not a list)");
+        char *text = exception_text();
+        snprintf(why, n, "cannot load the slave class %s from package %s: %s", class_name,
+                 package, text ? text : "?");
+        free(text);
     }
     xdecref(cls);
     xdecref(module);
-    xdecref(entry);
-    free(module_name);
+    xdecref(pkg);
+    free(model_name);
+    free(package);
     free(class_name);
     return rc;
 }
@@ -1001,6 +932,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
     }
     if (ok) {
         drain(c);
+        logf_(c, fmi2OK, "fmi2Instantiate: the slave runs in %s", python_origin());
     } else {
         logf_(c, fmi2Fatal, "fmi2Instantiate: %s", why);
         release_slave(c);
@@ -1019,7 +951,7 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
     Component *c = comp;
     if (c == NULL)
         return;
-    if (api_ready && api.Py_IsInitialized()) {
+    if (api.ready && api.Py_IsInitialized()) {
         PyGILState_STATE gil = api.PyGILState_Ensure();
         drain(c);
         release_slave(c);
@@ -1078,7 +1010,7 @@ PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component comp)
 {
     Component *c = comp;
-    if (c != NULL && !c->broken && api_ready && !api.Py_IsInitialized()) {
+    if (c != NULL && !c->broken && api.ready && !api.Py_IsInitialized()) {
         /* a host that terminates from a finalizer at interpreter exit (libcosimpy's
          * execution object): the slave ends with the interpreter, nothing is left to do */
         logf_(c, fmi2OK, "fmi2Terminate: the Python interpreter has ended, and the slave with it");
@@ -1437,7 +1369,7 @@ static void drop_state(Component *c, State *state)
             break;
         }
     }
-    if (api_ready && api.Py_IsInitialized())
+    if (api.ready && api.Py_IsInitialized())
         xdecref(state->obj);
     free(state);
 }

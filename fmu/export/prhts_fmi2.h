@@ -6,7 +6,11 @@
 
 #include <stddef.h>
 
+#ifdef _WIN32
+#define PRHTS_EXPORT __declspec(dllexport)
+#else
 #define PRHTS_EXPORT __attribute__((visibility("default")))
+#endif
 
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;

@@ -1,0 +1,393 @@
+/* python_runtime.c -- find, load and start the Python the FMUs' slaves run in.
+ *
+ *  - A Python host (FMPy, libcosimpy, ...): its interpreter's symbols are already in the
+ *    process; they are used as they are, and the interpreter is never started or ended
+ *    here.
+ *  - A host without Python (a C/C++ program): a libpython >= 3.10 is found on this
+ *    machine, in this order: the path in PRHTS_FMU_LIBPYTHON (then nothing else: a
+ *    named library that cannot be used is an error that says why); the dynamic loader's
+ *    search path, from the newest minor version down; the python3 on PATH (asked for its
+ *    library).  Windows: PRHTS_FMU_LIBPYTHON, python3<minor>.dll on the DLL search path
+ *    (PATH), then the Pythons registered under Software\Python\PythonCore.  A library of
+ *    Python < 3.10, or one that lacks a function, is passed over (and named in the
+ *    error if none is usable).
+ *  - Its home (the standard library) is derived from the library's own location, unless
+ *    PYTHONHOME is set: <prefix>/lib/python3.<minor> above it (Linux), or its folder with
+ *    Lib\ (Windows).  It is checked to exist before the interpreter starts, as
+ *    Py_InitializeEx aborts the process on a missing standard library.
+ *  - The interpreter is started with Py_InitializeEx(0) (no signal handlers: the host's
+ *    signals stay the host's), which depends on no struct layout of any minor version,
+ *    and the GIL is released: every entry point takes it.
+ */
+#ifndef _WIN32
+#define _GNU_SOURCE /* dladdr */
+#endif
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "python_api.h"
+
+struct python_api api;
+
+#ifdef _WIN32
+#define NONE_FOUND "none on the DLL search path (PATH) or in the registry"
+#else
+#define NONE_FOUND "none on the library search path or as the python3 on PATH"
+#endif
+
+#define MIN_MINOR 10 /* (its messages say 3.10) */
+#define MAX_MINOR 20 /* newest minor version looked for by name */
+
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN /* (InitOnce, SRW locks, RegGetValue: Windows 7 and newer) */
+#include <windows.h>
+typedef HMODULE lib_t;
+#define SEP '\\'
+static lib_t lib_open(const char *path)
+{
+    /* a path: its folder is searched for its own dependencies (vcruntime140.dll) */
+    if (strchr(path, '\\') != NULL || strchr(path, '/') != NULL)
+        return LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
+    return LoadLibraryA(path);
+}
+static void *lib_sym(lib_t lib, const char *name) { return (void *)GetProcAddress(lib, name); }
+static void lib_close(lib_t lib) { FreeLibrary(lib); }
+static const char *lib_error(void)
+{
+    static char text[64];
+    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
+    return text;
+}
+static char *lib_path(void *address)
+{
+    HMODULE module;
+    if (!GetModuleHandleExA(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS |
+                                GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                            (LPCSTR)address, &module))
+        return NULL;
+    char buffer[MAX_PATH * 4];
+    DWORD n = GetModuleFileNameA(module, buffer, sizeof buffer);
+    return n == 0 || n >= sizeof buffer ? NULL : _strdup(buffer);
+}
+static int is_file(const char *path)
+{
+    DWORD a = GetFileAttributesA(path);
+    return a != INVALID_FILE_ATTRIBUTES && !(a & FILE_ATTRIBUTE_DIRECTORY);
+}
+static INIT_ONCE once = INIT_ONCE_STATIC_INIT;
+static SRWLOCK lock = SRWLOCK_INIT;
+static void load_api(void);
+static BOOL CALLBACK run_once(PINIT_ONCE o, PVOID p, PVOID *c)
+{
+    (void)o, (void)p, (void)c;
+    load_api();
+    return TRUE;
+}
+static void call_once(void) { InitOnceExecuteOnce(&once, run_once, NULL, NULL); }
+static void lock_init(void) { AcquireSRWLockExclusive(&lock); }
+static void unlock_init(void) { ReleaseSRWLockExclusive(&lock); }
+#else
+#include <dlfcn.h>
+#include <limits.h>
+#include <pthread.h>
+typedef void *lib_t;
+#define SEP '/'
+static lib_t lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_GLOBAL); }
+static void *lib_sym(lib_t lib, const char *name) { return dlsym(lib, name); }
+static void lib_close(lib_t lib) { dlclose(lib); }
+static const char *lib_error(void)
+{
+    const char *e = dlerror();
+    return e ? e : "?";
+}
+static char *lib_path(void *address)
+{
+    Dl_info info;
+    if (dladdr(address, &info) == 0 || info.dli_fname == NULL)
+        return NULL;
+    char *real = realpath(info.dli_fname, NULL); /* (a symlink's target: the real prefix) */
+    return real ? real : strdup(info.dli_fname);
+}
+static int is_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (f != NULL)
+        fclose(f);
+    return f != NULL;
+}
+static pthread_once_t once = PTHREAD_ONCE_INIT;
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+static void load_api(void);
+static void call_once(void) { pthread_once(&once, load_api); }
+static void lock_init(void) { pthread_mutex_lock(&lock); }
+static void unlock_init(void) { pthread_mutex_unlock(&lock); }
+#endif
+
+static char problem[2048];
+static char home[4096]; /* the standard library's prefix of a libpython loaded here */
+static char origin[4096 + 256]; /* which Python runs the slaves, for the log */
+
+const char *python_origin(void) { return origin; }
+
+char *own_library_path(void) { return lib_path((void *)&api); }
+
+/* The bound Python's version number ("3.11.7" of "3.11.7 (main, ...)"). */
+static const char *version(void)
+{
+    static char v[32];
+    const char *full = api.Py_GetVersion();
+    snprintf(v, sizeof v, "%.*s", (int)strcspn(full, " "), full);
+    return v;
+}
+
+/* 3.<minor> of a version string such as "3.11.7 (main, ...)", or -1 */
+static int minor_of(const char *version)
+{
+    int major = 0, minor = -1;
+    if (version == NULL || sscanf(version, "%d.%d", &major, &minor) != 2 || major != 3)
+        return -1;
+    return minor;
+}
+
+/* Take every function from lib; NULL, or what is wrong with it. */
+static const char *bind_api(lib_t lib)
+{
+    static char why[256];
+#define X(ret, name, args)                                                                  \
+    *(void **)(&api.name) = lib_sym(lib, #name);                                            \
+    if (api.name == NULL) {                                                                 \
+        snprintf(why, sizeof why, "it lacks %s", #name);                                   \
+        return why;                                                                         \
+    }
+    PY_API(X)
+#undef X
+    *(void **)(&api.Py_SetPythonHome) = lib_sym(lib, "Py_SetPythonHome");
+    api.None = (PyObject *)lib_sym(lib, "_Py_NoneStruct");
+    if (api.None == NULL)
+        return "it lacks _Py_NoneStruct";
+    api.minor = minor_of(api.Py_GetVersion());
+    if (api.minor < MIN_MINOR) {
+        snprintf(why, sizeof why, "it is Python %s, the FMU needs 3.%d or newer", version(),
+                 MIN_MINOR);
+        return why;
+    }
+    return NULL;
+}
+
+/* The standard library's prefix of the libpython at lib_file (minor version known):
+ * Linux <prefix>/lib/python3.<minor>/encodings above the library's folder, Windows the
+ * library's folder with Lib\encodings.  0 and `home` set, or -1. */
+static int find_home(const char *lib_file)
+{
+    char dir[sizeof home];
+    snprintf(dir, sizeof dir, "%s", lib_file);
+    char probe[sizeof home + 64];
+    for (char *cut = strrchr(dir, SEP); cut != NULL && cut != dir; cut = strrchr(dir, SEP)) {
+        *cut = '\0'; /* one folder up */
+#ifdef _WIN32
+        snprintf(probe, sizeof probe, "%s\\Lib\\encodings\\__init__.py", dir);
+#else
+        snprintf(probe, sizeof probe, "%s/lib/python3.%d/encodings/__init__.py", dir, api.minor);
+#endif
+        if (is_file(probe)) {
+            snprintf(home, sizeof home, "%s", dir);
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* Try one candidate; 1: loaded and bound (and its home found), 0: passed over (why
+ * appended to `problem`). */
+static int try_library(const char *name)
+{
+    lib_t lib = lib_open(name);
+    if (lib == NULL) {
+        return 0; /* (not there: not worth a line, except when named explicitly) */
+    }
+    const char *why = bind_api(lib);
+    char *file = why ? NULL : lib_path((void *)api.Py_GetVersion);
+    if (why == NULL && getenv("PYTHONHOME") == NULL && (file == NULL || find_home(file) != 0))
+        why = "its standard library (encodings) was not found above it; set PYTHONHOME";
+    if (why != NULL) {
+        size_t used = strlen(problem);
+        snprintf(problem + used, sizeof problem - used, "%s%s: %s", used ? "; " : "",
+                 file ? file : name, why);
+        free(file);
+        lib_close(lib);
+        return 0;
+    }
+    snprintf(origin, sizeof origin, "Python %s from %.2048s (home %.1800s)", version(),
+             file ? file : name, home[0] ? home : "from PYTHONHOME");
+    free(file);
+    return 1;
+}
+
+#ifdef _WIN32
+/* The DLLs of the Pythons registered for this user and machine (PEP 514). */
+static int try_registered(void)
+{
+    HKEY roots[2] = {HKEY_CURRENT_USER, HKEY_LOCAL_MACHINE};
+    for (int minor = MAX_MINOR; minor >= MIN_MINOR; minor--) {
+        for (int r = 0; r < 2; r++) {
+            char key[128], dir[MAX_PATH], dll[MAX_PATH + 32];
+            DWORD size = sizeof dir;
+            snprintf(key, sizeof key, "Software\\Python\\PythonCore\\3.%d\\InstallPath", minor);
+            if (RegGetValueA(roots[r], key, NULL, RRF_RT_REG_SZ, NULL, dir, &size) != ERROR_SUCCESS)
+                continue;
+            size_t n = strlen(dir);
+            snprintf(dll, sizeof dll, "%s%spython3%d.dll", dir,
+                     n && dir[n - 1] == '\\' ? "" : "\\", minor);
+            if (try_library(dll))
+                return 1;
+        }
+    }
+    return 0;
+}
+
+static int find_python(void)
+{
+    char name[32];
+    for (int minor = MAX_MINOR; minor >= MIN_MINOR; minor--) {
+        snprintf(name, sizeof name, "python3%d.dll", minor);
+        if (try_library(name))
+            return 1;
+    }
+    return try_registered();
+}
+
+/* The process's own Python: a python3<minor>.dll already loaded. */
+static lib_t loaded_python(void)
+{
+    char name[32];
+    for (int minor = MAX_MINOR; minor >= 0; minor--) {
+        snprintf(name, sizeof name, "python3%d.dll", minor);
+        HMODULE m = GetModuleHandleA(name);
+        if (m != NULL)
+            return m;
+    }
+    return NULL;
+}
+#else
+/* The libpython of the python3 on PATH, as it reports it (shims, venvs and prefixes
+ * resolved by the interpreter itself). */
+static int try_path_python(void)
+{
+    FILE *p = popen("python3 -I -S -c \"import sysconfig as s, os; "
+                    "print(os.path.join(s.get_config_var('LIBDIR') or '', "
+                    "s.get_config_var('INSTSONAME') or ''))\" 2>/dev/null",
+                    "r");
+    if (p == NULL)
+        return 0;
+    char line[4096] = "";
+    char *got = fgets(line, sizeof line, p);
+    pclose(p);
+    if (got == NULL)
+        return 0;
+    line[strcspn(line, "\r\n")] = '\0';
+    return line[0] != '\0' && try_library(line);
+}
+
+static int find_python(void)
+{
+    char name[64];
+    for (int minor = MAX_MINOR; minor >= MIN_MINOR; minor--) {
+        snprintf(name, sizeof name, "libpython3.%d.so.1.0", minor);
+        if (try_library(name))
+            return 1;
+        snprintf(name, sizeof name, "libpython3.%d.so", minor);
+        if (try_library(name))
+            return 1;
+    }
+    return try_path_python();
+}
+
+/* The process's own Python: its symbols in the global scope (a handle of the program,
+ * not RTLD_DEFAULT, which is NULL: it could not be told from "none"). */
+static lib_t loaded_python(void)
+{
+    lib_t self = dlopen(NULL, RTLD_NOW);
+    if (self != NULL && dlsym(self, "Py_IsInitialized") != NULL)
+        return self;
+    if (self != NULL)
+        dlclose(self);
+    return NULL;
+}
+#endif
+
+/* problem = before + problem + after */
+static void wrap_problem(const char *before, const char *after)
+{
+    char copy[sizeof problem];
+    snprintf(copy, sizeof copy, "%s", problem);
+    snprintf(problem, sizeof problem, "%s%.1900s%s", before, copy, after);
+}
+
+static void load_api(void)
+{
+    lib_t own = loaded_python();
+    if (own != NULL) { /* a Python process */
+        const char *why = bind_api(own);
+        if (why != NULL)
+            snprintf(problem, sizeof problem, "the host's Python cannot run the FMU: %s", why);
+        api.ready = why == NULL;
+        snprintf(origin, sizeof origin, "the host's Python %s", version());
+        return;
+    }
+    const char *named = getenv("PRHTS_FMU_LIBPYTHON");
+    if (named != NULL && *named != '\0') {
+        if (try_library(named))
+            api.ready = 1;
+        else if (problem[0] == '\0')
+            snprintf(problem, sizeof problem, "cannot load PRHTS_FMU_LIBPYTHON=%s: %s", named,
+                     lib_error());
+        else
+            wrap_problem("cannot use PRHTS_FMU_LIBPYTHON: ", "");
+        return;
+    }
+    if (find_python()) {
+        api.ready = 1;
+        return;
+    }
+    if (problem[0] == '\0')
+        snprintf(problem, sizeof problem, "%s", NONE_FOUND);
+    wrap_problem("no usable Python 3.10 or newer found (",
+                 "); install one, or set PRHTS_FMU_LIBPYTHON to its shared library");
+}
+
+int python_ready(char *why, size_t n)
+{
+    call_once();
+    if (!api.ready) {
+        snprintf(why, n, "%s", problem);
+        return -1;
+    }
+    int rc = 0;
+    lock_init();
+    if (!api.Py_IsInitialized()) {
+        if (home[0] != '\0' && getenv("PYTHONHOME") == NULL) {
+            static wchar_t *whome; /* (Python keeps the pointer) */
+            if (whome == NULL)
+                whome = api.Py_DecodeLocale(home, NULL);
+            if (whome != NULL && api.Py_SetPythonHome != NULL) {
+                api.Py_SetPythonHome(whome);
+            } else {
+#ifdef _WIN32
+                _putenv_s("PYTHONHOME", home);
+#else
+                setenv("PYTHONHOME", home, 0);
+#endif
+            }
+        }
+        api.Py_InitializeEx(0);
+        if (api.Py_IsInitialized()) {
+            api.PyEval_SaveThread(); /* release the GIL: every call takes it */
+        } else {
+            snprintf(why, n, "cannot initialise Python %s", version());
+            rc = -1;
+        }
+    }
+    unlock_init();
+    return rc;
+}

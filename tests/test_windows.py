@@ -1,0 +1,144 @@
+"""The win64 DLL of each FMU: all 34 FMI 2.0 functions exported, only Windows' own DLLs
+imported, and, under Wine, a Windows C host that loads it gets a clean fmi2Instantiate
+NULL with a log line when no Python is there (none is installed in the Wine prefix).
+What runs a slave on Windows was not run here: no Windows Python can be installed from
+the registries this project may reach (README, platform table)."""
+
+import os
+import re
+import shutil
+import struct
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+MODELS = ("PlanetaryGearTrain", "TorqueConverter")
+FMI2_FUNCTIONS = {
+    *(f"fmi2{n}" for n in ("GetTypesPlatform", "GetVersion", "SetDebugLogging", "Instantiate")),
+    *(f"fmi2{n}" for n in ("FreeInstance", "SetupExperiment", "EnterInitializationMode")),
+    *(f"fmi2{n}" for n in ("ExitInitializationMode", "Terminate", "Reset")),
+    *(f"fmi2Get{t}" for t in ("Real", "Integer", "Boolean", "String")),
+    *(f"fmi2Set{t}" for t in ("Real", "Integer", "Boolean", "String")),
+    *(f"fmi2{n}FMUstate" for n in ("Get", "Set", "Free", "Serialize", "DeSerialize")),
+    "fmi2SerializedFMUstateSize",
+    "fmi2GetDirectionalDerivative",
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    *(f"fmi2Get{t}Status" for t in ("", "Real", "Integer", "Boolean", "String")),
+}
+
+
+def pe_tables(data: bytes) -> tuple[set, set]:
+    """(exported names, imported DLL names) of a PE32+ image."""
+    pe = struct.unpack_from("<I", data, 0x3C)[0]
+    assert data[pe : pe + 4] == b"PE\0\0"
+    n_sections = struct.unpack_from("<H", data, pe + 6)[0]
+    opt = pe + 24
+    assert struct.unpack_from("<H", data, opt)[0] == 0x20B  # PE32+: 64-bit
+    sections = [
+        struct.unpack_from("<IIII", data, opt + 240 + 40 * i + 8)  # vsize, va, rawsize, raw
+        for i in range(n_sections)
+    ]
+
+    def at(rva):
+        for vsize, va, size, raw in sections:
+            if va <= rva < va + max(vsize, size):
+                return raw + rva - va
+        raise ValueError(rva)
+
+    def name(rva):
+        off = at(rva)
+        return data[off : data.index(b"\0", off)].decode()
+
+    export_rva, import_rva = (struct.unpack_from("<I", data, opt + 112 + 8 * k)[0] for k in (0, 1))
+    n_names, _, names_rva = struct.unpack_from("<III", data, at(export_rva) + 24)
+    exports = {
+        name(struct.unpack_from("<I", data, at(names_rva) + 4 * i)[0]) for i in range(n_names)
+    }
+    imports, off = set(), at(import_rva)
+    while struct.unpack_from("<I", data, off + 12)[0]:
+        imports.add(name(struct.unpack_from("<I", data, off + 12)[0]).lower())
+        off += 20
+    return exports, imports
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_the_dll_exports_every_fmi2_function_and_needs_only_windows(fmu_paths, model):
+    with zipfile.ZipFile(fmu_paths[model]) as z:
+        exports, imports = pe_tables(z.read(f"binaries/win64/{model}.dll"))
+    assert len(FMI2_FUNCTIONS) == 34
+    assert exports == FMI2_FUNCTIONS
+    assert imports <= {"kernel32.dll", "advapi32.dll", "msvcrt.dll"}, imports
+
+
+@pytest.fixture(scope="module")
+def wine_host(fmu_paths, tmp_path_factory):
+    """run(model, env) of a Windows C host (mingw-built tests/c_host.c) under Wine, in a
+    Wine prefix of its own, on the unpacked FMU."""
+    from fmu import export_library
+
+    wine = shutil.which("wine64") or shutil.which("wine")
+    for candidate in ("/usr/lib/wine/wine64",):  # Debian's wine64 package: not on PATH
+        if wine is None and os.access(candidate, os.X_OK):
+            wine = candidate
+    cc = export_library.windows_compiler()
+    if wine is None or cc is None:
+        pytest.skip("no Wine or no mingw-w64 here (./build.sh test installs both)")
+    tmp = tmp_path_factory.mktemp("wine")
+    exe = tmp / "c_host.exe"
+    subprocess.run(
+        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.EXPORT}", "-o", str(exe)]
+        + [str(HERE / "c_host.c")],
+        check=True,
+    )
+
+    def run(model, env=None):
+        unpacked = tmp / model
+        if not unpacked.exists():
+            with zipfile.ZipFile(fmu_paths[model]) as z:
+                z.extractall(unpacked)
+        xml = (unpacked / "modelDescription.xml").read_text()
+        guid = re.search(r' guid="([^"]+)"', xml)[1]
+        dll = "Z:" + str(unpacked / "binaries" / "win64" / f"{model}.dll").replace("/", "\\")
+        uri = "file:///Z:" + (unpacked / "resources").as_posix()
+        clean = {
+            "PATH": "/usr/bin:/bin",
+            "HOME": str(tmp),
+            "WINEPREFIX": str(tmp / "prefix"),
+            "WINEDEBUG": "-all",
+            "C_HOST_LOGGING": "1",
+            **(env or {}),
+        }
+        return subprocess.run(
+            [wine, str(exe), dll, uri, guid, "5"],
+            capture_output=True,
+            text=True,
+            env=clean,
+            timeout=300,
+        )
+
+    return run
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_windows_host_without_python_gets_a_clean_null(wine_host, model):
+    proc = wine_host(model)
+    out = proc.stdout
+    assert proc.returncode == 1, proc.stdout + proc.stderr  # not a crash, not a load failure
+    assert "instantiate failed" in out, out
+    assert "no usable Python 3.10 or newer found" in out, out
+    assert "DLL search path (PATH) or in the registry" in out, out
+
+
+def test_a_windows_host_is_told_which_named_library_failed(wine_host, tmp_path):
+    bogus = tmp_path / "python399.dll"
+    bogus.write_bytes(b"not a DLL")
+    named = "Z:" + str(bogus).replace("/", "\\")
+    proc = wine_host("TorqueConverter", {"PRHTS_FMU_LIBPYTHON": named})
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert f"cannot load PRHTS_FMU_LIBPYTHON={named}" in proc.stdout, proc.stdout
