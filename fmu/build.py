@@ -12,8 +12,8 @@ from pathlib import Path
 
 from pythonfmu.builder import FmuBuilder
 
-from . import bundle, export_library
-from .model_description import complete
+from . import bundle, export_library, reproducible
+from .model_description import complete, content_guid
 
 # PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
 # docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
@@ -42,30 +42,27 @@ def install_library(
 ) -> None:
     """Rewrite the PythonFMU-built ``fmu`` with our export ``libraries`` (platform ->
     file) as its only binaries (``binaries/linux64/<model>.so``, ...); ``description(xml
-    bytes) -> bytes`` may rewrite its modelDescription.xml, and ``resources`` (path ->
-    bytes) replaces its resources."""
+    bytes, the other entries) -> bytes`` may rewrite its modelDescription.xml, and
+    ``resources`` (path -> bytes) replaces its resources.  The FMU's bytes depend on its
+    contents only (``reproducible.write_zip``)."""
     binaries = {
         f"binaries/{platform}/{model}{SUFFIX[platform]}": Path(library).read_bytes()
         for platform, library in libraries.items()
     }
-    with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
-        patched = Path(tmp) / "patched.fmu"
-        with (
-            zipfile.ZipFile(fmu) as src,
-            zipfile.ZipFile(patched, "w", zipfile.ZIP_DEFLATED) as out,
-        ):
-            for item in src.infolist():
-                if item.filename.startswith("binaries/"):
-                    continue  # PythonFMU's binaries: replaced by ours
-                if resources is not None and item.filename.startswith("resources/"):
-                    continue  # PythonFMU's layout: replaced by ours
-                data = src.read(item.filename)
-                if item.filename == "modelDescription.xml" and description is not None:
-                    data = description(data)
-                out.writestr(item, data)
-            for name, data in {**binaries, **(resources or {})}.items():
-                out.writestr(name, data)
-        Path(fmu).write_bytes(patched.read_bytes())
+    with zipfile.ZipFile(fmu) as src:
+        entries = {
+            item.filename: src.read(item.filename)
+            for item in src.infolist()
+            if not item.is_dir()
+            and not item.filename.startswith("binaries/")  # PythonFMU's: replaced by ours
+            and not (resources is not None and item.filename.startswith("resources/"))
+        }
+    entries.update(binaries, **(resources or {}))
+    xml = entries.pop("modelDescription.xml")
+    content = {name: entries[name] for name in sorted(entries)}
+    if description is not None:
+        xml = description(xml, content)
+    reproducible.write_zip(fmu, {"modelDescription.xml": xml, **content})
 
 
 def build(model: str, dest: Path, libraries: dict) -> Path:
@@ -88,7 +85,11 @@ def build(model: str, dest: Path, libraries: dict) -> Path:
         sys.modules.pop(model, None)
         resources = bundle.runtime_resources(model, script.parent)
     install_library(
-        Path(fmu), model, libraries, lambda xml: complete(xml, units, dependencies), resources
+        Path(fmu),
+        model,
+        libraries,
+        lambda xml, content: content_guid(complete(xml, units, dependencies), content),
+        resources,
     )
     return Path(fmu)
 

@@ -55,7 +55,17 @@ def command(out: Path, platform: str = "linux64") -> list[str]:
                 f"no mingw-w64 cross compiler ({MINGW}) for the win64 binary: apt-get install "
                 "gcc-mingw-w64-x86-64 (./build.sh does so when run as root)"
             )
-        return [cc, *WIN64_FLAGS, *sources, "-static-libgcc", "-ladvapi32"]
+        # the same sources give the same DLL: no PE timestamp, and a fixed image base (the
+        # automatic one is derived from the output file's path)
+        return [
+            cc,
+            *WIN64_FLAGS,
+            *sources,
+            "-static-libgcc",
+            "-Wl,--no-insert-timestamp",
+            "-Wl,--disable-auto-image-base",
+            "-ladvapi32",
+        ]
     return [compiler(), *FLAGS, *sources, "-ldl", "-lpthread"]
 
 

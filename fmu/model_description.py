@@ -8,6 +8,8 @@ a ``unit`` on every Real, output dependencies (direct feedthrough stated, nothin
 and <InitialUnknowns> listing every output and calculated parameter.
 """
 
+import hashlib
+import uuid
 import xml.etree.ElementTree as ET
 from xml.dom.minidom import parseString
 
@@ -67,5 +69,20 @@ def complete(xml: bytes, units: dict, feedthrough: dict) -> bytes:
         node = ET.SubElement(structure, "InitialUnknowns")
         for sv in sorted(outputs + calculated, key=lambda s: index[s.get("name")]):
             ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]))
+    text = ET.tostring(root, encoding="UTF-8")
+    return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def content_guid(xml: bytes, content: dict) -> bytes:
+    """The model description with a GUID derived from the FMU's contents (this XML without
+    GUID and date, and every other entry: name -> bytes) and no generation date: the same
+    build gives the same GUID, any change of model, parameters or binaries another."""
+    root = ET.fromstring(xml)
+    root.set("guid", "")
+    root.attrib.pop("generationDateAndTime", None)
+    digest = hashlib.sha256(ET.tostring(root, encoding="UTF-8"))
+    for name, data in content.items():
+        digest.update(name.encode() + b"\0" + data + b"\0")
+    root.set("guid", "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}")
     text = ET.tostring(root, encoding="UTF-8")
     return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")

@@ -4,6 +4,7 @@ built without warnings, loadable without libpython, and free of PythonFMU 0.7's 
 script runs once, sys.path gets the resources once, a native host needs no LD_PRELOAD."""
 
 import gc
+import re
 import shutil
 import subprocess
 import sys
@@ -191,3 +192,23 @@ def test_a_python_host_runs_the_slave_in_its_own_interpreter(fmu_paths):
     version = sys.version.split()[0]
     assert f"the slave runs in the host's Python {version}" in host.messages()
     host.close()
+
+
+def test_a_rebuild_of_unchanged_sources_is_byte_identical(tmp_path):
+    """Same sources, same FMUs and SSP, byte for byte (GUIDs from the contents, fixed zip
+    times, no PE timestamp): what was computed from them can be reused."""
+    from fmu.build import main as build_fmus
+    from orchestration.cosim.system import write_prhts_ssp
+
+    for name in ("a", "b"):
+        assert build_fmus(["--out", str(tmp_path / name)]) == 0
+        write_prhts_ssp(tmp_path / name / "PRHTS.ssp", tmp_path / name)
+    for name in ("PlanetaryGearTrain.fmu", "TorqueConverter.fmu", "PRHTS.ssp"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+    guids = {
+        re.search(
+            rb' guid="([^"]+)"', zipfile.ZipFile(tmp_path / "a" / m).read("modelDescription.xml")
+        )[1]
+        for m in ("PlanetaryGearTrain.fmu", "TorqueConverter.fmu")
+    }
+    assert len(guids) == 2

@@ -14,6 +14,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fmu.reproducible import write_zip
 from prhts.units import BASE_UNITS
 
 from ..errors import CoSimulationError
@@ -151,11 +152,10 @@ def write_ssp(path: str | Path, system: SystemDescription, fmu_files: dict) -> P
     ET.indent(root)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ET.tostring(root, encoding="UTF-8", xml_declaration=True))
-        for name, comp in system.components.items():
-            z.write(fmu_files[name], comp.source)
-    return path
+    entries = {"SystemStructure.ssd": ET.tostring(root, encoding="UTF-8", xml_declaration=True)}
+    for name, comp in system.components.items():
+        entries[comp.source] = Path(fmu_files[name]).read_bytes()
+    return write_zip(path, entries)  # the same system gives the same bytes
 
 
 def _number(el):
