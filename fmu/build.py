@@ -22,19 +22,17 @@ SUFFIX = {"linux64": ".so", "win64": ".dll"}
 
 
 def _declarations(script: Path, model: str) -> tuple[dict, dict]:
-    """Instantiate the staged slave once: the unit of every variable and the inputs
+    """Instantiate the slave once, in place: the unit of every variable and the inputs
     each output reads directly (declared next to the output, in ``add_output``)."""
-    sys.path.insert(0, str(script.parent))
+    name = f"_units_{model}"
     try:
-        spec = importlib.util.spec_from_file_location(f"_units_{model}", script)
+        spec = importlib.util.spec_from_file_location(name, script)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         slave = getattr(module, model)(instance_name="units", resources=str(script.parent))
         return slave.units, slave.dependencies
     finally:
-        sys.path.remove(str(script.parent))
-        for name in [n for n in sys.modules if n.split(".")[0] == bundle.MODELS[model]]:
-            del sys.modules[name]
+        sys.modules.pop(name, None)
 
 
 def install_library(
@@ -69,27 +67,26 @@ def build(model: str, dest: Path, libraries: dict) -> Path:
     """Build one FMU with our export ``libraries`` (platform -> file) and complete its
     model description; return the FMU path."""
     dest.mkdir(parents=True, exist_ok=True)
+    script = bundle.script(model)
+    units, dependencies = _declarations(script, model)
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
-        script = bundle.stage(model, Path(tmp) / "stage")
-        units, dependencies = _declarations(script, model)
-        package = script.parent / bundle.MODELS[model]
+        staged = Path(tmp) / f"{model}.py"  # (the builder wants the script alone in a folder)
+        staged.write_bytes(script.read_bytes())
         fmu = FmuBuilder.build_FMU(
-            script,
+            staged,
             dest=dest,
-            project_files=[package],
             needsExecutionTool=False,
             canGetAndSetFMUstate=True,
             canSerializeFMUstate=True,
             canInterpolateInputs=True,
         )
         sys.modules.pop(model, None)
-        resources = bundle.runtime_resources(model, script.parent)
     install_library(
         Path(fmu),
         model,
         libraries,
         lambda xml, content: content_guid(complete(xml, units, dependencies), content),
-        resources,
+        bundle.runtime_resources(model),
     )
     return Path(fmu)
 

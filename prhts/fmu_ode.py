@@ -5,8 +5,8 @@ step (``u(t) = value + rate (t - t_set)``), augmented by the powers through its 
 ports, whose integrals are the port work (energy bookkeeping of the coupling).
 
 Plain Python (``math`` only, no allocation): the FMUs run it as is on lists, or
-compiled by numba on arrays when the host process can import numba (``compiled.py``
-of the FMU bundle); both paths run this same source, so they agree to round-off.
+compiled by numba on arrays when the host process can import numba
+(``fmu/runtime/compiled.py``); both paths run this same source, so they agree to round-off.
 """
 
 import math

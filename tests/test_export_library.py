@@ -98,20 +98,23 @@ def test_the_package_name_is_a_hash_of_the_build(tmp_path):
     of any of them gives another (so an old and a new build never share a module)."""
     from fmu import bundle
 
-    staged = bundle.stage("TorqueConverter", tmp_path / "a")
-    first = bundle.runtime_resources("TorqueConverter", staged.parent)
-    again = bundle.runtime_resources("TorqueConverter", staged.parent)
-    assert first == again
-    (staged.parent / "prhts_tc" / "fmu_ode.py").write_text(
-        (staged.parent / "prhts_tc" / "fmu_ode.py").read_text() + "\n# edited\n"
-    )
-    edited = bundle.runtime_resources("TorqueConverter", staged.parent)
+    first = bundle.runtime_resources("TorqueConverter")
+    assert first == bundle.runtime_resources("TorqueConverter")
+    root = tmp_path / "src"
+    for folder in ("prhts", "fmu"):
+        shutil.copytree(bundle.ROOT / folder, root / folder)
+    ode = root / "prhts" / "fmu_ode.py"
+    ode.write_text(ode.read_text() + "\n# edited\n")
+    edited = bundle.runtime_resources("TorqueConverter", root)
     names = [r["resources/slavemodule.txt"] for r in (first, edited)]
     assert names[0] != names[1]
     assert all(n.startswith(b"prhts_tc_") for n in names)
     model = next(v for k, v in first.items() if k.endswith("/model.py")).decode()
-    assert "from . import fmu_ode" in model and "from .pythonfmu import" in model
-    assert "import pythonfmu" not in model.replace("from .pythonfmu import", "")
+    assert "from . import fmu_ode" in model and "from .slave import ModelSlave" in model
+    assert "from .pythonfmu import" in model
+    copies = b"".join(v for k, v in first.items() if k.endswith(".py") and "/pythonfmu/" not in k)
+    absolute = re.findall(rb"^\s*(?:from|import) (?:prhts|fmu|pythonfmu)\b.*", copies, re.M)
+    assert not absolute, absolute
 
 
 def test_two_builds_of_one_fmu_run_their_own_code(fmu_paths, tmp_path):

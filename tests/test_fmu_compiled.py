@@ -75,7 +75,9 @@ def test_compiled_code_is_cached_per_user_not_in_the_fmu(fmu_paths, tmp_path):
     the plain path."""
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PRHTS_FMU_PLAIN")}
     env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
-    env.pop("PRHTS_FMU_CACHE", None)  # the per-user disk cache is the default (fmu/compiled.py)
+    env.pop(
+        "PRHTS_FMU_CACHE", None
+    )  # the per-user disk cache is the default (fmu/runtime/compiled.py)
     tests = os.path.dirname(__file__)
     script = CACHE_SCRIPT.format(tests=tests, path=str(fmu_paths["TorqueConverter"]), h=H)
 

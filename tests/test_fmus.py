@@ -254,3 +254,30 @@ def test_input_derivative_is_a_first_order_hold(fmu_paths):
     assert a[1] == pytest.approx(b[1], rel=1e-4)
     for x in (ramp, held, const):
         x.close()
+
+
+def test_the_fmu_runtime_runs_in_place_as_in_the_fmu(fmu_paths):
+    """fmu/runtime and the slave scripts import and run in place, on the installed prhts:
+    20 plain-Python steps give what the built FMU gives, bit for bit."""
+    import importlib.util
+
+    from fmu import bundle
+
+    spec = importlib.util.spec_from_file_location("_in_place_tc", bundle.script("TorqueConverter"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    slave = module.TorqueConverter(instance_name="in_place", resources=".")
+    slave.compiled = False
+    slave.setup_experiment(0.0, None, None)
+    slave.enter_initialization_mode()
+    slave.exit_initialization_mode()
+    host = Host(fmu_paths["TorqueConverter"], "built")
+    host.init(compiled=False)
+    h = 2e-5
+    for k in range(20):
+        slave.do_step(k * h, h)
+        host.fmu.doStep(k * h, h)
+    names = ["tau_pump", "Q", "omega_pump_impeller"]
+    vrs = [next(vr for vr, v in slave.vars.items() if v.name == n) for n in names]
+    assert slave.get_real(vrs) == host.get(*names)
+    host.close()

@@ -16,7 +16,7 @@ What decides the agreement (docs/interop.md has the numbers and the commands):
 * Both hosts copy every connected output to its input in Initialization Mode, before
   fmi2ExitInitializationMode, so they need outputs that are valid there.  The FMUs compute
   them from the start state implied by the parameters and inputs set so far
-  (``ModelSlave.evaluable`` in fmu/slave_support.py), so every run here uses the shipped
+  (``ModelSlave.evaluable`` in fmu/runtime/slave.py), so every run here uses the shipped
   FMUs and SSP unchanged, connected from the start.
 """
 

@@ -8,12 +8,13 @@ input shaft; outputs are the speeds those shafts need, and the mesh response.
 
 import math
 
-from prhts_pgt import fmu_ode
-from prhts_pgt import gear_train as gt
-from prhts_pgt.operating_point import solve_operating_point
-from prhts_pgt.parameters import GearTrainParams, SystemParams
-from prhts_pgt.slave import ModelSlave
 from pythonfmu import DefaultExperiment
+
+from fmu.runtime.slave import ModelSlave
+from prhts import fmu_ode
+from prhts import gear_train as gt
+from prhts.operating_point import solve_operating_point
+from prhts.parameters import GearTrainParams, SystemParams
 
 
 class PlanetaryGearTrain(ModelSlave):

@@ -6,11 +6,12 @@ Inputs are the speeds of the gear-train ends of the two shafts; outputs are the 
 reactions on the gear train and the converter's state.
 """
 
-from prhts_tc import fmu_ode
-from prhts_tc.operating_point import converter_static_state, solve_operating_point
-from prhts_tc.parameters import SystemParams, TorqueConverterParams
-from prhts_tc.slave import ModelSlave
 from pythonfmu import DefaultExperiment
+
+from fmu.runtime.slave import ModelSlave
+from prhts import fmu_ode
+from prhts.operating_point import converter_static_state, solve_operating_point
+from prhts.parameters import SystemParams, TorqueConverterParams
 
 
 class TorqueConverter(ModelSlave):

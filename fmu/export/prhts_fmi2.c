@@ -2,7 +2,7 @@
  *
  * Built by fmu/build.py (with python_runtime.c; against no Python's headers) and shipped
  * in each FMU as binaries/linux64/<modelIdentifier>.so and binaries/win64/...dll.  It runs
- * the FMU's Python slave (a pythonfmu.Fmi2Slave subclass, fmu/slave_support.py) inside
+ * the FMU's Python slave (a pythonfmu.Fmi2Slave subclass, fmu/runtime/slave.py) inside
  * the host process:
  *
  *  - Python: a Python host's interpreter is used as it is (never finalized).  In a host

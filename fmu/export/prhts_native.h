@@ -1,5 +1,5 @@
 /* The native path's contract between the export library (prhts_fmi2.c) and the FMU's
- * Python slave: the slave fills one prhts_native (fmu/compiled.py, class Native, whose
+ * Python slave: the slave fills one prhts_native (fmu/runtime/compiled.py, class Native, whose
  * ctypes mirror is the only other copy of this layout) and hands over its address; the
  * library then steps the FMU and serves its Real inputs and outputs in C, calling the
  * slave's compiled equations (numba cfuncs of fmu_ode.advance and fmu_ode.outputs).

@@ -33,7 +33,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import _kernel, fmu_ode
+from prhts import _kernel, fmu_ode  # (in an FMU: its own copies, fmu/bundle.py)
 
 PLAIN_ENV = "PRHTS_FMU_PLAIN"
 NATIVE_ENV = "PRHTS_FMU_NATIVE"  # "0": the compiled code is called from Python only
@@ -169,7 +169,9 @@ def _build() -> Kernels:
     from numba.core.sigutils import normalize_signature
     from numba.extending import register_jitable
 
-    for function in _kernel.KERNELS:
+    # the bundle's identity decorator recorded them; in place, prhts._kernel registered
+    # them already
+    for function in getattr(_kernel, "KERNELS", ()):
         register_jitable(forceinline=True)(function)  # LLVM inlines every equation
     _carray = numba.carray
     # allocation-free: no reference counting in the hot loop (only in the thin entries)

@@ -14,10 +14,8 @@ import sys
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from . import (
-    __version__,  # written into the bundled package by fmu/bundle.py
-    fmu_ode,
-)
+from prhts import __version__, fmu_ode  # (in an FMU: its own copies, fmu/bundle.py)
+
 from . import compiled as compiled_rk4
 
 # Every FMI call the export library (fmu/export/prhts_fmi2.c) forwards to Python enters
