@@ -470,16 +470,15 @@ class Expect:
     def must_fail(self, op) -> str | None:
         """Why op must be refused, or None when it may pass."""
         kind, mode = op[0], self.mode
-        if mode == "unknown" and kind not in ("get", "set"):
-            return None
-        if kind == "setup" and mode != "instantiated":
+        known = mode != "unknown"  # (a restored state's mode: only argument checks)
+        if kind == "setup" and known and mode != "instantiated":
             return "setupExperiment outside Instantiated"
-        if kind == "enter" and mode != "instantiated":
+        if kind == "enter" and known and mode != "instantiated":
             return "enterInitializationMode outside Instantiated"
-        if kind == "exit" and mode != "initialization":
+        if kind == "exit" and known and mode != "initialization":
             return "exitInitializationMode outside Initialization Mode"
         if kind == "step":
-            if mode != "stepComplete":
+            if known and mode != "stepComplete":
                 return f"doStep in mode {mode}"
             if not (isinstance(op[2], float) and math.isfinite(op[2]) and op[2] > 0):
                 return "doStep with a step size that is not finite and > 0"
@@ -511,7 +510,7 @@ class Expect:
                 and var[3] == "input"
             ):
                 return None  # refused at the next doStep or immediately: either is fine
-        if kind == "terminate" and mode not in ("stepComplete", "error"):
+        if kind == "terminate" and known and mode not in ("stepComplete", "error"):
             return f"terminate in mode {mode}"
         if kind == "deserialize" and op[1] in ("empty", "garbage", "truncated"):
             return "restoring an invalid serialized state"

@@ -2,6 +2,7 @@
 
 import logging
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -50,6 +51,21 @@ def run_sweep(
     store = ResultStore(out, config.manifest())
     branches = config.branches()
     total = sum(len(v) for v in branches.values())
+    attrs = {
+        **config.manifest(),
+        "title": f"PRHTS bifurcation sweep of {config.parameter}",
+        "section": "stroboscopic, once per mesh period, at t = k T_m",
+    }
+    found = sum(
+        store.load(branch, i, v) is not None
+        for branch, values in branches.items()
+        for i, v in enumerate(values)
+    )
+    if found:
+        print(f"{out}: {found} of {total} points found in {store.parts}", file=sys.stderr)
+    if found == total:  # nothing to compute: no cluster either
+        print(f"{out}: every point is computed already, none recomputed", file=sys.stderr)
+        return store.assemble(branches, attrs)
     client, cluster = connect(scheduler, workers)
     bar = None
     try:
@@ -122,11 +138,6 @@ def run_sweep(
         client.close()
         if cluster is not None:
             cluster.close()
-    attrs = {
-        **config.manifest(),
-        "title": f"PRHTS bifurcation sweep of {config.parameter}",
-        "section": "stroboscopic, once per mesh period, at t = k T_m",
-    }
     return store.assemble(branches, attrs)
 
 
