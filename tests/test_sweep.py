@@ -313,3 +313,40 @@ def test_a_sweep_whose_workers_are_all_gone_says_so(tmp_path, monkeypatch):
         with pytest.raises(CoSimulationError, match="no Dask worker for 3 s"):
             run_sweep(cfg, tmp_path / "g.nc", scheduler=cluster.scheduler_address, progress=False)
         assert time.monotonic() - began < 60
+
+
+def test_a_part_with_an_edited_record_is_redone(tmp_path, scheduler):
+    """The checksum covers what a part records, not only its arrays: a label changed by
+    hand is found out and the point computed again."""
+    out = tmp_path / "t.nc"
+    run_sweep(small(), out, scheduler=scheduler, progress=False)
+    part = tmp_path / "t.nc.parts" / "fresh-00002.npz"
+    with np.load(part) as z:
+        meta = json.loads(str(z["meta"]))
+        arrays = {k: z[k] for k in z.files if k != "meta"}
+    assert meta["label"] == "P2"
+    meta["label"] = "chaos"
+    np.savez(part, meta=np.array(json.dumps(meta)), **arrays)
+    out.unlink()
+    run_sweep(small(), out, scheduler=scheduler, progress=False)
+    assert (tmp_path / "t.nc.parts" / "fresh-00002.corrupt").exists()
+    with xr.open_dataset(out) as ds:
+        assert list(ds["label"].values) == ["P1", "P1", "P2"]
+
+
+def test_a_foreign_file_at_out_is_never_overwritten(tmp_path, scheduler):
+    junk = tmp_path / "junk.nc"
+    junk.write_bytes(b"my notes")
+    with pytest.raises(CoSimulationError, match="is not this sweep's NetCDF file"):
+        run_sweep(small(), junk, scheduler=scheduler, progress=False)
+    assert junk.read_bytes() == b"my notes"
+    other = tmp_path / "other.nc"  # another sweep's result, its .parts folder gone
+    run_sweep(small(points=2), other, scheduler=scheduler, progress=False)
+    before = other.read_bytes()
+    for part in (tmp_path / "other.nc.parts").iterdir():
+        part.unlink()
+    (tmp_path / "other.nc.parts").rmdir()
+    with pytest.raises(CoSimulationError, match="is not this sweep's NetCDF file"):
+        run_sweep(small(points=3), other, scheduler=scheduler, progress=False)
+    assert other.read_bytes() == before
+    run_sweep(small(points=2), other, scheduler=scheduler, progress=False)  # its own: fine

@@ -57,7 +57,12 @@ class ResultStore:
                     f"{self.out} belongs to a different sweep (differs in {', '.join(diff)}): "
                     "choose another --out or delete it and its .parts folder"
                 )
-        else:
+        if self.out.exists() and not _is_sweep_file(self.out, manifest):
+            raise CoSimulationError(
+                f"{self.out} exists and is not this sweep's NetCDF file: it is never "
+                "overwritten; choose another --out or move it away"
+            )
+        if not manifest_file.exists():
             self.parts.mkdir(parents=True, exist_ok=True)
             _atomic_write(manifest_file, json.dumps(manifest, indent=1, sort_keys=True).encode())
         for stale in self.parts.glob("*.tmp*"):  # left by a process killed mid-write
@@ -79,8 +84,8 @@ class ResultStore:
             identity = (meta["branch"], meta["index"], meta["value"], meta["manifest"])
             if identity != (branch, index, value, self.manifest_hash):
                 raise ValueError(f"part belongs to another point: {identity[:3]}")
-            if meta["checksum"] != _checksum(arrays):
-                raise ValueError("checksum mismatch")
+            if meta["checksum"] != _checksum(arrays, meta):
+                raise ValueError("checksum mismatch (arrays or record altered)")
             state = {k[6:]: v for k, v in arrays.items() if k.startswith("state_")}
             result = PointResult(
                 x=arrays["x"],
@@ -110,12 +115,8 @@ class ResultStore:
         for key, value in r.final_state.items():
             arrays["state_" + key] = np.asarray(value, float)
         meta = {k: _plain(getattr(r, k)) for k in META_FIELDS}
-        meta.update(
-            branch=branch,
-            index=index,
-            manifest=self.manifest_hash,
-            checksum=_checksum(arrays),
-        )
+        meta.update(branch=branch, index=index, manifest=self.manifest_hash)
+        meta["checksum"] = _checksum(arrays, meta)
         path = self._path(branch, index)
         tmp = path.with_name(path.name + ".tmp.npz")
         np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
@@ -208,12 +209,33 @@ def _plain(value):
     return value
 
 
-def _checksum(arrays: dict) -> str:
+def _checksum(arrays: dict, meta: dict) -> str:
+    """Of everything a part records: its arrays and its record (label, period, K, λ, ...)."""
     h = hashlib.sha256()
     for key in sorted(arrays):
         h.update(key.encode())
         h.update(np.ascontiguousarray(arrays[key]).tobytes())
+    record = {k: v for k, v in meta.items() if k != "checksum"}
+    h.update(json.dumps(record, sort_keys=True).encode())
     return h.hexdigest()
+
+
+def _is_sweep_file(path: Path, manifest: dict) -> bool:
+    """Whether ``path`` is a NetCDF file this sweep wrote (its attributes carry the
+    manifest)."""
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path) as ds:
+            attrs = dict(ds.attrs)
+    except Exception:  # noqa: BLE001 - not NetCDF, unreadable: not ours
+        return False
+    for key, value in manifest.items():
+        stored = attrs.get(key)
+        expected = json.dumps(value) if isinstance(value, (dict, list, tuple)) else value
+        if stored is None or str(stored) != str(expected):
+            return False
+    return True
 
 
 def package_versions() -> dict:
