@@ -350,3 +350,31 @@ def test_a_foreign_file_at_out_is_never_overwritten(tmp_path, scheduler):
         run_sweep(small(points=3), other, scheduler=scheduler, progress=False)
     assert other.read_bytes() == before
     run_sweep(small(points=2), other, scheduler=scheduler, progress=False)  # its own: fine
+
+
+def test_a_cosim_sweep_uses_the_ssp_values_and_set_overrides_them(fmu_paths, tmp_path, scheduler):
+    """An SSP is data: a sweep on an SSP with ζ edited equals the same sweep with
+    --set ζ on the default SSP; --set wins over the SSP; the record says which came from
+    where."""
+    from prhts import SystemParams
+
+    fmu_dir = fmu_paths["TorqueConverter"].parent
+    default = write_prhts_ssp(tmp_path / "default.ssp", fmu_dir)
+    edited = write_prhts_ssp(tmp_path / "edited.ssp", fmu_dir, SystemParams().replace(zeta=0.07))
+    kw = dict(engine="cosim", points=2, transient=30, record=100)
+    runs = {
+        "edited": small(ssp=str(edited), **kw),
+        "set": small(ssp=str(default), base={"zeta": 0.07}, **kw),
+        "default": small(ssp=str(default), **kw),
+        "override": small(ssp=str(edited), base={"zeta": SystemParams().gear.zeta}, **kw),
+    }
+    x = {}
+    for name, config in runs.items():
+        out = run_sweep(config, tmp_path / f"{name}.nc", scheduler=scheduler, progress=False)
+        with xr.open_dataset(out) as ds:
+            x[name] = ds["x"].values
+            if name == "edited":
+                assert json.loads(ds.attrs["from_ssp"]) == {"zeta": 0.07}
+    np.testing.assert_array_equal(x["edited"], x["set"])
+    np.testing.assert_array_equal(x["override"], x["default"])
+    assert not np.array_equal(x["edited"], x["default"])

@@ -4,7 +4,7 @@ from .fmu_unit import FmuUnit
 from .master import ALGORITHMS, CoSimulation, RunResult
 from .recorder import Recorder
 from .ssp import SystemDescription, read_ssp, write_ssp
-from .system import component_values, run_values, write_prhts_ssp
+from .system import component_values, run_values, ssp_parameters, with_ssp, write_prhts_ssp
 
 __all__ = [
     "ALGORITHMS",
@@ -16,6 +16,8 @@ __all__ = [
     "component_values",
     "read_ssp",
     "run_values",
+    "ssp_parameters",
+    "with_ssp",
     "write_prhts_ssp",
     "write_ssp",
 ]

@@ -31,10 +31,14 @@ DEFAULT_RECORD = (
 )
 
 
-def parse_params(items, params_file: str | None = None) -> SystemParams:
+def parse_params(items, params_file: str | None = None, ssp: str | None = None) -> SystemParams:
+    """The parameters of a run: the SSP's values (if given), under --set/--params-file."""
     from ..sweeps.config import parameter_changes  # the one NAME=VALUE parser
+    from .system import with_ssp
 
     changes = parameter_changes(items, params_file)
+    if ssp is not None:
+        changes, _ = with_ssp(ssp, changes)
     try:
         return SystemParams().replace(**changes)
     except (ValueError, ArithmeticError) as err:
@@ -97,7 +101,7 @@ def main(argv=None) -> int:
             raise CoSimulationError(
                 f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
             )
-        params = parse_params(args.set, args.params_file)
+        params = parse_params(args.set, args.params_file, args.ssp)
         variables = [v.strip() for v in args.record.split(",") if v.strip()]
         for needed in ("gear.x", "gear.x_dot"):
             if needed not in variables:

@@ -9,7 +9,7 @@ from prhts import SystemParams, solve_operating_point
 
 from ..cliutil import Parser
 from ..defaults import DEFAULT_FMU_DIR, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
-from .ssp import Bond, Component, Connection, SystemDescription, write_ssp
+from .ssp import Bond, Component, Connection, SystemDescription, read_ssp, write_ssp
 
 GEAR = "gear"
 CONVERTER = "converter"
@@ -42,6 +42,29 @@ def component_values(params: SystemParams | None = None) -> dict:
     conv.update(omega_pump=op.omega_sun, omega_turbine=op.omega_carrier)
     conv.update(omega_pump_start=op.omega_sun, omega_turbine_start=op.omega_carrier)
     return {GEAR: gear, CONVERTER: conv}
+
+
+def ssp_parameters(path: str | Path) -> dict:
+    """The PRHTS parameters (name -> value) that the SSP's bindings set to other than
+    the defaults: an SSP is data, and a run or sweep on it starts from its values."""
+    system = read_ssp(path)
+    defaults = SystemParams()
+    out = {}
+    for name, group in ((GEAR, defaults.gear), (CONVERTER, defaults.converter)):
+        comp = system.components.get(name)
+        bound = comp.parameters if comp is not None else {}
+        for f in dataclasses.fields(group):
+            if f.name in bound and bound[f.name] != getattr(group, f.name):
+                out[f.name] = bound[f.name]
+    return out
+
+
+def with_ssp(ssp: str | Path, changes: dict) -> tuple[dict, dict]:
+    """(parameter changes, where each came from): the SSP's values (``ssp_parameters``)
+    under the user's ``changes`` (--set, --params-file), which win."""
+    from_ssp = ssp_parameters(ssp) if Path(ssp).is_file() else {}
+    merged = {**from_ssp, **changes}
+    return merged, {k: ("--set" if k in changes else "ssp") for k in merged}
 
 
 def run_values(params: SystemParams, macro_per_period: int) -> dict:

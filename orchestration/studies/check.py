@@ -187,9 +187,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _validate(args) -> tuple[dict, SystemParams, list]:
+    from ..cosim.system import with_ssp
     from ..sweeps.config import parameter_changes
 
-    changes = parameter_changes(args.set, args.params_file)
+    changes, _ = with_ssp(args.ssp, parameter_changes(args.set, args.params_file))
     try:
         params = SystemParams().replace(**changes)
         mono.prepare(params)  # the operating point both engines start from

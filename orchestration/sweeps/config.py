@@ -12,6 +12,7 @@ import numpy as np
 from prhts import GearTrainParams, SystemParams, TorqueConverterParams
 
 from ..cosim.master import ALGORITHMS
+from ..cosim.system import ssp_parameters
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from .point import ENGINES, PointSpec
@@ -41,6 +42,12 @@ class SweepConfig:
     steps_per_period: int = DEFAULT_STEPS_PER_PERIOD
     algorithm: str = DEFAULT_ALGORITHM
     ssp: str = DEFAULT_SSP
+    # the parameter values the SSP's bindings set (co-simulation): data, under ``base``
+    from_ssp: dict = dataclasses.field(default_factory=dict, init=False)
+
+    def __post_init__(self):
+        if self.engine == "cosim" and Path(self.ssp).is_file():
+            self.from_ssp = ssp_parameters(self.ssp)
 
     def validate(self) -> None:
         names = {f.name for f in dataclasses.fields(GearTrainParams)} | {
@@ -93,9 +100,15 @@ class SweepConfig:
         # fails alone, and the sweep goes on
         for value in (self.start, self.stop):
             try:
-                SystemParams().replace(**self.base, **{self.parameter: self._cast(value)})
+                SystemParams().replace(**self.fixed(), **{self.parameter: self._cast(value)})
             except (ValueError, ArithmeticError) as err:
                 raise CoSimulationError(str(err)) from None
+
+    def fixed(self) -> dict:
+        """The parameters every point shares: the SSP's values under ``base`` (--set
+        wins), the swept one left out."""
+        merged = {**self.from_ssp, **self.base}
+        return {k: v for k, v in merged.items() if k != self.parameter}
 
     def _cast(self, value):
         return int(round(value)) if self.parameter in INTEGER_PARAMETERS else float(value)
@@ -119,7 +132,7 @@ class SweepConfig:
         return PointSpec(
             self.parameter,
             value,
-            tuple(sorted(self.base.items())),
+            tuple(sorted(self.fixed().items())),
             self.engine,
             self.transient,
             self.record,
