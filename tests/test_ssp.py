@@ -193,3 +193,48 @@ def test_closing_a_simulation_removes_what_it_extracted(ssp):
     assert all(Path(f).is_dir() for f in folders)
     sim.close()
     assert not any(Path(f).exists() for f in folders)
+
+
+CRAFTED = {  # what replaces what in the SSD -> the one-line reason
+    "absolute source": (
+        'source="resources/PlanetaryGearTrain.fmu"',
+        'source="/etc/PlanetaryGearTrain.fmu"',
+        "lies outside the SSP package",
+    ),
+    "source out of the package": (
+        'source="resources/PlanetaryGearTrain.fmu"',
+        'source="' + "/".join([".."] * 2) + '/PlanetaryGearTrain.fmu"',  # two folders up
+        "lies outside the SSP package",
+    ),
+    "no source": ('source="resources/PlanetaryGearTrain.fmu"', "", "has no source"),
+    "a value that is no number": ('value="', 'value="abc', "malformed SystemStructure.ssd"),
+    "a start time that is no number": ('startTime="', 'startTime="x', "malformed"),
+}
+
+
+def _crafted(ssp, tmp_path, old, new):
+    out = tmp_path / "crafted.ssp"
+    with zipfile.ZipFile(ssp) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                data = data.decode().replace(old, new, 1).encode()
+            dst.writestr(item, data)
+    return out
+
+
+@pytest.mark.parametrize("case", sorted(CRAFTED))
+def test_a_crafted_ssp_is_refused_in_one_line_before_anything_is_written(
+    fmu_paths, tmp_path, capsys, case
+):
+    from orchestration.sweep import main
+
+    old, new, reason = CRAFTED[case]
+    ssp = write_prhts_ssp(tmp_path / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
+    crafted = _crafted(ssp, tmp_path, old, new)
+    out = tmp_path / "never.nc"
+    code = main(["--ssp", str(crafted), "--points", "2", "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code != 0
+    assert len(err) == 1 and err[0].startswith("error: ") and reason in err[0], err
+    assert not out.exists() and not (tmp_path / "never.nc.parts").exists()

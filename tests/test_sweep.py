@@ -201,6 +201,15 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
             ["--engine", "cosim", "--ssp", "nowhere.ssp"],
             "error: SSP file not found: nowhere.ssp (run ./build.sh)",
         ),
+        (
+            ["--points", "1000000000000"],
+            "error: --points must be at most 1000000 (got 1000000000000)",
+        ),
+        (
+            ["--transient", "2000000000"],
+            "error: --transient + --record + --lle must be at most 1000000000 mesh periods per "
+            "point (got 2000000200)",
+        ),
     ],
 )
 def test_bad_arguments_give_one_line(capsys, tmp_path, args, expected):

@@ -174,7 +174,12 @@ def read_ssp(path: str | Path, workdir: str | Path | None = None) -> SystemDescr
     owned = workdir is None
     workdir = Path(workdir or tempfile.mkdtemp(prefix="prhts_ssp_"))
     try:
-        system = _read(path, workdir)
+        try:
+            system = _read(path, workdir)
+        except (TypeError, ValueError, IndexError, AttributeError) as err:  # crafted SSDs
+            raise CoSimulationError(
+                f"{path}: malformed SystemStructure.ssd ({type(err).__name__}: {err})"
+            ) from None
     except BaseException:
         if owned:
             shutil.rmtree(workdir, ignore_errors=True)
@@ -194,8 +199,16 @@ def _read(path: Path, workdir: Path) -> SystemDescription:
     if sys_el is None:
         raise CoSimulationError(f"{path}: SystemStructure.ssd has no System")
     components = {}
+    inside = workdir.resolve()
     for c in sys_el.findall("ssd:Elements/ssd:Component", NS):
-        source = workdir / c.get("source")
+        if c.get("source") is None:
+            raise CoSimulationError(f"{path}: component {c.get('name')} has no source")
+        source = (workdir / c.get("source")).resolve()
+        if not source.is_relative_to(inside):  # an absolute path, or ../ out of the package
+            raise CoSimulationError(
+                f"{path}: component {c.get('name')}: source {c.get('source')} lies outside "
+                "the SSP package"
+            )
         if not source.is_file():
             raise CoSimulationError(
                 f"{path}: component {c.get('name')}: FMU {c.get('source')} is missing"

@@ -1,6 +1,7 @@
 """The PRHTS as a co-simulation system: two FMUs, four connections, two power bonds."""
 
 import dataclasses
+import tempfile
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -47,7 +48,8 @@ def component_values(params: SystemParams | None = None) -> dict:
 def ssp_parameters(path: str | Path) -> dict:
     """The PRHTS parameters (name -> value) that the SSP's bindings set to other than
     the defaults: an SSP is data, and a run or sweep on it starts from its values."""
-    system = read_ssp(path)
+    with tempfile.TemporaryDirectory(prefix="prhts_ssp_") as tmp:
+        system = read_ssp(path, tmp)
     defaults = SystemParams()
     out = {}
     for name, group in ((GEAR, defaults.gear), (CONVERTER, defaults.converter)):

@@ -26,7 +26,7 @@ from prhts.analysis import amplitude_spectrum, classify
 from prhts.analysis.classify import criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
 
-from ..cliutil import Parser
+from ..cliutil import Parser, positive_int
 from ..studies.sample_points import OMEGA_SAMPLES, ZETA_OMEGA_SAMPLES, ZETA_SAMPLES
 from ..studies.sample_points import OMEGA_ZETA_SWEEP as ZETA_SWEEP_OMEGA
 from ..sweeps import SweepConfig, run_sweep
@@ -286,7 +286,9 @@ def main(argv=None) -> int:
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="coarse grids and short runs")
     mode.add_argument("--smoke", action="store_true", help="a few points, shortest runs")
-    parser.add_argument("--workers", type=int, help="local Dask workers (default: one per core)")
+    parser.add_argument(
+        "--workers", type=positive_int, help="local Dask workers (default: one per core)"
+    )
     args = parser.parse_args(argv)
     from ..sweeps.runner import connect
 

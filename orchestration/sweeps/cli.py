@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cliutil import FIGURE_SUFFIXES, Parser, check_output_file
+from ..cliutil import FIGURE_SUFFIXES, Parser, check_output_file, positive_int
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
 from ..errors import CoSimulationError
@@ -62,7 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="master algorithm (cosim)",
     )
     p.add_argument("--ssp", default=DEFAULT_SSP)
-    p.add_argument("--workers", type=int, help="local Dask workers (default: one per core)")
+    p.add_argument(
+        "--workers", type=positive_int, help="local Dask workers (default: one per core)"
+    )
     p.add_argument(
         "--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786"
     )
@@ -78,8 +80,6 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         base = parameter_changes(args.set, args.params_file)
-        if args.workers is not None and args.workers < 1:
-            raise CoSimulationError(f"--workers must be >= 1 (got {args.workers})")
         config = SweepConfig(
             args.param,
             args.range[0],

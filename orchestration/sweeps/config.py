@@ -5,6 +5,7 @@
 
 import dataclasses
 import hashlib
+import os
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +62,7 @@ class SweepConfig:
             )
         if self.points < 2:
             raise CoSimulationError(f"--points must be >= 2 (got {self.points})")
+        _check_size(self.points, self.transient, self.record, self.lle_periods)
         if self.engine not in ENGINES:
             raise CoSimulationError(
                 f"--engine must be one of {', '.join(ENGINES)} (got {self.engine!r})"
@@ -153,6 +155,32 @@ class SweepConfig:
         if self.engine == "monolithic":
             d["steps_per_period"], d["algorithm"] = REFERENCE_STEPS, "rk4"
         return d
+
+
+MAX_POINTS = 1_000_000  # points of one sweep (a larger one: several sweeps, or a cluster)
+MAX_PERIODS = 10**9  # mesh periods of one point (about a day of the monolithic kernel)
+
+
+def _check_size(points: int, transient: int, record: int, lle: int) -> None:
+    """Refuse, before anything is allocated, a sweep too large for this machine."""
+    if points > MAX_POINTS:
+        raise CoSimulationError(f"--points must be at most {MAX_POINTS} (got {points})")
+    periods = transient + record + lle
+    if periods > MAX_PERIODS:
+        raise CoSimulationError(
+            f"--transient + --record + --lle must be at most {MAX_PERIODS} mesh periods per "
+            f"point (got {periods})"
+        )
+    need = points * record * 2 * 8  # x and dx/dtau at the section, float64
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # (not POSIX)
+        memory = None
+    if memory and need > memory / 2:
+        raise CoSimulationError(
+            f"--points x --record = {points * record} section points need {need / 2**30:.3g} "
+            f"GiB, more than half of this machine's {memory / 2**30:.3g} GiB"
+        )
 
 
 def parse_set(items, flag: str = "--set") -> dict:

@@ -34,6 +34,8 @@ def connect(scheduler: str | None, workers: int | None):
                 f"the Dask scheduler at {scheduler} has no worker (waited {WORKER_TIMEOUT} s)"
             ) from None
         return client, None
+    if workers is not None and workers < 1:
+        raise CoSimulationError(f"workers must be >= 1 (got {workers})")
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(
         n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
