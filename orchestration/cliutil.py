@@ -1,7 +1,10 @@
 """What every command line of the project shares: one-line errors, defaults in --help."""
 
 import argparse
+import contextlib
 import sys
+import threading
+import time
 from pathlib import Path
 
 from .errors import CoSimulationError
@@ -31,6 +34,43 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1 (got {value})")
     return value
+
+
+class Status:
+    """What a long command is doing, on stderr at a terminal (silent when it is not one,
+    or with ``--no-progress``): each stage as it begins, then every ``every`` seconds a
+    line that it goes on, so that the command is never silent for long."""
+
+    def __init__(self, enabled: bool | None = None, every: float = 10.0):
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.every = every
+        self.began = time.perf_counter()
+
+    def say(self, text: str) -> None:
+        if self.enabled:
+            print(
+                f"[{time.perf_counter() - self.began:6.1f} s] {text}", file=sys.stderr, flush=True
+            )
+
+    @contextlib.contextmanager
+    def stage(self, text: str):
+        self.say(text)
+        if not self.enabled:
+            yield
+            return
+        done, start = threading.Event(), time.perf_counter()
+
+        def beat():
+            while not done.wait(self.every):
+                self.say(f"... {text} ({time.perf_counter() - start:.0f} s so far)")
+
+        thread = threading.Thread(target=beat, daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            done.set()
+            thread.join()
 
 
 def check_output_file(path: Path, flag: str, suffixes: tuple) -> None:

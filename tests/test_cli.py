@@ -103,3 +103,21 @@ def test_the_table_covers_every_command():
     # else is in the table
     assert set(COMMANDS) - covered <= {"figures", "check", "calibrate", "bifurcation-points"}
     assert len(BAD) >= 40
+
+
+def test_a_long_stage_is_never_silent_for_long(capsys):
+    """Status (what check and figures print at a terminal): the stage as it begins, then a
+    line every `every` seconds until it ends; nothing at all when disabled."""
+    import threading
+
+    from orchestration.cliutil import Status
+
+    went_on = threading.Event()
+    with Status(enabled=True, every=0.05).stage("a long stage"):
+        went_on.wait(0.3)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert "a long stage" in lines[0] and "so far" not in lines[0]
+    assert len([line for line in lines if "... a long stage" in line and "so far" in line]) >= 3
+    with Status(enabled=False, every=0.01).stage("quiet"):
+        went_on.wait(0.05)
+    assert capsys.readouterr().err == ""

@@ -26,7 +26,7 @@ from prhts.analysis import amplitude_spectrum, classify
 from prhts.analysis.classify import criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
 
-from ..cliutil import Parser, positive_int
+from ..cliutil import Parser, Status, positive_int
 from ..studies.sample_points import OMEGA_SAMPLES, ZETA_OMEGA_SAMPLES, ZETA_SAMPLES
 from ..studies.sample_points import OMEGA_ZETA_SWEEP as ZETA_SWEEP_OMEGA
 from ..sweeps import SweepConfig, run_sweep
@@ -289,22 +289,28 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--workers", type=positive_int, help="local Dask workers (default: one per core)"
     )
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress on stderr (at a terminal)"
+    )
     args = parser.parse_args(argv)
     from ..sweeps.runner import connect
 
     preset = "smoke" if args.smoke else "quick" if args.quick else "full"
-    client, cluster = connect(None, args.workers)  # one cluster for every sweep
+    status = Status(False if args.no_progress else None)
+    status.say(f"prhts figures, {preset} preset, into {args.out}")
+    with status.stage("starting a local Dask cluster"):
+        client, cluster = connect(None, args.workers)  # one cluster for every sweep
     try:
-        return _figures(args, PRESETS[preset], preset, cluster.scheduler_address)
+        return _figures(args, PRESETS[preset], preset, cluster.scheduler_address, status)
     finally:
         client.close()
         cluster.close()
 
 
-def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
+def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> int:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    progress = preset == "full"
+    progress = status.enabled  # a bar per sweep, at a terminal, in every preset
     written = []
     base = SystemParams()
     # bifurcation diagrams (Fig. 4, 10): continuation up, monolithic engine
@@ -348,7 +354,8 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
         (f"ζ = {z}", base.replace(Omega=ZETA_SWEEP_OMEGA, zeta=z), f"zeta_{z}") for z in ZETA_POINTS
     ]
     for title, params, tag in cases:
-        sec, run, c, lle = sample_point(params, s.lle_periods, s.record, s.sample_transient)
+        with status.stage(f"sample point {title}"):
+            sec, run, c, lle = sample_point(params, s.lle_periods, s.record, s.sample_transient)
         written += dynamics_figure(params, title, sec, run, c, out, f"dynamics_{tag}")
         table[title] = {
             **c.as_dict(),
@@ -362,7 +369,8 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
     written += spectra_figure(spectra[4:], out, "spectra_zeta")
     if Path(args.ssp).is_file():
         for title, params, tag in (cases[0], cases[1]):
-            written += overlay_figure(params, title, None, out, f"overlay_{tag}", args.ssp)
+            with status.stage(f"co-simulation over the reference at {title}"):
+                written += overlay_figure(params, title, None, out, f"overlay_{tag}", args.ssp)
         # the main job's co-simulation sweep (./build.sh): resumed if it is already there
         cosim = SweepConfig(
             "Omega",
@@ -390,10 +398,12 @@ def _figures(args, s: Preset, preset: str, scheduler: str) -> int:
     zetas = np.linspace(0.02, 0.08, s.map_zetas)
     from ..studies.boundary_curves import boundary_curves
 
-    curves = boundary_curves(base, np.linspace(0.02, 0.08, s.curve_zetas))
-    written += regime_map(
-        out, omegas, zetas, s.map_transient, s.map_record, s.map_lle, scheduler, curves
-    )
+    with status.stage("Floquet boundary curves"):
+        curves = boundary_curves(base, np.linspace(0.02, 0.08, s.curve_zetas))
+    with status.stage(f"regime map: {len(omegas)} x {len(zetas)} points"):
+        written += regime_map(
+            out, omegas, zetas, s.map_transient, s.map_record, s.map_lle, scheduler, curves
+        )
     (out / "sample_points.json").write_text(json.dumps(table, indent=1))
     for title, row in table.items():
         print(

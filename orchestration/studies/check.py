@@ -40,6 +40,7 @@ from prhts.analysis import Classification, classify
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.engine import MonolithicEngine, Section, poincare
 
+from ..cliutil import Status
 from ..cosim.master import ALGORITHMS, CoSimulation
 from ..cosim.recorder import Recorder
 from ..cosim.system import run_values
@@ -123,6 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", help="parameter changes"
+    )
+    p.add_argument(
+        "--no-progress", action="store_true", help="no stage lines on stderr (at a terminal)"
     )
     p.add_argument("--params-file", help="JSON object of parameter changes (--set wins)")
     p.add_argument("--ssp", default=DEFAULT_SSP, help="SSP file of the two FMUs")
@@ -382,42 +386,48 @@ def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[C
     from ..cosim.engine import CoSimEngine
 
     began = time.perf_counter()
-    settings = {k: v for k, v in vars(args).items() if k not in ("set", "params_file", "out")}
+    status = Status(False if getattr(args, "no_progress", False) else None)
+    settings = {
+        k: v for k, v in vars(args).items() if k not in ("set", "params_file", "out", "no_progress")
+    }
     settings["order_steps"] = steps
-    mono_engine = MonolithicEngine(params, REFERENCE_STEPS)
-    sec_m = poincare(mono_engine, args.transient, args.record)
-    c_m = _label(sec_m, None)
+    periods = f"{args.transient} + {args.record} mesh periods"
+    with status.stage(f"monolithic reference: {periods}"):
+        mono_engine = MonolithicEngine(params, REFERENCE_STEPS)
+        sec_m = poincare(mono_engine, args.transient, args.record)
+        c_m = _label(sec_m, None)
     regular = c_m.period > 0
     lle_m = lle_c = None
     if not regular and args.lle:
-        log.info("monolithic Lyapunov exponent over %d periods", args.lle)
-        lle_m = largest_lyapunov(mono_engine, periods=args.lle, seed=args.seed).exponent
+        with status.stage(f"monolithic Lyapunov exponent over {args.lle} periods"):
+            lle_m = largest_lyapunov(mono_engine, periods=args.lle, seed=args.seed).exponent
         c_m = _label(sec_m, lle_m)
     with CoSimulation.from_ssp(args.ssp) as sim:
-        log.info("co-simulation: %d + %d periods", args.transient, args.record)
-        cosim_engine = CoSimEngine(
-            args.ssp,
-            params,
-            steps_per_period=args.steps_per_period,
-            algorithm=args.algorithm,
-            simulation=sim,
-        )
-        sec_c = poincare(cosim_engine, args.transient, args.record)
+        with status.stage(f"co-simulation ({args.algorithm}): {periods}"):
+            cosim_engine = CoSimEngine(
+                args.ssp,
+                params,
+                steps_per_period=args.steps_per_period,
+                algorithm=args.algorithm,
+                simulation=sim,
+            )
+            sec_c = poincare(cosim_engine, args.transient, args.record)
         if not np.all(np.isfinite(sec_c.x)):
             raise CoSimulationError("the co-simulation's section points are not finite")
         if not regular and args.lle:
-            log.info("co-simulation Lyapunov exponent over %d periods", args.lle)
-            lle_c = largest_lyapunov(cosim_engine, periods=args.lle, seed=args.seed).exponent
+            with status.stage(f"co-simulation Lyapunov exponent over {args.lle} periods"):
+                lle_c = largest_lyapunov(cosim_engine, periods=args.lle, seed=args.seed).exponent
         c_c = _label(sec_c, lle_c)
-        *tail, bonds = tail_runs(
-            params, args.steps_per_period, args.algorithm, args.tail, mono_engine, cosim_engine
-        )
-        if regular:
-            crit, numbers = regular_criteria(
-                args, steps, params, sec_m, sec_c, c_m.period, tail, sim
+        with status.stage("both engines over the last periods, and the criteria"):
+            *tail, bonds = tail_runs(
+                params, args.steps_per_period, args.algorithm, args.tail, mono_engine, cosim_engine
             )
-        else:
-            crit, numbers = irregular_criteria(args, sec_m, sec_c, lle_m, lle_c)
+            if regular:
+                crit, numbers = regular_criteria(
+                    args, steps, params, sec_m, sec_c, c_m.period, tail, sim
+                )
+            else:
+                crit, numbers = irregular_criteria(args, sec_m, sec_c, lle_m, lle_c)
     label = Criterion("motion label", c_c.label, c_m.label, c_c.label == c_m.label, "==")
     energy = max(b.relative_residual for b in bonds)
     crit = [label, *crit, _at_most("bond energy residual, relative", energy, args.tol_energy)]
