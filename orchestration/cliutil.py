@@ -12,12 +12,23 @@ from .errors import CoSimulationError
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
+class DefaultsOnce(argparse.ArgumentDefaultsHelpFormatter):
+    """Every default in --help exactly once: not added where the help already says it,
+    nor for flags and options whose default is "not given" (None)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, [], argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
+
+
 class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose bad-argument message is one line (``error: ...``, exit 2)
-    and whose help shows every default."""
+    and whose help shows every default once."""
 
     def __init__(self, *args, **kwargs):
-        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kwargs.setdefault("formatter_class", DefaultsOnce)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str):

@@ -193,7 +193,7 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
         ),
         (["--set", "Omega=1.2"], "error: --set Omega conflicts with the swept parameter Omega"),
         (
-            ["--record", "50"],
+            ["--record", "50", "--lle", "0"],
             "error: --record must be >= 100 for the 0-1 test unless --lle is given (got 50)",
         ),
         (["--lle", "-5"], "error: --lle must be 0 (off) or at least 10 periods (got -5)"),
@@ -208,7 +208,7 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
         (
             ["--transient", "2000000000"],
             "error: --transient + --record + --lle must be at most 1000000000 mesh periods per "
-            "point (got 2000000200)",
+            "point (got 2000001100)",
         ),
     ],
 )

@@ -26,16 +26,25 @@ from .runner import run_sweep, summary
 
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(description=__doc__.splitlines()[0])
-    p.add_argument("--param", default="Omega", help="parameter to sweep (default Omega)")
-    p.add_argument("--range", nargs=2, type=float, metavar=("START", "STOP"), default=(1.0, 1.6))
-    p.add_argument("--points", type=int, default=61)
-    p.add_argument("--engine", choices=ENGINES, default="cosim")
+    # the defaults are the main job's (./build.sh), so that a default sweep resumes and
+    # compares with it
+    p.add_argument("--param", default="Omega", help="parameter to sweep")
+    p.add_argument(
+        "--range",
+        nargs=2,
+        type=float,
+        metavar=("START", "STOP"),
+        default=(1.0, 1.6),
+        help="first and last value",
+    )
+    p.add_argument("--points", type=int, default=41, help="values, evenly spaced")
+    p.add_argument("--engine", choices=ENGINES, default="cosim", help="what computes each point")
     p.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", help="other parameters"
     )
     p.add_argument("--params-file", help="JSON object of other parameters (--set wins)")
-    p.add_argument("--transient", type=int, default=800, help="mesh periods discarded per point")
-    p.add_argument("--record", type=int, default=200, help="Poincare points recorded per point")
+    p.add_argument("--transient", type=int, default=400, help="mesh periods discarded per point")
+    p.add_argument("--record", type=int, default=100, help="Poincare points recorded per point")
     p.add_argument(
         "--continuation",
         choices=CONTINUATION,
@@ -45,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--lle",
         type=int,
-        default=0,
+        default=1000,
         metavar="PERIODS",
         help="largest Lyapunov exponent over PERIODS mesh periods (0: not computed)",
     )
@@ -61,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_ALGORITHM,
         help="master algorithm (cosim)",
     )
-    p.add_argument("--ssp", default=DEFAULT_SSP)
+    p.add_argument("--ssp", default=DEFAULT_SSP, help="system of the two FMUs (cosim)")
     p.add_argument(
         "--workers", type=positive_int, help="local Dask workers (default: one per core)"
     )
@@ -72,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, help="NetCDF results file (default results/<param>_sweep_<engine>.nc)"
     )
     p.add_argument("--figure", type=Path, help="bifurcation diagram to write (PNG or PDF)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
