@@ -1,7 +1,8 @@
-"""What both PythonFMU slaves share: parameters from the dataclasses, RK4 sub-stepping
-(fmu_ode.rk4, compiled when numba is importable: compiled.py), input checks, outputs
-(fmu_ode.outputs) computed when read, and the hand-over of state, time and inputs to the
-export library's native path and back.
+"""What both PythonFMU slaves share: parameters from the dataclasses, RK4 steps bounded by
+the dynamics (fmu_ode.advance, compiled when numba is importable: compiled.py), input
+checks and their first-order hold (fmi2SetRealInputDerivatives), outputs
+(fmu_ode.outputs) computed when read, FMU states with their mode, and the hand-over of
+state, time and inputs to the export library's native path and back.
 
 Bundled into each FMU as ``<core package>/slave.py`` next to the physics core.
 """
