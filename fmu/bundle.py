@@ -30,6 +30,7 @@ CORE_MODULES = (
     "fmu_ode.py",
     "parameters.py",
     "operating_point.py",
+    "numerics.py",
 )
 RUNTIME_MODULES = ("slave.py", "compiled.py")
 

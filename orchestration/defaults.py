@@ -1,6 +1,7 @@
 """The orchestrator's defaults, in one place (chosen in docs/cosimulation.md)."""
 
-REFERENCE_STEPS = 128  # RK4 steps per mesh period of the reference and of every FMU
+from prhts.numerics import REFERENCE_STEPS  # noqa: F401 - RK4 steps per mesh period (shared)
+
 DEFAULT_STEPS_PER_PERIOD = 16  # macro steps per mesh period
 DEFAULT_ALGORITHM = "extrapolation"
 DEFAULT_SSP = "build/PRHTS.ssp"

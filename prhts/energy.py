@@ -12,6 +12,7 @@ import numpy as np
 
 from . import system
 from .monolithic import prepare, rk4_step
+from .numerics import REFERENCE_STEPS
 from .parameters import SystemParams
 
 
@@ -57,7 +58,10 @@ class EnergyAudit:
 
 
 def energy_audit(
-    params: SystemParams | None = None, *, periods: float = 50, steps_per_period: int = 128
+    params: SystemParams | None = None,
+    *,
+    periods: float = 50,
+    steps_per_period: int = REFERENCE_STEPS,
 ) -> EnergyAudit:
     """Run RK4 from the operating point and record energy and powers at every step."""
     params = params or SystemParams()

@@ -19,6 +19,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from . import monolithic
+from .numerics import REFERENCE_STEPS
 from .parameters import SystemParams
 
 
@@ -64,7 +65,7 @@ class Engine(Protocol):
 class MonolithicEngine:
     """The monolithic reference (``prhts.monolithic``: RK4, ``steps_per_period``)."""
 
-    def __init__(self, params: SystemParams | None = None, steps_per_period: int = 128):
+    def __init__(self, params: SystemParams | None = None, steps_per_period: int = REFERENCE_STEPS):
         if steps_per_period < 4:
             raise ValueError(f"steps_per_period must be >= 4 (got {steps_per_period})")
         self.params = params or SystemParams()

@@ -14,6 +14,7 @@ import math
 from . import gear_train as gt
 from . import torque_converter as tc
 from ._kernel import kernel
+from .numerics import REFERENCE_STEPS
 
 # which subsystem an FMU carries (the ``model`` argument below)
 GEAR_TRAIN = 0
@@ -26,7 +27,7 @@ WORK_ROWS = 5  # k1..k4 and the trial state of RK4
 # step (max_step): at most the monolithic reference's step, a 128th of the mesh period
 # (gear train), and a 32nd of the period 2 pi / rate of the fastest rate bound.  A
 # communication step takes as many internal steps as it needs, up to MAX_INTERNAL_STEPS.
-STEPS_PER_MESH_PERIOD = 128
+STEPS_PER_MESH_PERIOD = REFERENCE_STEPS
 STEPS_PER_FASTEST_PERIOD = 32
 MAX_INTERNAL_STEPS = 1 << 21  # about 1 s of a compiled step; a longer one is refused
 TOO_MANY_STEPS = 2  # advance's code for a step that would need more

@@ -13,6 +13,7 @@ import numpy as np
 from . import gear_train as gt
 from . import system
 from . import torque_converter as tc
+from .numerics import REFERENCE_STEPS
 from .operating_point import initial_state
 from .parameters import SystemParams
 
@@ -116,7 +117,7 @@ def simulate(
     params: SystemParams | None = None,
     *,
     periods: float = 100,
-    steps_per_period: int = 128,
+    steps_per_period: int = REFERENCE_STEPS,
     record_every: int = 1,
     y0: np.ndarray | None = None,
     t0: float = 0.0,
@@ -169,7 +170,7 @@ def poincare_section(
     *,
     transient_periods: int = 800,
     periods: int = 200,
-    steps_per_period: int = 128,
+    steps_per_period: int = REFERENCE_STEPS,
     y0: np.ndarray | None = None,
 ) -> Trajectory:
     """Stroboscopic section: the outputs exactly at t = k T_m after the transient.

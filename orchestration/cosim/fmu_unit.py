@@ -18,10 +18,12 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2Error,
     fmi2Integer,
     fmi2Real,
     fmi2True,
     fmi2ValueReference,
+    fmi2Warning,
     free,
 )
 
@@ -110,7 +112,9 @@ class FmuUnit:
 
     def _error(self, what: str, status: int) -> CoSimulationError:
         # the FMU's own error-level message says why; the fatal one only that it failed
-        errors = [m for s, m in self.log if s == 3] or [m for s, m in self.log if s > 3]
+        errors = [m for s, m in self.log if s == fmi2Error] or [
+            m for s, m in self.log if s > fmi2Error
+        ]
         reason = errors[-1].splitlines()[-1] if errors else "no log message"
         status = STATUS[status] if 0 <= status < len(STATUS) else status
         return CoSimulationError(
@@ -159,7 +163,7 @@ class FmuUnit:
 
         def read():
             status = raw(comp, refs, n, out)
-            if status > 1:
+            if status > fmi2Warning:
                 raise self._error("fmi2GetReal", status)
             return out
 
@@ -175,7 +179,7 @@ class FmuUnit:
         def write(new_values) -> None:
             values[:] = new_values
             status = raw(comp, refs, n, values)
-            if status > 1:
+            if status > fmi2Warning:
                 raise self._error("fmi2SetReal", status)
 
         return write
@@ -197,7 +201,7 @@ class FmuUnit:
         def write(new_values) -> None:
             values[:] = new_values
             status = raw(comp, refs, n, orders, values)
-            if status > 1:
+            if status > fmi2Warning:
                 raise self._error("fmi2SetRealInputDerivatives", status)
 
         return write
@@ -211,7 +215,7 @@ class FmuUnit:
     def do_step(self, t: float, h: float) -> None:
         self.time = t
         status = self._do_step(self.fmu.component, t, h, fmi2True)
-        if status > 1:
+        if status > fmi2Warning:
             raise self._error("fmi2DoStep", status)
         self.time = t + h
 

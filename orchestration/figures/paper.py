@@ -25,6 +25,7 @@ from prhts import monolithic as mono
 from prhts.analysis import amplitude_spectrum, classify
 from prhts.analysis.classify import criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.numerics import REFERENCE_STEPS
 
 from ..cliutil import Parser, Status, positive_int
 from ..studies.sample_points import OMEGA_SAMPLES, ZETA_OMEGA_SAMPLES, ZETA_SAMPLES
@@ -134,14 +135,16 @@ def sample_point(params: SystemParams, lle_periods: int, record: int, transient:
     sec = mono.poincare_section(params, transient_periods=transient, periods=record)
     lle = largest_lyapunov(params, y0=sec.y_final, periods=lle_periods)
     c = classify(sec["x"][1:], sec["x_dot"][1:], lle.exponent)
-    run = mono.simulate(params, periods=60, steps_per_period=128, y0=sec.y_final, t0=0.0)
+    run = mono.simulate(
+        params, periods=60, steps_per_period=REFERENCE_STEPS, y0=sec.y_final, t0=0.0
+    )
     return sec, run, c, lle
 
 
 def dynamics_figure(params, title, sec, run, c, out, name):
     tau = run.t * params.gear.omega_n
     fig, (a, b, p) = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
-    a.plot(tau[-30 * 128 :], run["x"][-30 * 128 :], lw=0.7)
+    a.plot(tau[-30 * REFERENCE_STEPS :], run["x"][-30 * REFERENCE_STEPS :], lw=0.7)
     a.set_xlabel("τ")
     a.set_ylabel("x")
     a.set_title("(a) dynamic trajectory")
@@ -165,7 +168,9 @@ def overlay_figure(params, title, sec, out, name, ssp):
     period = params.gear.mesh_period
     m = DEFAULT_STEPS_PER_PERIOD
     n = 40
-    ref = mono.simulate(params, periods=n, steps_per_period=128, record_every=128 // m)
+    ref = mono.simulate(
+        params, periods=n, steps_per_period=REFERENCE_STEPS, record_every=REFERENCE_STEPS // m
+    )
     with CoSimulation.from_ssp(ssp) as sim:
         run = sim.run(
             n * period,

@@ -35,6 +35,7 @@ from prhts import SystemParams
 from prhts.analysis import floquet as fq
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.monolithic import simulate
+from prhts.numerics import REFERENCE_STEPS
 
 from .sample_points import OMEGA_ZETA_SWEEP  # the Omega of the paper's zeta sweep
 
@@ -143,7 +144,10 @@ def stable_doubled(make, params, name, bif, step, jump_only=False):
     for k in (1, 2, 4):
         value = bif.value + k * step
         y = simulate(
-            params.replace(**{name: value}), periods=1500, y0=bif.point.y, record_every=1500 * 128
+            params.replace(**{name: value}),
+            periods=1500,
+            y0=bif.point.y,
+            record_every=1500 * REFERENCE_STEPS,
         ).y_final
         try:
             p2 = fq.shoot_from(make, value, y, 2)

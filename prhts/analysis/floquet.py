@@ -37,6 +37,7 @@ import numpy as np
 from .. import gear_train as gt
 from .. import torque_converter as tc
 from ..monolithic import prepare, rk4_step
+from ..numerics import REFERENCE_STEPS
 from ..parameters import SystemParams
 from .modes import state_scales
 
@@ -117,7 +118,7 @@ class PRHTSMap:
     def __init__(
         self,
         params: SystemParams,
-        steps_per_period: int = 128,
+        steps_per_period: int = REFERENCE_STEPS,
         y_template: np.ndarray | None = None,
         refine: int = 64,
     ):
@@ -454,7 +455,11 @@ def switch_to_doubled(make_map, bif: Bifurcation, value: float, amplitude: float
 
 
 def prhts_map_factory(
-    base: SystemParams, name: str, steps_per_period: int = 128, y0=None, refine: int = 64
+    base: SystemParams,
+    name: str,
+    steps_per_period: int = REFERENCE_STEPS,
+    y0=None,
+    refine: int = 64,
 ):
     """``make_map(value)``: the PRHTS period map with parameter ``name`` = value."""
 
@@ -464,7 +469,9 @@ def prhts_map_factory(
     return make_map
 
 
-def attractor_state(params: SystemParams, transient: int = 1500, steps_per_period: int = 128):
+def attractor_state(
+    params: SystemParams, transient: int = 1500, steps_per_period: int = REFERENCE_STEPS
+):
     """Full state at t = k T_m after a transient from the operating point (a Newton start)."""
     from ..monolithic import simulate
 

@@ -22,6 +22,7 @@ from .. import gear_train as gt
 from .. import torque_converter as tc
 from ..engine import Engine, MonolithicEngine
 from ..monolithic import prepare
+from ..numerics import REFERENCE_STEPS
 from ..parameters import SystemParams
 from .modes import state_scales
 
@@ -66,7 +67,7 @@ def largest_lyapunov(
     periods: int = 3000,
     d0: float = 1e-8,
     seed: int = 0,
-    steps_per_period: int = 128,
+    steps_per_period: int = REFERENCE_STEPS,
 ) -> LyapunovResult:
     """Largest Lyapunov exponent per unit tau.
 
