@@ -139,16 +139,21 @@ def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
 
 
 @pytest.mark.parametrize(
-    "args,expected",
+    "args,expected,code",
     [
-        (["--set", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'"),
-        (["--set", "zeta=-0.1"], "error: GearTrainParams.zeta must be in [0, 1) (got -0.1)"),
-        (["--steps-per-period", "7"], "error: --steps-per-period must divide 128 (got 7)"),
-        (["--record", "gear.nothing"], "error: gear: no variable named 'nothing'"),
-        (["--ssp", "missing.ssp"], "error: SSP file not found: missing.ssp"),
+        (["--set", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'", 2),
+        (["--set", "zeta=-0.1"], "error: GearTrainParams.zeta must be in [0, 1) (got -0.1)", 2),
+        (["--steps-per-period", "7"], "error: --steps-per-period must divide 128 (got 7)", 2),
+        (["--record", "gear.nothing"], "error: gear: no variable named 'nothing'", 1),
+        (
+            ["--ssp", "missing.ssp"],
+            "error: SSP file not found: missing.ssp (give --ssp, or make one: prhts build-fmus "
+            "--out build/fmu && prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp)",
+            2,
+        ),
     ],
 )
-def test_cli_rejects_bad_arguments_with_one_line(ssp, tmp_path, args, expected):
+def test_cli_rejects_bad_arguments_with_one_line(ssp, tmp_path, args, expected, code):
     cmd = [
         sys.executable,
         "-m",
@@ -162,7 +167,7 @@ def test_cli_rejects_bad_arguments_with_one_line(ssp, tmp_path, args, expected):
         *args,
     ]
     out = subprocess.run(cmd, capture_output=True, text=True)
-    assert out.returncode == 1
+    assert out.returncode == code  # 2: bad input found before any work; 1: failed work
     assert out.stderr.strip().splitlines()[0] == expected
 
 

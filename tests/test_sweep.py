@@ -199,7 +199,8 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
         (["--lle", "-5"], "error: --lle must be 0 (off) or at least 10 periods (got -5)"),
         (
             ["--engine", "cosim", "--ssp", "nowhere.ssp"],
-            "error: SSP file not found: nowhere.ssp (run ./build.sh)",
+            "error: SSP file not found: nowhere.ssp (give --ssp, or make one: prhts build-fmus "
+            "--out build/fmu && prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp)",
         ),
         (
             ["--points", "1000000000000"],
@@ -215,7 +216,7 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
 def test_bad_arguments_give_one_line(capsys, tmp_path, args, expected):
     assert (
         main(["--engine", "monolithic", *args, "--out", str(tmp_path / "o.nc"), "--no-progress"])
-        == 1
+        == 2  # a usage error (failed work: 1)
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [expected]

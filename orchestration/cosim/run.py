@@ -17,6 +17,7 @@ from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD,
 from ..errors import CoSimulationError
 from .master import ALGORITHMS, CoSimulation
 from .recorder import Recorder
+from .ssp import require_ssp
 from .system import run_values
 
 DEFAULT_RECORD = (
@@ -116,6 +117,11 @@ def main(argv=None) -> int:
             values = run_values(params, args.steps_per_period)
         except (ValueError, ArithmeticError) as err:  # e.g. no operating point for these
             raise CoSimulationError(f"no operating point: {err}") from None
+        require_ssp(args.ssp)
+    except CoSimulationError as err:  # bad input, found before any work: a usage error
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    try:
         with open(csv_path, "w", newline="") as fh, CoSimulation.from_ssp(args.ssp) as sim:
             writer = csv.writer(fh)
             writer.writerow(["time", *variables])

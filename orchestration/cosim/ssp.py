@@ -166,11 +166,20 @@ def _number(el):
     raise CoSimulationError(f"SSP: unsupported parameter type {el.tag}")
 
 
-def read_ssp(path: str | Path, workdir: str | Path | None = None) -> SystemDescription:
-    """Read an SSP package; component sources become paths of the extracted FMUs."""
+def require_ssp(path: str | Path) -> Path:
+    """``path`` if it is a file, else the error that says how to get one."""
     path = Path(path)
     if not path.is_file():
-        raise CoSimulationError(f"SSP file not found: {path}")
+        raise CoSimulationError(
+            f"SSP file not found: {path} (give --ssp, or make one: prhts build-fmus --out "
+            "build/fmu && prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp)"
+        )
+    return path
+
+
+def read_ssp(path: str | Path, workdir: str | Path | None = None) -> SystemDescription:
+    """Read an SSP package; component sources become paths of the extracted FMUs."""
+    path = require_ssp(path)
     owned = workdir is None
     workdir = Path(workdir or tempfile.mkdtemp(prefix="prhts_ssp_"))
     try:

@@ -43,6 +43,7 @@ from prhts.engine import MonolithicEngine, Section, poincare
 from ..cliutil import Status
 from ..cosim.master import ALGORITHMS, CoSimulation
 from ..cosim.recorder import Recorder
+from ..cosim.ssp import require_ssp
 from ..cosim.system import run_values
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
@@ -235,8 +236,7 @@ def _validate(args) -> tuple[dict, SystemParams, list]:
             raise CoSimulationError(f"--{name.replace('_', '-')} must be > 0")
     if not 0 < args.ks_alpha < 1:
         raise CoSimulationError(f"--ks-alpha must be in (0, 1) (got {args.ks_alpha})")
-    if not Path(args.ssp).is_file():
-        raise CoSimulationError(f"SSP file not found: {args.ssp} (run ./build.sh)")
+    require_ssp(args.ssp)
     return changes, params, steps
 
 

@@ -25,6 +25,7 @@ from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.engine import MonolithicEngine, poincare
 
 from ..cliutil import Parser, positive_int
+from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from ..sweeps.config import parameter_changes
@@ -160,8 +161,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(err).splitlines()[0])
     if args.transient < 0 or args.record < 100 or args.lle < 10:
         parser.error("--transient must be >= 0, --record >= 100 and --lle >= 10")
-    if "cosim" in args.engines and not Path(args.ssp).is_file():
-        parser.error(f"SSP file not found: {args.ssp} (run ./build.sh)")
+    if "cosim" in args.engines:
+        try:
+            require_ssp(args.ssp)
+        except CoSimulationError as err:
+            parser.error(str(err))
     if REFERENCE_STEPS % args.steps_per_period:
         parser.error(f"--steps-per-period must divide {REFERENCE_STEPS}")
     try:

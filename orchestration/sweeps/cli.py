@@ -22,6 +22,7 @@ from ..errors import CoSimulationError
 from .config import CONTINUATION, SweepConfig, parameter_changes
 from .point import ENGINES
 from .runner import run_sweep, summary
+from .store import ResultStore
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -86,28 +87,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Exit 2 for bad input (found before any work starts), 1 for failed work."""
     args = build_parser().parse_args(argv)
     try:
-        base = parameter_changes(args.set, args.params_file)
-        config = SweepConfig(
-            args.param,
-            args.range[0],
-            args.range[1],
-            args.points,
-            args.engine,
-            base,
-            args.transient,
-            args.record,
-            args.continuation,
-            args.lle,
-            args.steps_per_period,
-            args.algorithm,
-            args.ssp,
-        )
-        out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
-        check_output_file(out, "--out", (".nc",))
-        if args.figure:
-            check_output_file(args.figure, "--figure", FIGURE_SUFFIXES)
+        config, out = _prepare(args)
+    except CoSimulationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    try:
         path = run_sweep(
             config,
             out,
@@ -131,3 +118,30 @@ def main(argv=None) -> int:
     except OSError as err:  # a results file or folder that cannot be written
         print(f"error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
         return 1
+
+
+def _prepare(args) -> tuple[SweepConfig, Path]:
+    """The checked sweep and its results file (CoSimulationError: bad input)."""
+    base = parameter_changes(args.set, args.params_file)
+    config = SweepConfig(
+        args.param,
+        args.range[0],
+        args.range[1],
+        args.points,
+        args.engine,
+        base,
+        args.transient,
+        args.record,
+        args.continuation,
+        args.lle,
+        args.steps_per_period,
+        args.algorithm,
+        args.ssp,
+    )
+    out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
+    check_output_file(out, "--out", (".nc",))
+    if args.figure:
+        check_output_file(args.figure, "--figure", FIGURE_SUFFIXES)
+    config.validate()
+    ResultStore(out, config.manifest())  # another sweep's or a foreign file: refused now
+    return config, out

@@ -13,6 +13,7 @@ import numpy as np
 from prhts import GearTrainParams, SystemParams, TorqueConverterParams
 
 from ..cosim.master import ALGORITHMS
+from ..cosim.ssp import require_ssp
 from ..cosim.system import ssp_parameters
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
@@ -81,8 +82,8 @@ class SweepConfig:
             )
         if self.algorithm not in ALGORITHMS:
             raise CoSimulationError(f"unknown algorithm {self.algorithm!r}")
-        if self.engine == "cosim" and not Path(self.ssp).is_file():
-            raise CoSimulationError(f"SSP file not found: {self.ssp} (run ./build.sh)")
+        if self.engine == "cosim":
+            require_ssp(self.ssp)
         for name in self.base:
             if name not in names:
                 raise CoSimulationError(f"unknown parameter {name!r}")
