@@ -243,3 +243,19 @@ def test_a_crafted_ssp_is_refused_in_one_line_before_anything_is_written(
     assert code != 0
     assert len(err) == 1 and err[0].startswith("error: ") and reason in err[0], err
     assert not out.exists() and not (tmp_path / "never.nc.parts").exists()
+
+
+def test_the_run_figure_says_what_was_run(tmp_path, monkeypatch):
+    """run.png carries a title with the point and the master (it had none)."""
+    from matplotlib.figure import Figure
+
+    from orchestration.cosim.run import plot
+
+    csv = tmp_path / "run.csv"
+    csv.write_text("time,gear.x,gear.x_dot\n0,0.1,0.2\n1e-4,0.2,0.1\n2e-4,0.1,0.0\n3e-4,0.0,-0.1\n")
+    titles = []
+    monkeypatch.setattr(
+        Figure, "savefig", lambda self, *a, **k: titles.append(self._suptitle.get_text())
+    )
+    plot(csv, tmp_path / "run.png", "prhts run: Omega = 1.2, zeta = 0.035")
+    assert titles == ["prhts run: Omega = 1.2, zeta = 0.035"]

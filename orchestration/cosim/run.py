@@ -46,7 +46,7 @@ def parse_params(items, params_file: str | None = None, ssp: str | None = None) 
         raise CoSimulationError(str(err)) from None
 
 
-def plot(csv_path: Path, png_path: Path) -> Path:
+def plot(csv_path: Path, png_path: Path, title: str = "") -> Path:
     import matplotlib.pyplot as plt
     import numpy as np
 
@@ -61,6 +61,8 @@ def plot(csv_path: Path, png_path: Path) -> Path:
     b.set_xlabel("x")
     b.set_ylabel("dx/dtau")
     b.set_title("phase plane (second half)")
+    if title:
+        fig.suptitle(title)
     fig.savefig(png_path, dpi=110)
     plt.close(fig)
     return png_path
@@ -141,7 +143,13 @@ def main(argv=None) -> int:
                 )
             finally:
                 fh.flush()
-        plot(csv_path, png_path)
+        g = params.gear
+        plot(
+            csv_path,
+            png_path,
+            f"prhts run: Omega = {g.Omega:g}, zeta = {g.zeta:g}, {args.periods} mesh periods, "
+            f"{args.algorithm} at H = T_m/{args.steps_per_period} ({args.ssp})",
+        )
         print(
             f"wrote {csv_path} and {png_path}: {result.steps} macro steps in {result.wall_time:.1f} s"
         )
