@@ -13,7 +13,7 @@ from pathlib import Path
 from pythonfmu.builder import FmuBuilder
 
 from . import bundle, export_library, reproducible
-from .model_description import complete, content_guid
+from .model_description import complete
 
 # PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
 # docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
@@ -85,7 +85,7 @@ def build(model: str, dest: Path, libraries: dict) -> Path:
         Path(fmu),
         model,
         libraries,
-        lambda xml, content: content_guid(complete(xml, units, dependencies), content),
+        lambda xml, content: complete(xml, units, dependencies, content),
         bundle.runtime_resources(model),
     )
     return Path(fmu)

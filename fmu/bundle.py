@@ -92,4 +92,4 @@ def runtime_resources(model: str, root: Path = ROOT) -> dict:
     for name in RUNTIME_MODULES:
         files[name] = copied(root / "fmu" / "runtime" / name)
     files["model.py"] = copied(script(model, root))
-    return package_resources(MODELS[model], dict(sorted(files.items())))
+    return package_resources(MODELS[model], files)

@@ -11,7 +11,6 @@ and <InitialUnknowns> listing every output and calculated parameter.
 import hashlib
 import uuid
 import xml.etree.ElementTree as ET
-from xml.dom.minidom import parseString
 
 import pythonfmu
 
@@ -22,11 +21,14 @@ from prhts.units import BASE_UNITS
 GENERATION_TOOL = f"prhts {__version__} (slave API: PythonFMU {pythonfmu.__version__})"
 
 
-def complete(xml: bytes, units: dict, feedthrough: dict) -> bytes:
+def complete(xml: bytes, units: dict, feedthrough: dict, content: dict | None = None) -> bytes:
     """Return the completed XML.
 
     ``units`` maps variable name -> unit name (every Real must have one);
-    ``feedthrough`` maps output name -> names of the inputs it depends on directly.
+    ``feedthrough`` maps output name -> names of the inputs it depends on directly;
+    ``content`` (the FMU's other entries, name -> bytes), if given, fixes the GUID: a hash
+    of this XML without GUID and date and of every entry, and no generation date, so the
+    same build gives the same GUID, any change of model, parameters or binaries another.
     """
     root = ET.fromstring(xml)
     root.set("generationTool", GENERATION_TOOL)
@@ -69,20 +71,12 @@ def complete(xml: bytes, units: dict, feedthrough: dict) -> bytes:
         node = ET.SubElement(structure, "InitialUnknowns")
         for sv in sorted(outputs + calculated, key=lambda s: index[s.get("name")]):
             ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]))
-    text = ET.tostring(root, encoding="UTF-8")
-    return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
-
-
-def content_guid(xml: bytes, content: dict) -> bytes:
-    """The model description with a GUID derived from the FMU's contents (this XML without
-    GUID and date, and every other entry: name -> bytes) and no generation date: the same
-    build gives the same GUID, any change of model, parameters or binaries another."""
-    root = ET.fromstring(xml)
-    root.set("guid", "")
-    root.attrib.pop("generationDateAndTime", None)
-    digest = hashlib.sha256(ET.tostring(root, encoding="UTF-8"))
-    for name, data in content.items():
-        digest.update(name.encode() + b"\0" + data + b"\0")
-    root.set("guid", "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}")
-    text = ET.tostring(root, encoding="UTF-8")
-    return parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+    ET.indent(root, space="  ")  # (PythonFMU's own indentation replaced, not doubled)
+    if content is not None:
+        root.set("guid", "")
+        root.attrib.pop("generationDateAndTime", None)
+        digest = hashlib.sha256(ET.tostring(root, encoding="UTF-8"))
+        for name, data in content.items():
+            digest.update(name.encode() + b"\0" + data + b"\0")
+        root.set("guid", "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

@@ -957,11 +957,9 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
         release_slave(c);
         xdecref(c->cls);
         c->cls = NULL;
-        while (c->states != NULL) /* states the host did not free end with the instance */
-            drop_state(c, c->states);
         api.PyGILState_Release(gil);
     } /* else the interpreter is gone, and with it what the slave held */
-    while (c->states != NULL)
+    while (c->states != NULL) /* states the host did not free end with the instance */
         drop_state(c, c->states);
     free_component(c);
 }
@@ -1360,7 +1358,8 @@ static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, P
     return fmi2OK;
 }
 
-/* Unlink and free a state of c (GIL held, or the interpreter gone). */
+/* Unlink and free a state of c (its Python object with the GIL, unless the interpreter
+ * is gone, and that object with it). */
 static void drop_state(Component *c, State *state)
 {
     for (State **at = &c->states; *at != NULL; at = &(*at)->next) {
@@ -1369,8 +1368,11 @@ static void drop_state(Component *c, State *state)
             break;
         }
     }
-    if (api.ready && api.Py_IsInitialized())
+    if (api.ready && api.Py_IsInitialized()) {
+        PyGILState_STATE gil = api.PyGILState_Ensure();
         xdecref(state->obj);
+        api.PyGILState_Release(gil);
+    }
     free(state);
 }
 
@@ -1416,13 +1418,7 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUst
     State *state = valid_state(c, "fmi2FreeFMUstate", *FMUstate);
     if (state == NULL)
         return fmi2Error;
-    if (api.Py_IsInitialized()) {
-        PyGILState_STATE gil = api.PyGILState_Ensure();
-        drop_state(c, state);
-        api.PyGILState_Release(gil);
-    } else {
-        drop_state(c, state);
-    }
+    drop_state(c, state);
     *FMUstate = NULL;
     return fmi2OK;
 }

@@ -204,23 +204,17 @@ class ModelSlave(Fmi2Slave):
             self.inputs[name][0] = v
             self.inputs[name][2] = self.time
 
-        self.add(
-            Real(
-                name,
-                causality=Fmi2Causality.input,
-                variability=Fmi2Variability.continuous,
-                description=description,
-                getter=lambda: self.inputs[name][0],
-                setter=set_value,
-            ),
-            unit,
+        var = Real(
+            name,
+            causality=Fmi2Causality.input,
+            variability=Fmi2Variability.continuous,
+            description=description,
+            getter=lambda: self.inputs[name][0],
+            setter=set_value,
         )
-        self._input_vrs[self.vars_index(name)] = name
+        self.add(var, unit)
+        self._input_vrs[var.value_reference] = name  # (in fmu_ode's order of inputs)
         self.validators[name] = lambda v: self.check_finite(name, v)
-
-    def vars_index(self, name):
-        """The value reference of the variable registered as ``name``."""
-        return next(vr for vr, var in self.vars.items() if var.name == name)
 
     def held_inputs(self):
         """(value, rate, time set) of every input, in fmu_ode's order, as one list."""
@@ -486,7 +480,7 @@ class ModelSlave(Fmi2Slave):
                 self.ode_model,
                 self.p,
                 len(self.y),
-                [vr[n] for n in self.inputs],
+                list(self._input_vrs),
                 [vr[n] for n in fmu_ode.OUTPUTS[self.ode_model]],
                 self.substeps,
                 self.h_max,

@@ -58,11 +58,14 @@ def run_sweep(
         "title": f"PRHTS bifurcation sweep of {config.parameter}",
         "section": "stroboscopic, once per mesh period, at t = k T_m",
     }
-    found = sum(
-        store.load(branch, i, v) is not None
+    # every part is read once: (branch, index) -> the finished point
+    finished = {
+        (branch, i): store.load(branch, i, v)
         for branch, values in branches.items()
         for i, v in enumerate(values)
-    )
+    }
+    finished = {key: r for key, r in finished.items() if r is not None}
+    found = len(finished)
     if found:
         print(f"{out}: {found} of {total} points found in {store.parts}", file=sys.stderr)
     if found == total:  # nothing to compute: no cluster either
@@ -91,9 +94,11 @@ def run_sweep(
             (it failed, or was lost), so they are computed again too."""
             values = branches[branch]
             while index < len(values):
-                done = store.load(branch, index, values[index])
+                done = finished.get((branch, index))
                 if done is None:
                     store.discard_after(branch, index)
+                    for later in range(index + 1, len(values)):
+                        finished.pop((branch, later), None)
                     submit(branch, index, start)
                     return
                 if bar:
@@ -103,8 +108,7 @@ def run_sweep(
 
         if config.continuation == "none":
             for index in range(total):
-                done = store.load("fresh", index, branches["fresh"][index])
-                if done is None:
+                if ("fresh", index) not in finished:
                     submit("fresh", index, None)
                 elif bar:
                     bar.update()
