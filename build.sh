@@ -54,10 +54,10 @@ case "${1:-main}" in
         # labels from Benettin's exponent on both engines; the co-simulation's labels are
         # then checked point by point against the monolithic reference's
         .venv/bin/prhts sweep --param Omega --range 1.0 1.6 --points 41 \
-            --transient 400 --record 100 --lle 1000 --out results/Omega_sweep_cosim.nc \
+            --transient 1500 --record 200 --lle 1000 --out results/Omega_sweep_cosim.nc --replace \
             --figure results/bifurcation_Omega.png
         .venv/bin/prhts sweep --engine monolithic --param Omega --range 1.0 1.6 --points 41 \
-            --transient 400 --record 100 --lle 1000 --out results/Omega_sweep_monolithic.nc
+            --transient 1500 --record 200 --lle 1000 --out results/Omega_sweep_monolithic.nc --replace
         .venv/bin/prhts compare-labels results/Omega_sweep_monolithic.nc \
             results/Omega_sweep_cosim.nc --out results/label_agreement.txt
         ;;

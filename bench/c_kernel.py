@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from prhts import contact as ct
 from prhts import gear_train as gt
 from prhts import torque_converter as tc
 
@@ -21,12 +22,14 @@ _GT = ("C", "R", "S", "P1") + tuple(
     name for name in dir(gt) if name.isupper() and name not in ("C", "R", "S", "P1")
 )
 _TC = tuple(name for name in dir(tc) if name.isupper())
+_CT = ("NO_CROSSING", "MAX_CUTS", "MIN_FRACTION", "_ROOT_ITERATIONS")
 
 
 def _header() -> str:
     lines = ["/* written by bench/c_kernel.py from prhts.gear_train and prhts.torque_converter */"]
     lines += [f"#define GT_{name} {getattr(gt, name)}" for name in _GT]
     lines += [f"#define TC_{name} {getattr(tc, name)}" for name in _TC]
+    lines += [f"#define CT_{name.lstrip('_')} {getattr(ct, name)!r}" for name in _CT]
     return "\n".join(lines) + "\n"
 
 
@@ -65,5 +68,5 @@ class CKernel:
         return dy
 
     def rk4(self, y, t0, dt, n_steps, pg, pc, work) -> None:
-        """Advance ``y`` in place (work: 5 * y.size doubles)."""
+        """Advance ``y`` in place (work: WORK_ROWS * y.size doubles)."""
         self._lib.prhts_rk4(y, y.size, t0, dt, n_steps, pg, pc, work)

@@ -1,8 +1,11 @@
 """The monolithic kernel against its limit: a C transcription, and SciPy solve_ivp.
 
     python bench/kernel_speed.py [--periods 200] [--repeats 5]
+    python bench/kernel_speed.py --Omega 1.3 --zeta 0.05 --transient 1000   # on an orbit
+                                                                          # that changes contact
 
-Over the same interval from the operating point (RK4 at T_m/128):
+Over the same interval from the operating point, or from the state after ``--transient``
+periods (the reference step, T_m/128, cut at every contact change):
 * numba RK4 (prhts.monolithic.advance, what the reference and the sweeps run);
 * the same RK4 and derivative transcribed to C (bench/c/prhts_rk4.c), compiled here with
   gcc -O2 -ffp-contract=off; before timing, its derivative is compared with the Python
@@ -66,7 +69,7 @@ def check_agreement(ck: CKernel, pg, pc, y0, dt, steps) -> str:
         raise SystemExit(f"C derivative departs from the Python source: relative {worst:.2e}")
     y_nb, y_c = y0.copy(), y0.copy()
     mono.advance(y_nb, 0.0, dt, steps, 0, pg, pc, mono.work_buffer(y0.size), *_no_record())
-    ck.rk4(y_c, 0.0, dt, steps, pg, pc, np.empty(5 * y0.size))
+    ck.rk4(y_c, 0.0, dt, steps, pg, pc, np.empty(mono.WORK_ROWS * y0.size))
     end = float(np.max(np.abs(y_c - y_nb) / np.maximum(np.abs(y_nb), 1e-30)))
     if end > 1e-9:
         raise SystemExit(f"C and numba RK4 end states differ: relative {end:.2e}")
@@ -82,8 +85,11 @@ def main() -> None:
     parser.add_argument("--periods", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--scipy-repeats", type=int, default=3, help="rounds with SciPy")
+    parser.add_argument("--Omega", type=float, default=SystemParams().gear.Omega)
+    parser.add_argument("--zeta", type=float, default=SystemParams().gear.zeta)
+    parser.add_argument("--transient", type=int, default=0, help="periods before the interval")
     args = parser.parse_args()
-    params = SystemParams()
+    params = SystemParams().replace(Omega=args.Omega, zeta=args.zeta)
     pg, pc, y0 = mono.prepare(params)
     spp = 128
     dt = params.gear.mesh_period / spp
@@ -91,7 +97,9 @@ def main() -> None:
     t_end = steps * dt
     ck = CKernel()
     work, (row, out) = mono.work_buffer(y0.size), _no_record()
-    mono.advance(y0.copy(), 0.0, dt, 2, 0, pg, pc, work, row, out)  # compile first
+    # on the attractor after the transient, the time reset to 0 (the clock's phase is
+    # the same at every whole period)
+    mono.advance(y0, 0.0, dt, args.transient * spp, 0, pg, pc, work, row, out)
     print(check_agreement(ck, pg, pc, y0, dt, steps))
 
     pg_l, pc_l = pg.tolist(), pc.tolist()
@@ -120,7 +128,7 @@ def main() -> None:
     def numba_run():
         mono.advance(y0.copy(), 0.0, dt, steps, 0, pg, pc, work, row, out)
 
-    c_work = np.empty(5 * y0.size)
+    c_work = np.empty(mono.WORK_ROWS * y0.size)
 
     def c_run():
         ck.rk4(y0.copy(), 0.0, dt, steps, pg, pc, c_work)
@@ -147,7 +155,8 @@ def main() -> None:
     med = {label: statistics.median(s) for label, s in samples.items() if s}
     nb = med["numba RK4"]
     print(
-        f"interval: {args.periods} mesh periods ({t_end * 1e3:.2f} ms) from the operating point; "
+        f"interval: {args.periods} mesh periods ({t_end * 1e3:.2f} ms) at Omega {args.Omega:g}, "
+        f"zeta {args.zeta:g}, after {args.transient} periods; "
         f"RK4 {steps} steps of T_m/{spp}; medians of interleaved rounds"
     )
     for label, t in med.items():

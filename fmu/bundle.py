@@ -31,6 +31,7 @@ CORE_MODULES = (
     "parameters.py",
     "operating_point.py",
     "numerics.py",
+    "contact.py",
 )
 RUNTIME_MODULES = ("slave.py", "compiled.py")
 

@@ -11,6 +11,7 @@ compiled by numba on arrays when the host process can import numba
 
 import math
 
+from . import contact
 from . import gear_train as gt
 from . import torque_converter as tc
 from ._kernel import kernel
@@ -21,7 +22,7 @@ GEAR_TRAIN = 0
 TORQUE_CONVERTER = 1
 
 N_PORTS = 2
-WORK_ROWS = 5  # k1..k4 and the trial state of RK4
+WORK_ROWS = 10  # k1..k4, the trial state; the saved state; the mesh gaps at both ends
 
 # The internal RK4 step is bounded by the dynamics, never by the host's communication
 # step (max_step): at most the monolithic reference's step, a 128th of the mesh period
@@ -101,31 +102,80 @@ def augmented(model, t, y, u, p, dy):
 
 
 @kernel
-def rk4(model, t, y, h, n_steps, u, p, work):
-    """Advance ``y`` in place by n_steps classical RK4 steps of size h from t.
-
-    ``work``: WORK_ROWS rows of len(y) scratch (lists, or a 2-D array).
-    """
+def rk4_step(model, t, y, h, u, p, work):
+    """One classical RK4 step of size h from t, in place; ``work``: rows 0-4."""
     m = len(y)
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
     k4 = work[3]
     tmp = work[4]
-    for i in range(n_steps):
-        ti = t + i * h
-        augmented(model, ti, y, u, p, k1)
+    augmented(model, t, y, u, p, k1)
+    for j in range(m):
+        tmp[j] = y[j] + 0.5 * h * k1[j]
+    augmented(model, t + 0.5 * h, tmp, u, p, k2)
+    for j in range(m):
+        tmp[j] = y[j] + 0.5 * h * k2[j]
+    augmented(model, t + 0.5 * h, tmp, u, p, k3)
+    for j in range(m):
+        tmp[j] = y[j] + h * k3[j]
+    augmented(model, t + h, tmp, u, p, k4)
+    for j in range(m):
+        y[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@kernel
+def located_step(t, y, h, u, p, work):
+    """One gear-train step from t to t + h, in place, cut at every contact change inside
+    it (``prhts.contact``, as the monolithic reference's ``rk4_located``); rows 6 and 7 of
+    ``work`` hold the mesh gaps at (t, y) on entry and at the step's end on return."""
+    m = len(y)
+    saved = work[5]
+    d0 = work[6]
+    v0 = work[7]
+    d1 = work[8]
+    v1 = work[9]
+    start = t
+    left = h
+    for cut in range(contact.MAX_CUTS + 1):
         for j in range(m):
-            tmp[j] = y[j] + 0.5 * h * k1[j]
-        augmented(model, ti + 0.5 * h, tmp, u, p, k2)
+            saved[j] = y[j]
+        rk4_step(GEAR_TRAIN, start, y, left, u, p, work)
+        c, s = gt.mesh_clock(start + left, p)
+        contact.mesh_gaps(c, s, y, p, d1, v1)
+        if cut == contact.MAX_CUTS:
+            break
+        f = contact.first_crossing(d0, v0, d1, v1, left, p)
+        if f >= 1.0 - contact.MIN_FRACTION:
+            break
         for j in range(m):
-            tmp[j] = y[j] + 0.5 * h * k2[j]
-        augmented(model, ti + 0.5 * h, tmp, u, p, k3)
-        for j in range(m):
-            tmp[j] = y[j] + h * k3[j]
-        augmented(model, ti + h, tmp, u, p, k4)
-        for j in range(m):
-            y[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            y[j] = saved[j]
+        piece = f * left
+        rk4_step(GEAR_TRAIN, start, y, piece, u, p, work)
+        c, s = gt.mesh_clock(start + piece, p)
+        contact.mesh_gaps(c, s, y, p, d0, v0)
+        start += piece
+        left = h - (start - t)
+    for i in range(2 * int(p[gt.N_PLANETS])):
+        d0[i] = d1[i]
+        v0[i] = v1[i]
+
+
+@kernel
+def rk4(model, t, y, h, n_steps, u, p, work):
+    """Advance ``y`` in place by n_steps RK4 steps of size h from t; the gear train's
+    cut at every contact change inside them (:func:`located_step`).
+
+    ``work``: WORK_ROWS rows of len(y) scratch (lists, or a 2-D array).
+    """
+    if model == GEAR_TRAIN:
+        c, s = gt.mesh_clock(t, p)
+        contact.mesh_gaps(c, s, y, p, work[6], work[7])
+        for i in range(n_steps):
+            located_step(t + i * h, y, h, u, p, work)
+    else:
+        for i in range(n_steps):
+            rk4_step(model, t + i * h, y, h, u, p, work)
 
 
 def max_step(model, t, y, u, p) -> float:

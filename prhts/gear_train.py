@@ -122,11 +122,7 @@ def planet_excitation(c, s, p, n):
     theta_s = w_m t + psi_sn and theta_r = w_m t + phi_r + psi_rn of this planet.
     """
     w = p[OMEGA_M]
-    j = PHASES + PLANET_SLOTS * n
-    cs = c * p[j] - s * p[j + 1]
-    ss = s * p[j] + c * p[j + 1]
-    cr = c * p[j + 2] - s * p[j + 3]
-    sr = s * p[j + 2] + c * p[j + 3]
+    cs, ss, cr, sr = mesh_angles(c, s, p, n)
     # both stiffness waves k = k_m + sum_h a_h cos(h theta) in one loop: the harmonics come
     # from the angle-addition recurrence (no further trigonometric calls), and a loop here
     # rather than a helper called twice keeps the hot path free of calls numba cannot inline
@@ -144,16 +140,31 @@ def planet_excitation(c, s, p, n):
         dks -= h * a_s * shs
         k_r += a_r * chr_
         dkr -= h * a_r * shr
+    e_s, e_r, de_s, de_r = transmission_errors(cs, ss, cr, sr, p, n)
+    return k_s, k_r, e_s, e_r, de_s, de_r, w * dks, w * dkr
+
+
+@kernel
+def mesh_angles(c, s, p, n):
+    """cos and sin of planet n's sun and ring mesh angles, theta_s = w_m t + psi_sn and
+    theta_r = w_m t + phi_r + psi_rn, from the mesh clock ``c, s`` by angle addition with
+    the packed cos and sin of the offsets: (cos theta_s, sin theta_s, cos theta_r, sin theta_r)."""
+    j = PHASES + PLANET_SLOTS * n
     return (
-        k_s,
-        k_r,
-        p[E_S] * cs + p[j + 4],
-        p[E_R] * cr + p[j + 4],
-        -p[E_S] * w * ss,
-        -p[E_R] * w * sr,
-        w * dks,
-        w * dkr,
+        c * p[j] - s * p[j + 1],
+        s * p[j] + c * p[j + 1],
+        c * p[j + 2] - s * p[j + 3],
+        s * p[j + 2] + c * p[j + 3],
     )
+
+
+@kernel
+def transmission_errors(cs, ss, cr, sr, p, n):
+    """Static transmission error e = e_a cos(theta) + the planet's pin offset of its sun
+    and ring meshes, and their time derivatives: (e_s, e_r, de_s, de_r), m and m/s."""
+    w = p[OMEGA_M]
+    offset = p[PHASES + PLANET_SLOTS * n + 4]
+    return p[E_S] * cs + offset, p[E_R] * cr + offset, -p[E_S] * w * ss, -p[E_R] * w * sr
 
 
 @kernel

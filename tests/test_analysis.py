@@ -50,8 +50,8 @@ def test_classification_labels():
     assert classify(p2, 0 * p2).label == "P2"
     chaos = logistic(600)
     assert classify(chaos, np.roll(chaos, 1)).label == "chaos"
-    vetoed = classify(chaos, np.roll(chaos, 1), lle=-0.001)  # the exponent decides
-    assert vetoed.label == "QP" and not vetoed.criteria_agree
+    vetoed = classify(chaos, np.roll(chaos, 1), lle=-0.001)  # the exponent decides: not chaos
+    assert vetoed.label == "aperiodic" and not vetoed.criteria_agree
     assert (
         classify(0.01 * chaos + np.cos(0.7 * np.arange(600)), 0 * chaos, lle=0.009).label == "chaos"
     )
@@ -81,3 +81,53 @@ def test_lyapunov_exponents_of_both_engines(fmu_paths, tmp_path, params, chaotic
         assert 0.4 < c / m < 2.5  # finite-time estimates of the same exponent
     else:
         assert m < 0.0005 and c < 0.0005
+
+
+def test_long_periods_are_periods_and_qp_needs_invariant_curves():
+    k = np.arange(1000)
+    rng = np.random.default_rng(3)
+    orbit = rng.uniform(-1, 0, 18)  # period 18: a period, not QP
+    c = classify(orbit[k % 18], orbit[(k + 5) % 18], lle=-2e-5)
+    assert (c.label, c.period) == ("P18", 18)
+    # a torus around a P2 orbit: two closed curves visited in turn (the paper's Fig. 9a)
+    theta = 2 * np.pi * 0.5 * (np.sqrt(5) - 1) * k
+    side = np.where(k % 2, -0.8, -0.1)
+    torus = classify(side + 0.2 * np.cos(theta), 0.01 * np.sin(theta) + side / 3, lle=1e-4)
+    assert (torus.label, torus.curves) == ("QP", 2)
+    # the same points scattered off their curves: no torus, no positive exponent
+    cloud = classify(side + 0.2 * rng.standard_normal(1000), rng.standard_normal(1000), lle=1e-4)
+    assert (cloud.label, cloud.curves) == ("aperiodic", 0)
+    # a curve, but the points creep along it (a slow transient), they do not turn round it
+    creep = np.linspace(0.0, 1.0, 1000)
+    assert classify(np.cos(creep), np.sin(creep), lle=-1e-5).label == "aperiodic"
+    # on curves, but the exponent says chaos: chaos
+    assert classify(side + 0.2 * np.cos(theta), np.sin(theta), lle=0.01).label == "chaos"
+
+
+def test_invariant_curves_of_the_model_and_not_of_its_chaos():
+    """The torus past the second P2 branch's Neimark-Sacker point (zeta 0.045 at Omega 1.3)
+    is two closed curves; the chaos at Omega 1.5 is not a curve."""
+    from prhts.analysis.torus import invariant_curves
+    from prhts.engine import poincare
+
+    for zeta, omega, curves in ((0.045, 1.3, 2), (0.035, 1.5, 0)):
+        engine = MonolithicEngine(SystemParams().replace(Omega=omega, zeta=zeta))
+        sec = poincare(engine, 1500, 600)
+        assert invariant_curves(sec.x, sec.x_dot) == curves, (omega, zeta)
+
+
+def test_the_transient_extends_until_the_section_settles():
+    """Omega 1.3, zeta 0.035: a P18 window the orbit needs about 2500 periods to lock into
+    (to 1e-3); a fixed 1000-period transient reads it as aperiodic."""
+    from prhts.analysis.settle import settle
+
+    params = SystemParams().replace(Omega=1.3, zeta=0.035)
+    run = settle(MonolithicEngine(params), 1000, 500, 6000)
+    assert run.settled and 1000 < run.transient <= 6000
+    assert classify(run.section.x, run.section.x_dot, -2e-5).label == "P18"
+    short = settle(MonolithicEngine(params), 1000, 500, 1000)
+    assert not short.settled and short.transient == 1000
+    assert classify(short.section.x, short.section.x_dot, -2e-5).label != "P18"
+    # a point that is periodic at once costs no more than the fixed transient
+    quick = settle(MonolithicEngine(SystemParams()), 1000, 500, 6000)
+    assert quick.settled and quick.transient == 1000

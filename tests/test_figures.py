@@ -55,7 +55,7 @@ def test_paper_figures_smoke(fmu_paths, tmp_path):
     )
     tags = [f"Omega_{w}" for w in OMEGA_POINTS] + [f"zeta_{z}" for z in ZETA_POINTS]
     names = ["fig04_bifurcation_Omega", "fig10_bifurcation_zeta", "regime_map"]
-    names += ["spectra_Omega", "spectra_zeta", "overlay_bifurcation_Omega"]
+    names += ["spectra_Omega", "spectra_zeta", "overlay_bifurcation_Omega", "transient_zeta_0.035"]
     names += [f"dynamics_{t}" for t in tags] + [f"overlay_{t}" for t in tags[:2]]
     for name in names:
         for ext in ("png", "pdf"):
@@ -65,4 +65,7 @@ def test_paper_figures_smoke(fmu_paths, tmp_path):
     assert sorted(table) == sorted(titles)
     for title in titles:
         label = table[title]["label"]
-        assert label in ("QP", "chaos") or (label[0] == "P" and label[1:].isdigit()), label
+        assert label in ("QP", "chaos", "aperiodic") or (label[0] == "P" and label[1:].isdigit()), (
+            label
+        )
+        assert table[title]["transient"] >= 1500 and isinstance(table[title]["settled"], bool)

@@ -123,3 +123,41 @@ def test_neimark_sacker_and_fold_located_where_multipliers_cross():
     ]
     fold = fq.locate(scalar, pts[0], pts[1], "fold", tol=1e-6)
     assert abs(fold.value) < 2e-6
+
+
+@pytest.mark.parametrize("omega,periods", [(1.1, 1), (1.2, 2)], ids=["P1", "P2"])
+def test_benettin_exponent_of_a_periodic_orbit_is_its_floquet_multiplier(omega, periods):
+    """λ T = log|μ_max| within 10 %: the aligned separation follows the slowest direction
+    (μ_max = 0.9999 per period, a driveline mode: about -1.1e-5 per τ)."""
+    from prhts.analysis.lyapunov import largest_lyapunov
+    from prhts.engine import MonolithicEngine
+
+    params = SystemParams().replace(Omega=omega, zeta=0.035)
+    pmap = fq.PRHTSMap(params, y_template=fq.attractor_state(params, 3000))
+    orbit = fq.shoot(pmap, pmap.reduce(pmap.y_template), periods)
+    assert orbit.stable and orbit.residual < 1e-8
+    engine = MonolithicEngine(params)
+    engine.set_state(pmap.expand(orbit.z)[0])
+    lam = largest_lyapunov(engine, periods=3000, seed=1).exponent
+    tau_per_period = params.gear.omega_n * params.gear.mesh_period
+    expected = np.log(np.max(np.abs(orbit.multipliers))) / (periods * tau_per_period)
+    assert lam == pytest.approx(expected, rel=0.1), (lam, expected)
+    # counted from the first period, as before the alignment, it is far off
+    unaligned = largest_lyapunov(
+        MonolithicEngine(params), y0=pmap.expand(orbit.z)[0], periods=3000, seed=1, align=0
+    ).exponent
+    assert unaligned < 5 * expected
+
+
+def test_bifurcation_points_do_not_move_with_the_step():
+    """P1's period doubling in Omega at 128 and 1024 steps per period: equal to 1e-4 (the
+    reference cuts its steps at contact changes, so the map is converged at 128)."""
+    base = SystemParams().replace(zeta=0.035)
+    located = []
+    for spp in (128, 1024):
+        make = fq.prhts_map_factory(base, "Omega", spp)
+        y = fq.attractor_state(base.replace(Omega=1.125), 2000, spp)
+        branch = fq.continue_branch(make, np.arange(1.125, 1.1451, 0.01), y)
+        located.append(fq.first_instability(make, branch, 1e-5))
+    assert [b.kind for b in located] == ["PD", "PD"]
+    assert abs(located[0].value - located[1].value) < 1e-4, [b.value for b in located]

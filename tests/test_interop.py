@@ -149,7 +149,8 @@ def test_libcosim_fixed_step_is_our_units_with_libcosims_transfer_order(
     assert_round_off(lc, master_lagged, "libcosim fixed-step vs lagged units")
 
     x, x_jacobi = lc["gear.x"], master_jacobi["gear.x"]
-    assert 1.28e-4 < max_diff(x, x_jacobi) < 1.50e-4  # measured 1.39e-4
+    assert 1.38e-4 < max_diff(x, x_jacobi) < 1.66e-4  # measured 1.51e-4 (1.39e-4 before the
+    # reference cut its steps at contact changes)
     err_lc, err_ours = max_diff(x, x_ref(lc.time)), max_diff(x_jacobi, x_ref(lc.time))
     assert 0.0185 < err_lc < 0.0217  # measured 0.0201
     assert 0.0184 < err_ours < 0.0216  # measured 0.0200
@@ -199,8 +200,10 @@ def test_libcosim_ecco_adapts_the_step_to_the_bond_power_residual(
     assert err < 0.35 * err_ours  # measured 0.29
     assert 0.95 < err / (err_fixed * np.mean(h) / H) < 1.2  # measured 1.078
     for (a, b), (low, high) in (
-        (("gear.work_sun", "converter.work_pump"), (1.9e-6, 2.9e-6)),  # measured 2.43e-6
-        (("gear.work_input", "converter.work_turbine"), (-2.2e-6, -1.4e-6)),  # measured -1.82e-6
+        # measured 7.75e-6 and -1.65e-6 (2.43e-6 and -1.82e-6 before the gear train cut its
+        # steps at contact changes: ECCO's steps are not whole fractions of the mesh period)
+        (("gear.work_sun", "converter.work_pump"), (6.2e-6, 9.3e-6)),
+        (("gear.work_input", "converter.work_turbine"), (-2.0e-6, -1.3e-6)),
     ):
         residual = (run[a][-1] + run[b][-1]) / abs(run[a][-1])
         assert low < residual < high, (a, residual)
@@ -303,7 +306,7 @@ def test_ecos_runs_our_ssp(ecos, ssp, tmp_path, master_lagged, master_jacobi):
         assert np.all(np.abs(column - master_lagged[name]) <= tol), name
     # the feedthrough lag of the physical shaft dampers: measured 1.396e-4 (+-8 %); it was
     # 0.0435 with the former 5 N.m.s/rad pump-shaft damper
-    assert 1.28e-4 < max_diff(out["gear::x[REAL]"][1:], master_jacobi["gear.x"]) < 1.51e-4
+    assert 1.38e-4 < max_diff(out["gear::x[REAL]"][1:], master_jacobi["gear.x"]) < 1.66e-4
 
 
 def test_libcosim_ssp_loader_takes_the_default_step_from_our_ssp(ssp):

@@ -86,7 +86,11 @@ def test_hot_loop_counts_no_references_and_inlines_the_equations():
 
 
 def test_compiled_rk4_equals_plain_python_rk4():
-    """mono.advance against a plain-Python RK4 of the plain-Python equations, 200 steps."""
+    """mono.advance against a plain-Python RK4 of the plain-Python equations, cut at the
+    contact changes by the plain-Python ``prhts.contact``: 200 steps of 1e-5 s (about 12
+    per mesh period, so that contacts change inside steps and steps are cut)."""
+    from prhts import contact
+    from prhts import gear_train as gt
     from prhts import monolithic as mono
 
     pg, pc, y0 = prepare()
@@ -96,16 +100,37 @@ def test_compiled_rk4_equals_plain_python_rk4():
     mono.advance(y, 0.0, dt, 200, 0, pg, pc, mono.work_buffer(y.size), out[0], out)
     yp, pgl, pcl = y0.tolist(), pg.tolist(), pc.tolist()
     n = len(yp)
-    k = [[0.0] * n for _ in range(4)]
-    for i in range(200):
-        t = i * dt
+    meshes = 2 * int(pg[gt.N_PLANETS])
+
+    def rk4(t, yp, h):
+        k = [[0.0] * n for _ in range(4)]
         system.rhs(t, yp, pgl, pcl, k[0])
-        system.rhs(t + 0.5 * dt, [yp[j] + 0.5 * dt * k[0][j] for j in range(n)], pgl, pcl, k[1])
-        system.rhs(t + 0.5 * dt, [yp[j] + 0.5 * dt * k[1][j] for j in range(n)], pgl, pcl, k[2])
-        system.rhs(t + dt, [yp[j] + dt * k[2][j] for j in range(n)], pgl, pcl, k[3])
-        yp = [
-            yp[j] + dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]) for j in range(n)
+        system.rhs(t + 0.5 * h, [yp[j] + 0.5 * h * k[0][j] for j in range(n)], pgl, pcl, k[1])
+        system.rhs(t + 0.5 * h, [yp[j] + 0.5 * h * k[1][j] for j in range(n)], pgl, pcl, k[2])
+        system.rhs(t + h, [yp[j] + h * k[2][j] for j in range(n)], pgl, pcl, k[3])
+        return [
+            yp[j] + h / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]) for j in range(n)
         ]
+
+    def gaps(t, yp):
+        d, v = [0.0] * meshes, [0.0] * meshes
+        contact.mesh_gaps(*gt.mesh_clock(t, pgl), yp, pgl, d, v)
+        return d, v
+
+    cuts = 0
+    for i in range(200):
+        t, end = i * dt, i * dt + dt
+        while True:
+            left = dt - (t - i * dt)
+            trial = rk4(t, yp, left)
+            f = contact.first_crossing(*gaps(t, yp), *gaps(end, trial), left, pgl)
+            if f >= 1.0 - contact.MIN_FRACTION:
+                yp = trial
+                break
+            yp = rk4(t, yp, f * left)
+            t += f * left
+            cuts += 1
+    assert cuts > 10  # the comparison covers the cut steps
     np.testing.assert_allclose(y, yp, rtol=1e-12, atol=0)
 
 

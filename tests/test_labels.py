@@ -12,7 +12,8 @@ from orchestration.sweep import SweepConfig, run_sweep
 @pytest.fixture(scope="module")
 def sweeps(fmu_paths, tmp_path_factory):
     """Both engines at one point of each regime of the Ω sweep at ζ = 0.035, with the main
-    job's settings (fresh starts, 400 transient and 100 recorded periods) and λ."""
+    job's settings (fresh starts, at least 1500 transient periods until settled, 200
+    recorded) and λ."""
     from dask.distributed import LocalCluster
 
     tmp = tmp_path_factory.mktemp("labels")
@@ -27,8 +28,8 @@ def sweeps(fmu_paths, tmp_path_factory):
                 stop=1.46,
                 points=5,
                 engine=engine,
-                transient=400,
-                record=100,
+                transient=1500,
+                record=200,
                 lle_periods=1000,
                 ssp=str(ssp),
             )
@@ -41,6 +42,7 @@ def sweeps(fmu_paths, tmp_path_factory):
 def test_cosimulation_labels_agree_with_the_monolithic_reference(sweeps):
     comparison = compare_labels(sweeps["monolithic"], sweeps["cosim"])
     assert [p.reference for p in comparison.points] == ["P1", "P2", "QP", "chaos", "chaos"]
+    assert all(p.settled_reference and p.settled_other for p in comparison.points)
     assert comparison.agreeing == 5, comparison.table()
     assert "Benettin, 1000 periods" in comparison.criterion
     for p in comparison.points:  # the exponents agree in sign and size where it matters
@@ -61,6 +63,16 @@ def test_a_differing_label_exits_1_and_bad_input_exits_2(sweeps, tmp_path, capsy
     assert main([str(sweeps["monolithic"]), str(tmp_path / "changed.nc")]) == 1
     out = capsys.readouterr().out
     assert "labels agree at 4 of 5 points" in out and "P2 (reference) vs P4" in out
+
+    # the same difference where the other sweep's section did not settle: undecided, exit 0
+    unsettled = changed.copy()
+    flags = unsettled["settled"].values.copy()
+    flags[1] = False
+    unsettled["settled"] = ("point", flags)
+    unsettled.to_netcdf(tmp_path / "unsettled.nc")
+    assert main([str(sweeps["monolithic"]), str(tmp_path / "unsettled.nc")]) == 0
+    out = capsys.readouterr().out
+    assert "undecided at 1" in out and "P4*" in out and "<- undecided" in out
 
     other = changed.assign_coords(value=("point", changed["value"].values + 0.01))
     other.to_netcdf(tmp_path / "shifted.nc")

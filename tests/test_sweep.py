@@ -208,8 +208,12 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
         ),
         (
             ["--transient", "2000000000"],
-            "error: --transient + --record + --lle must be at most 1000000000 mesh periods per "
-            "point (got 2000001100)",
+            "error: --max-transient + --record + 2 x --lle must be at most 1000000000 mesh "
+            "periods per point (got 10000002200)",
+        ),
+        (
+            ["--transient", "100", "--max-transient", "50"],
+            "error: --max-transient must be >= --transient (got 50 < 100)",
         ),
     ],
 )

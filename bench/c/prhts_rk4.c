@@ -166,30 +166,174 @@ void prhts_rhs(double t, const double *y, const double *pg, const double *pc, do
     rhs_clocked(c, s, y, pg, pc, dy);
 }
 
-/* n_steps classical RK4 steps from t0, in place; work: 5 * size doubles.  As in
- * monolithic.rk4_step, the mesh clock once per distinct stage time (t + dt/2 twice). */
-void prhts_rk4(double *y, int size, double t0, double dt, long n_steps, const double *pg,
-               const double *pc, double *work)
+/* monolithic.rk4_step: one classical RK4 step in place, the mesh clock once per distinct
+ * stage time (t + dt/2 twice); the clock at t + dt into c4, s4 */
+static void rk4_step(double *y, int size, double t, double dt, const double *pg, const double *pc,
+                     double *work, double *c4, double *s4)
 {
     double *k1 = work, *k2 = work + size, *k3 = work + 2 * size, *k4 = work + 3 * size;
     double *tmp = work + 4 * size;
-    for (long i = 0; i < n_steps; i++) {
-        const double t = t0 + i * dt;
-        double c1, s1, c2, s2, c4, s4;
-        mesh_clock(t, pg, &c1, &s1);
-        mesh_clock(t + 0.5 * dt, pg, &c2, &s2);
-        mesh_clock(t + dt, pg, &c4, &s4);
-        rhs_clocked(c1, s1, y, pg, pc, k1);
-        for (int j = 0; j < size; j++)
-            tmp[j] = y[j] + 0.5 * dt * k1[j];
-        rhs_clocked(c2, s2, tmp, pg, pc, k2);
-        for (int j = 0; j < size; j++)
-            tmp[j] = y[j] + 0.5 * dt * k2[j];
-        rhs_clocked(c2, s2, tmp, pg, pc, k3);
-        for (int j = 0; j < size; j++)
-            tmp[j] = y[j] + dt * k3[j];
-        rhs_clocked(c4, s4, tmp, pg, pc, k4);
-        for (int j = 0; j < size; j++)
-            y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    double c1, s1, c2, s2;
+    mesh_clock(t, pg, &c1, &s1);
+    mesh_clock(t + 0.5 * dt, pg, &c2, &s2);
+    mesh_clock(t + dt, pg, c4, s4);
+    rhs_clocked(c1, s1, y, pg, pc, k1);
+    for (int j = 0; j < size; j++)
+        tmp[j] = y[j] + 0.5 * dt * k1[j];
+    rhs_clocked(c2, s2, tmp, pg, pc, k2);
+    for (int j = 0; j < size; j++)
+        tmp[j] = y[j] + 0.5 * dt * k2[j];
+    rhs_clocked(c2, s2, tmp, pg, pc, k3);
+    for (int j = 0; j < size; j++)
+        tmp[j] = y[j] + dt * k3[j];
+    rhs_clocked(*c4, *s4, tmp, pg, pc, k4);
+    for (int j = 0; j < size; j++)
+        y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+}
+
+/* contact.mesh_gaps: deflection and rate of every mesh (sun 2n, ring 2n + 1) */
+static void mesh_gaps(double c, double s, const double *y, const double *pg, double *d, double *v)
+{
+    const int n_pl = (int)pg[GT_N_PLANETS];
+    const int m = 3 + n_pl;
+    const double w = pg[GT_OMEGA_M];
+    const double ca = pg[GT_COS_A];
+    for (int i = 0; i < n_pl; i++) {
+        const int j = GT_PHASES + GT_PLANET_SLOTS * i;
+        const double cs = c * pg[j] - s * pg[j + 1];
+        const double ss = s * pg[j] + c * pg[j + 1];
+        const double cr = c * pg[j + 2] - s * pg[j + 3];
+        const double sr = s * pg[j + 2] + c * pg[j + 3];
+        const double e_s = pg[GT_E_S] * cs + pg[j + 4], e_r = pg[GT_E_R] * cr + pg[j + 4];
+        const double de_s = -pg[GT_E_S] * w * ss, de_r = -pg[GT_E_R] * w * sr;
+        d[2 * i] = y[GT_S] - y[GT_C] * ca + y[GT_P1 + i] + e_s;
+        d[2 * i + 1] = y[GT_R] - y[GT_C] * ca - y[GT_P1 + i] + e_r;
+        v[2 * i] = y[m + GT_S] - y[m + GT_C] * ca + y[m + GT_P1 + i] + de_s;
+        v[2 * i + 1] = y[m + GT_R] - y[m + GT_C] * ca - y[m + GT_P1 + i] + de_r;
     }
+}
+
+/* contact._cubic, _root, _first_root, first_crossing */
+static double cubic(double a0, double a1, double a2, double a3, double s)
+{
+    return a0 + s * (a1 + s * (a2 + s * a3));
+}
+
+static double cubic_root(double a0, double a1, double a2, double a3, double lo, double hi)
+{
+    double g_lo = cubic(a0, a1, a2, a3, lo);
+    for (int i = 0; i < CT_ROOT_ITERATIONS; i++) {
+        const double mid = 0.5 * (lo + hi);
+        const double g_mid = cubic(a0, a1, a2, a3, mid);
+        if ((g_mid < 0.0) == (g_lo < 0.0)) {
+            lo = mid;
+            g_lo = g_mid;
+        } else {
+            hi = mid;
+        }
+        if (hi - lo <= 1e-15)
+            break;
+    }
+    return hi;
+}
+
+static double first_root(double g0, double m0, double g1, double m1, double s_min)
+{
+    const double b1 = g0 + m0 / 3.0;
+    const double b2 = g1 - m1 / 3.0;
+    if (g0 > 0.0 && b1 > 0.0 && b2 > 0.0 && g1 > 0.0)
+        return CT_NO_CROSSING;
+    if (g0 < 0.0 && b1 < 0.0 && b2 < 0.0 && g1 < 0.0)
+        return CT_NO_CROSSING;
+    const double a0 = g0, a1 = m0;
+    const double a2 = 3.0 * (g1 - g0) - 2.0 * m0 - m1;
+    const double a3 = 2.0 * (g0 - g1) + m0 + m1;
+    double edges[3] = {2.0, 2.0, 1.0};
+    if (a3 != 0.0) {
+        const double q = a2 * a2 - 3.0 * a3 * a1;
+        if (q >= 0.0) {
+            const double r = sqrt(q);
+            const double u = (-a2 - r) / (3.0 * a3);
+            const double w = (-a2 + r) / (3.0 * a3);
+            edges[0] = fmin(u, w);
+            edges[1] = fmax(u, w);
+        }
+    } else if (a2 != 0.0) {
+        edges[0] = -a1 / (2.0 * a2);
+    }
+    double lo = s_min;
+    double g_lo = cubic(a0, a1, a2, a3, lo);
+    for (int k = 0; k < 3; k++) {
+        if (edges[k] <= lo)
+            continue;
+        const double hi = fmin(edges[k], 1.0);
+        const double g_hi = cubic(a0, a1, a2, a3, hi);
+        if ((g_lo < 0.0) != (g_hi < 0.0) || g_hi == 0.0)
+            return cubic_root(a0, a1, a2, a3, lo, hi);
+        lo = hi;
+        g_lo = g_hi;
+        if (lo >= 1.0)
+            break;
+    }
+    return CT_NO_CROSSING;
+}
+
+static double first_crossing(const double *d0, const double *v0, const double *d1,
+                             const double *v1, double h, const double *pg)
+{
+    const double b = pg[GT_BACKLASH];
+    double first = CT_NO_CROSSING;
+    for (int i = 0; i < 2 * (int)pg[GT_N_PLANETS]; i++) {
+        const double m0 = h * v0[i], m1 = h * v1[i];
+        double s = first_root(d0[i] - b, m0, d1[i] - b, m1, CT_MIN_FRACTION);
+        if (s < first)
+            first = s;
+        s = first_root(d0[i] + b, m0, d1[i] + b, m1, CT_MIN_FRACTION);
+        if (s < first)
+            first = s;
+    }
+    return first;
+}
+
+/* monolithic.rk4_located: one step cut at every contact change inside it */
+static void rk4_located(double *y, int size, double t, double dt, const double *pg,
+                        const double *pc, double *work)
+{
+    double *saved = work + 5 * size, *d0 = work + 6 * size, *v0 = work + 7 * size;
+    double *d1 = work + 8 * size, *v1 = work + 9 * size;
+    double start = t, left = dt, c, s;
+    for (int cut = 0; cut <= CT_MAX_CUTS; cut++) {
+        for (int j = 0; j < size; j++)
+            saved[j] = y[j];
+        rk4_step(y, size, start, left, pg, pc, work, &c, &s);
+        mesh_gaps(c, s, y, pg, d1, v1);
+        if (cut == CT_MAX_CUTS)
+            break;
+        const double f = first_crossing(d0, v0, d1, v1, left, pg);
+        if (f >= 1.0 - CT_MIN_FRACTION)
+            break;
+        for (int j = 0; j < size; j++)
+            y[j] = saved[j];
+        const double h = f * left;
+        rk4_step(y, size, start, h, pg, pc, work, &c, &s);
+        mesh_gaps(c, s, y, pg, d0, v0);
+        start += h;
+        left = dt - (start - t);
+    }
+    for (int i = 0; i < 2 * (int)pg[GT_N_PLANETS]; i++) {
+        d0[i] = d1[i];
+        v0[i] = v1[i];
+    }
+}
+
+/* monolithic.advance without recording: n_steps reference steps from t0, in place;
+ * work: 10 * size doubles (monolithic.WORK_ROWS rows) */
+void prhts_rk4(double *y, int size, double t0, double dt, long n_steps, const double *pg,
+               const double *pc, double *work)
+{
+    double c, s;
+    mesh_clock(t0, pg, &c, &s);
+    mesh_gaps(c, s, y, pg, work + 6 * size, work + 7 * size);
+    for (long i = 0; i < n_steps; i++)
+        rk4_located(y, size, t0 + i * dt, dt, pg, pc, work);
 }

@@ -25,6 +25,8 @@ from prhts import monolithic as mono
 from prhts.analysis import amplitude_spectrum, classify
 from prhts.analysis.classify import criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.analysis.settle import settle
+from prhts.engine import MonolithicEngine
 from prhts.numerics import REFERENCE_STEPS
 
 from ..cliutil import Parser, Status, positive_int
@@ -131,14 +133,20 @@ def save(fig, out: Path, name: str) -> list:
     return paths
 
 
+SAMPLE_MAX_TRANSIENT = 10000  # as prhts sample-points
+
+
 def sample_point(params: SystemParams, lle_periods: int, record: int, transient: int):
-    sec = mono.poincare_section(params, transient_periods=transient, periods=record)
-    lle = largest_lyapunov(params, y0=sec.y_final, periods=lle_periods)
-    c = classify(sec["x"][1:], sec["x_dot"][1:], lle.exponent)
-    run = mono.simulate(
-        params, periods=60, steps_per_period=REFERENCE_STEPS, y0=sec.y_final, t0=0.0
-    )
-    return sec, run, c, lle
+    """Section, time history, label and λ at a sample point: the transient extended
+    until the section settles (``prhts.analysis.settle``), as ``prhts sample-points``."""
+    engine = MonolithicEngine(params)
+    settled = settle(engine, transient, record, max(transient, SAMPLE_MAX_TRANSIENT))
+    y_section = engine.get_state()
+    lle = largest_lyapunov(params, y0=y_section, periods=lle_periods)
+    sec = settled.section
+    c = classify(sec.x, sec.x_dot, lle.exponent)
+    run = mono.simulate(params, periods=60, steps_per_period=REFERENCE_STEPS, y0=y_section, t0=0.0)
+    return settled, run, c, lle
 
 
 def dynamics_figure(params, title, sec, run, c, out, name):
@@ -152,11 +160,36 @@ def dynamics_figure(params, title, sec, run, c, out, name):
     b.set_xlabel("x")
     b.set_ylabel("dx/dτ")
     b.set_title("(b) phase plane")
-    p.plot(sec["x"][1:], sec["x_dot"][1:], ".", ms=2)
+    p.plot(sec.section.x, sec.section.x_dot, ".", ms=2)
     p.set_xlabel("x")
     p.set_ylabel("dx/dτ")
-    p.set_title("(c) Poincaré map")
-    fig.suptitle(f"{title}: {c.label}  (K = {c.k01:.2f}, λ = {c.lle:.2e} / τ)")
+    p.set_title(f"(c) Poincaré map, {len(sec.section.x)} points")
+    settled = "" if sec.settled else ", not settled"
+    fig.suptitle(
+        f"{title}: {c.label}  (K = {c.k01:.2f}, λ = {c.lle:.2e} / τ; "
+        f"after {sec.transient} transient periods{settled})"
+    )
+    return save(fig, out, name)
+
+
+def transient_figure(params, title, windows, out, name):
+    """The Poincaré section in successive windows from the operating point: how long the
+    motion takes to settle (``windows``: (first, last) period pairs, increasing)."""
+    engine = MonolithicEngine(params)
+    fig, axes = plt.subplots(
+        1, len(windows), figsize=(4.2 * len(windows), 3.6), constrained_layout=True, sharey=True
+    )
+    done = 0
+    for ax, (first, last) in zip(axes, windows, strict=True):
+        engine.advance(first - done, sample=False)
+        sec = engine.advance(last - first)
+        done = last
+        c = classify(sec.x, sec.x_dot, None)
+        ax.plot(sec.x, sec.x_dot, ".", ms=2)
+        ax.set_xlabel("x")
+        ax.set_title(f"periods {first}–{last}: {c.label}", fontsize=10)
+    axes[0].set_ylabel("dx/dτ")
+    fig.suptitle(f"{title}: the Poincaré map while the motion settles, from the operating point")
     return save(fig, out, name)
 
 
@@ -365,11 +398,20 @@ def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> in
         table[title] = {
             **c.as_dict(),
             "lle_first_half": lle.exponent_first_half,
-            "transient": s.sample_transient,
+            "transient": sec.transient,
+            "settled": sec.settled,
             "record": s.record,
             "lle_periods": s.lle_periods,
         }
         spectra.append((f"{title} ({c.label})", params, run))
+    with status.stage("the long transient at ζ = 0.035"):
+        written += transient_figure(
+            base.replace(Omega=ZETA_SWEEP_OMEGA, zeta=0.035),
+            f"Ω = {ZETA_SWEEP_OMEGA}, ζ = 0.035",
+            ((0, 500), (500, 1500), (2500, 3500)),
+            out,
+            "transient_zeta_0.035",
+        )
     written += spectra_figure(spectra[:4], out, "spectra_Omega")
     written += spectra_figure(spectra[4:], out, "spectra_zeta")
     if Path(args.ssp).is_file():

@@ -5,9 +5,12 @@
 
 The main job's check: the co-simulation sweep's labels against the monolithic
 reference's, both labelled with Benettin's exponent (``sweep --lle``).  Prints one line
-per point (value, both labels, both exponents, both 0-1 K) and a summary line; exit 0
-when every label agrees, 1 when one differs, 2 on bad input (different points, a sweep
-without exponents).
+per point (value, both labels, both exponents, both 0-1 K) and a summary line.  A label
+whose section did not settle within the sweep's maximum transient is marked ``*``; where
+the labels differ and one of them did not settle, the point is *undecided* (a transient's
+label against an attractor's), listed apart, not a disagreement.  Exit 0 when no settled
+labels differ, 1 when they do, 2 on bad input (different points, a sweep without
+exponents).
 """
 
 from __future__ import annotations
@@ -32,10 +35,21 @@ class PointLabels:
     lle_other: float
     k_reference: float
     k_other: float
+    settled_reference: bool = True
+    settled_other: bool = True
 
     @property
     def agree(self) -> bool:
         return self.reference == self.other
+
+    @property
+    def undecided(self) -> bool:
+        """Different labels, one of them from a section that did not settle."""
+        return not self.agree and not (self.settled_reference and self.settled_other)
+
+    @property
+    def differs(self) -> bool:
+        return not self.agree and not self.undecided
 
 
 @dataclass
@@ -48,24 +62,40 @@ class LabelComparison:
     def agreeing(self) -> int:
         return sum(p.agree for p in self.points)
 
+    @property
+    def differing(self) -> int:
+        return sum(p.differs for p in self.points)
+
     def table(self) -> str:
         lines = [
             f"{self.parameter:>8} {'branch':>6} {'reference':>9} {'other':>9}"
             f" {'λ ref /τ':>10} {'λ other /τ':>10} {'K ref':>6} {'K other':>7}"
         ]
         for p in self.points:
+            ref = p.reference + ("" if p.settled_reference else "*")
+            other = p.other + ("" if p.settled_other else "*")
+            note = "  <- differs" if p.differs else "  <- undecided" if p.undecided else ""
             lines.append(
-                f"{p.value:8.4f} {p.branch:>6} {p.reference:>9} {p.other:>9}"
+                f"{p.value:8.4f} {p.branch:>6} {ref:>9} {other:>9}"
                 f" {p.lle_reference:+10.2e} {p.lle_other:+10.2e}"
-                f" {p.k_reference:6.2f} {p.k_other:7.2f}" + ("" if p.agree else "  <- differs")
+                f" {p.k_reference:6.2f} {p.k_other:7.2f}" + note
             )
+        if any(not (p.settled_reference and p.settled_other) for p in self.points):
+            lines.append("* the section did not settle within the sweep's maximum transient")
         lines.append(self.summary())
         return "\n".join(lines)
 
     def summary(self) -> str:
         n = len(self.points)
-        differ = [p for p in self.points if not p.agree]
+        differ = [p for p in self.points if p.differs]
+        undecided = [p for p in self.points if p.undecided]
         text = f"labels agree at {self.agreeing} of {n} points ({self.criterion})"
+        if undecided:
+            text += (
+                f"; undecided at {len(undecided)} ("
+                + ", ".join(f"{self.parameter} = {p.value:.6g}" for p in undecided)
+                + ": not settled)"
+            )
         if differ:
             text += "; first difference at " + (
                 f"{self.parameter} = {differ[0].value:.6g}: "
@@ -92,6 +122,11 @@ def _open(path):
     if missing or "parameter" not in ds.attrs:
         raise ValueError(f"{path} is not a sweep results file (no {(missing or ['parameter'])[0]})")
     return ds
+
+
+def _settled(ds, i: int) -> bool:
+    """Whether point i's section settled (sweeps written before the flag: True)."""
+    return bool(ds["settled"].values[i]) if "settled" in ds.variables else True
 
 
 def compare_labels(reference: str | Path, other: str | Path) -> LabelComparison:
@@ -137,6 +172,8 @@ def compare_labels(reference: str | Path, other: str | Path) -> LabelComparison:
                 lle_other=float(oth["lle"].values[j]),
                 k_reference=float(ref["k01"].values[i]),
                 k_other=float(oth["k01"].values[j]),
+                settled_reference=_settled(ref, i),
+                settled_other=_settled(oth, j),
             )
         )
     crit_ref, crit_other = criterion(ref.attrs), criterion(oth.attrs)
@@ -171,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         except OSError as err:
             print(f"error: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
             return 2
-    return 0 if comparison.agreeing == len(comparison.points) else 1
+    return 0 if comparison.differing == 0 else 1
 
 
 if __name__ == "__main__":

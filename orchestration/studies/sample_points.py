@@ -4,10 +4,12 @@
     prhts sample-points --set epsilon=0.3
 
 At each point (Ω, ζ) of the paper's Figs. 5-8 and 11-15, each engine starts fresh on the
-operating point, discards ``--transient`` mesh periods, records ``--record`` Poincaré
-points and then measures Benettin's largest Lyapunov exponent over ``--lle`` periods
-from a random full-state perturbation (``prhts.analysis.lyapunov``, the same function
-for both engines).  The label is ``prhts.analysis.classify``'s.  Writes
+operating point, discards at least ``--transient`` mesh periods and more, window by
+window, until the section settles (``prhts.analysis.settle``, up to ``--max-transient``),
+records ``--record`` Poincaré points and then measures Benettin's largest Lyapunov
+exponent over ``--lle`` periods after as many periods of alignment, from a random
+full-state perturbation (``prhts.analysis.lyapunov``, the same function for both
+engines).  The label is ``prhts.analysis.classify``'s.  Writes
 ``sample_points.json`` and ``sample_points.md`` (paper / monolithic / co-simulation,
 with period, λ and K) to ``--out`` and prints the table; exit 0.
 """
@@ -22,7 +24,8 @@ from pathlib import Path
 from prhts import SystemParams
 from prhts.analysis.classify import classify, criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
-from prhts.engine import MonolithicEngine, poincare
+from prhts.analysis.settle import settle
+from prhts.engine import MonolithicEngine
 
 from ..cliutil import Parser, positive_int
 from ..cosim.ssp import require_ssp
@@ -51,6 +54,7 @@ def label_point(
     transient: int = 1500,
     record: int = 1000,
     lle_periods: int = 3000,
+    max_transient: int = 10000,
     ssp: str = DEFAULT_SSP,
     steps_per_period: int = DEFAULT_STEPS_PER_PERIOD,
 ) -> dict:
@@ -63,7 +67,8 @@ def label_point(
 
         eng = CoSimEngine(ssp, params, steps_per_period=steps_per_period)
     try:
-        sec = poincare(eng, transient, record)
+        run = settle(eng, transient, record, max(max_transient, transient))
+        sec = run.section
         lam = largest_lyapunov(eng, periods=lle_periods, seed=1).exponent
     finally:
         eng.close()
@@ -74,6 +79,8 @@ def label_point(
         "period_residual": c.period_residual,
         "lambda": lam,
         "K": c.k01,
+        "transient": run.transient,
+        "settled": run.settled,
         "wall_time": time.perf_counter() - began,
     }
 
@@ -112,20 +119,21 @@ def table_markdown(rows: list[dict], engines: tuple) -> str:
     rule = "|---|---|---|"
     for e in engines:
         t = ENGINE_TITLES[e]
-        head += f" {t} | period | λ per τ | K |"
-        rule += "---|---|---|---|"
+        head += f" {t} | period | λ per τ | K | transient |"
+        rule += "---|---|---|---|---|"
     lines = [head, rule]
     for r in rows:
         line = f"| {r['Omega']} | {r['zeta']} | {r['paper']} |"
         for e in engines:
             res = r[e]
             if res["label"] == "failed":
-                line += f" failed: {res['error']} | | | |"
+                line += f" failed: {res['error']} | | | | |"
                 continue
             mark = "**" if res["label"] == r["paper"] else ""
+            settled = "" if res["settled"] else " (not settled)"
             line += (
-                f" {mark}{res['label']}{mark} | {res['period']} | {res['lambda']:+.2e} |"
-                f" {res['K']:.2f} |"
+                f" {mark}{res['label']}{mark}{settled} | {res['period']} | {res['lambda']:+.2e} |"
+                f" {res['K']:.2f} | {res['transient']} |"
             )
         lines.append(line)
     counts = ", ".join(
@@ -146,9 +154,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--params-file", default=None, help="JSON object of parameters")
-    parser.add_argument("--transient", type=int, default=1500, help="mesh periods discarded")
+    parser.add_argument(
+        "--transient", type=int, default=1500, help="mesh periods discarded, at least"
+    )
+    parser.add_argument(
+        "--max-transient",
+        type=int,
+        default=10000,
+        help="the transient extends until the section settles, up to this",
+    )
     parser.add_argument("--record", type=positive_int, default=1000, help="Poincaré points")
-    parser.add_argument("--lle", type=positive_int, default=3000, help="periods of Benettin's λ")
+    parser.add_argument(
+        "--lle", type=positive_int, default=3000, help="periods of Benettin's λ (after as many)"
+    )
     parser.add_argument("--steps-per-period", type=positive_int, default=DEFAULT_STEPS_PER_PERIOD)
     parser.add_argument("--ssp", default=DEFAULT_SSP)
     parser.add_argument("--workers", type=positive_int, default=2)
@@ -161,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(err).splitlines()[0])
     if args.transient < 0 or args.record < 100 or args.lle < 10:
         parser.error("--transient must be >= 0, --record >= 100 and --lle >= 10")
+    if args.max_transient < args.transient:
+        parser.error("--max-transient must be >= --transient")
     if "cosim" in args.engines:
         try:
             require_ssp(args.ssp)
@@ -180,13 +200,16 @@ def main(argv: list[str] | None = None) -> int:
         transient=args.transient,
         record=args.record,
         lle_periods=args.lle,
+        max_transient=args.max_transient,
         ssp=args.ssp,
         steps_per_period=args.steps_per_period,
     )
     table = table_markdown(rows, engines)
     settings = (
-        f"fresh start on the operating point, {args.transient} transient periods, "
-        f"{args.record} Poincaré points, λ over {args.lle} periods; co-simulation at "
+        f"fresh start on the operating point, a transient of {args.transient} periods "
+        f"extended until the section settles (at most {args.max_transient}), "
+        f"{args.record} Poincaré points, λ over {args.lle} periods after {args.lle} of "
+        f"alignment; co-simulation at "
         f"{args.steps_per_period} macro steps per period; labels: {criterion_text(args.lle)}"
     )
     (args.out / "sample_points.md").write_text(table + f"\n\n({settings})\n")

@@ -3,7 +3,8 @@
     python -m orchestration.sweep --param Omega --range 1.0 1.6 --points 61
     python orchestration/sweep.py --param zeta --range 0.02 0.08 --points 61 --set Omega=1.3
 
-Each point runs to the attractor (``--transient`` mesh periods), samples ``--record``
+Each point runs to the attractor (at least ``--transient`` mesh periods, extended window
+by window until the section settles, up to ``--max-transient``), samples ``--record``
 Poincaré points of x and classifies the motion.  Points run in parallel on a Dask
 cluster: a local one with a worker per core by default, or ``--scheduler ADDRESS``.
 Results go to a NetCDF file (``--out``) with everything needed to reproduce them; a
@@ -44,8 +45,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--set", action="append", default=[], metavar="NAME=VALUE", help="other parameters"
     )
     p.add_argument("--params-file", help="JSON object of other parameters (--set wins)")
-    p.add_argument("--transient", type=int, default=400, help="mesh periods discarded per point")
-    p.add_argument("--record", type=int, default=100, help="Poincare points recorded per point")
+    p.add_argument(
+        "--transient", type=int, default=1500, help="mesh periods discarded per point, at least"
+    )
+    p.add_argument(
+        "--max-transient",
+        type=int,
+        metavar="PERIODS",
+        help="the transient extends window by window until the section settles, up to this "
+        "(default 5 x --transient)",
+    )
+    p.add_argument("--record", type=int, default=200, help="Poincare points recorded per point")
     p.add_argument(
         "--continuation",
         choices=CONTINUATION,
@@ -81,6 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", type=Path, help="NetCDF results file (default results/<param>_sweep_<engine>.nc)"
     )
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="delete the results of a different sweep (changed model or settings) at --out "
+        "and compute anew, instead of refusing; a file no sweep wrote is never touched",
+    )
     p.add_argument("--figure", type=Path, help="bifurcation diagram to write (PNG or PDF)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -101,6 +117,7 @@ def main(argv=None) -> int:
             scheduler=args.scheduler,
             workers=args.workers,
             progress=not args.no_progress,
+            replace=args.replace,
         )
         print(f"wrote {path}")
         if args.figure:
@@ -124,24 +141,26 @@ def _prepare(args) -> tuple[SweepConfig, Path]:
     """The checked sweep and its results file (CoSimulationError: bad input)."""
     base = parameter_changes(args.set, args.params_file)
     config = SweepConfig(
-        args.param,
-        args.range[0],
-        args.range[1],
-        args.points,
-        args.engine,
-        base,
-        args.transient,
-        args.record,
-        args.continuation,
-        args.lle,
-        args.steps_per_period,
-        args.algorithm,
-        args.ssp,
+        parameter=args.param,
+        start=args.range[0],
+        stop=args.range[1],
+        points=args.points,
+        engine=args.engine,
+        base=base,
+        transient=args.transient,
+        record=args.record,
+        continuation=args.continuation,
+        lle_periods=args.lle,
+        steps_per_period=args.steps_per_period,
+        algorithm=args.algorithm,
+        ssp=args.ssp,
+        max_transient=args.max_transient,
     )
     out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
     check_output_file(out, "--out", (".nc",))
     if args.figure:
         check_output_file(args.figure, "--figure", FIGURE_SUFFIXES)
     config.validate()
-    ResultStore(out, config.manifest())  # another sweep's or a foreign file: refused now
+    if not args.replace:  # another sweep's or a foreign file: refused now
+        ResultStore(out, config.manifest())
     return config, out

@@ -44,10 +44,13 @@ class SweepConfig:
     steps_per_period: int = DEFAULT_STEPS_PER_PERIOD
     algorithm: str = DEFAULT_ALGORITHM
     ssp: str = DEFAULT_SSP
+    max_transient: int | None = None  # None: 5 x transient
     # the parameter values the SSP's bindings set (co-simulation): data, under ``base``
     from_ssp: dict = dataclasses.field(default_factory=dict, init=False)
 
     def __post_init__(self):
+        if self.max_transient is None:
+            self.max_transient = 5 * self.transient
         if self.engine == "cosim" and Path(self.ssp).is_file():
             self.from_ssp = ssp_parameters(self.ssp)
 
@@ -63,7 +66,7 @@ class SweepConfig:
             )
         if self.points < 2:
             raise CoSimulationError(f"--points must be >= 2 (got {self.points})")
-        _check_size(self.points, self.transient, self.record, self.lle_periods)
+        _check_size(self.points, self.max_transient, self.record, self.lle_periods)
         if self.engine not in ENGINES:
             raise CoSimulationError(
                 f"--engine must be one of {', '.join(ENGINES)} (got {self.engine!r})"
@@ -75,6 +78,10 @@ class SweepConfig:
         if self.transient < 0 or self.record < 40:
             raise CoSimulationError(
                 f"--transient must be >= 0 and --record >= 40 (got {self.transient}, {self.record})"
+            )
+        if self.max_transient < self.transient:
+            raise CoSimulationError(
+                f"--max-transient must be >= --transient (got {self.max_transient} < {self.transient})"
             )
         if self.steps_per_period < 1 or REFERENCE_STEPS % self.steps_per_period:
             raise CoSimulationError(
@@ -143,6 +150,7 @@ class SweepConfig:
             self.steps_per_period,
             self.algorithm,
             str(Path(self.ssp).resolve()),
+            self.max_transient,
         )
 
     def manifest(self) -> dict:
@@ -166,11 +174,11 @@ def _check_size(points: int, transient: int, record: int, lle: int) -> None:
     """Refuse, before anything is allocated, a sweep too large for this machine."""
     if points > MAX_POINTS:
         raise CoSimulationError(f"--points must be at most {MAX_POINTS} (got {points})")
-    periods = transient + record + lle
+    periods = transient + record + 2 * lle  # the exponent aligns for as long as it counts
     if periods > MAX_PERIODS:
         raise CoSimulationError(
-            f"--transient + --record + --lle must be at most {MAX_PERIODS} mesh periods per "
-            f"point (got {periods})"
+            f"--max-transient + --record + 2 x --lle must be at most {MAX_PERIODS} mesh periods "
+            f"per point (got {periods})"
         )
     need = points * record * 2 * 8  # x and dx/dtau at the section, float64
     try:

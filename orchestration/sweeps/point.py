@@ -15,7 +15,8 @@ import numpy as np
 from prhts import SystemParams
 from prhts.analysis import classify
 from prhts.analysis.lyapunov import largest_lyapunov
-from prhts.engine import Engine, MonolithicEngine, poincare
+from prhts.analysis.settle import settle
+from prhts.engine import Engine, MonolithicEngine
 
 from ..defaults import REFERENCE_STEPS
 
@@ -36,6 +37,7 @@ class PointSpec:
     steps_per_period: int  # macro steps per mesh period (cosim)
     algorithm: str
     ssp: str
+    max_transient: int = 0  # the transient extends until the section settles, up to this
 
     def params(self) -> SystemParams:
         return SystemParams().replace(**dict(self.base), **{self.parameter: self.value})
@@ -54,6 +56,8 @@ class PointResult:
     k01: float = float("nan")
     lle: float = float("nan")
     criteria_agree: bool = True
+    transient: int = 0  # periods discarded before the section
+    settled: bool = False  # whether the section settled within the maximum transient
     error: str = ""
     wall_time: float = 0.0
     guids: dict = field(default_factory=dict)
@@ -107,9 +111,14 @@ def compute_point(spec: PointSpec, start: dict | None = None) -> PointResult:
     try:
         params = spec.params()
         engine = make_engine(spec, params)
-        sec = poincare(
-            engine, spec.transient, spec.record, None if not start else np.asarray(start["y"])
+        run = settle(
+            engine,
+            spec.transient,
+            spec.record,
+            max(spec.max_transient, spec.transient),
+            None if not start else np.asarray(start["y"]),
         )
+        sec = run.section
         final = engine.get_state()
         if not (np.all(np.isfinite(sec.x)) and np.all(np.isfinite(final))):
             raise ValueError("the response diverged (non-finite state)")
@@ -131,6 +140,8 @@ def compute_point(spec: PointSpec, start: dict | None = None) -> PointResult:
             c.k01,
             c.lle,
             c.criteria_agree,
+            run.transient,
+            run.settled,
             "",
             time.perf_counter() - began,
             guids,

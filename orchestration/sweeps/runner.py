@@ -44,13 +44,20 @@ def connect(scheduler: str | None, workers: int | None):
 
 
 def run_sweep(
-    config: SweepConfig, out: Path, *, scheduler=None, workers=None, progress=True
+    config: SweepConfig,
+    out: Path,
+    *,
+    scheduler=None,
+    workers=None,
+    progress=True,
+    replace: bool = False,
 ) -> Path:
-    """Compute every unfinished point, save each as it finishes, write the NetCDF file."""
+    """Compute every unfinished point, save each as it finishes, write the NetCDF file.
+    ``replace``: results of a different sweep at ``out`` are deleted, not refused."""
     from dask.distributed import as_completed
 
     config.validate()
-    store = ResultStore(out, config.manifest())
+    store = ResultStore(out, config.manifest(), replace)
     branches = config.branches()
     total = sum(len(v) for v in branches.values())
     attrs = {

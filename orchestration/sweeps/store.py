@@ -11,6 +11,7 @@ import json
 import logging
 import os
 import platform
+import sys
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -36,7 +37,10 @@ PACKAGES = (
 
 
 class ResultStore:
-    def __init__(self, out: str | Path, manifest: dict):
+    def __init__(self, out: str | Path, manifest: dict, replace: bool = False):
+        """The store of the sweep ``manifest`` at ``out``.  Results of a different sweep
+        there are refused, or with ``replace`` deleted (a file that no sweep wrote is
+        never touched)."""
         self.out = Path(out)
         self.parts = self.out.with_name(self.out.name + ".parts")
         self.manifest = manifest
@@ -53,10 +57,23 @@ class ResultStore:
                 ) from err
             if old != manifest:
                 diff = sorted(k for k in set(old) | set(manifest) if old.get(k) != manifest.get(k))
-                raise CoSimulationError(
-                    f"{self.out} belongs to a different sweep (differs in {', '.join(diff)}): "
-                    "choose another --out or delete it and its .parts folder"
+                if not replace:
+                    raise CoSimulationError(
+                        f"{self.out} belongs to a different sweep (differs in {', '.join(diff)}): "
+                        "choose another --out, delete it and its .parts folder, or --replace"
+                    )
+                print(
+                    f"{self.out}: replacing the results of a different sweep "
+                    f"(differs in {', '.join(diff)})",
+                    file=sys.stderr,
                 )
+                self._remove_parts()
+                if self.out.exists() and _is_any_sweep_file(self.out):
+                    self.out.unlink()
+        elif replace and self.out.exists() and _is_any_sweep_file(self.out):
+            if not _is_sweep_file(self.out, manifest):
+                print(f"{self.out}: replacing the results of a different sweep", file=sys.stderr)
+                self.out.unlink()
         if self.out.exists() and not _is_sweep_file(self.out, manifest):
             raise CoSimulationError(
                 f"{self.out} exists and is not this sweep's NetCDF file: it is never "
@@ -68,6 +85,16 @@ class ResultStore:
         for stale in self.parts.glob("*.tmp*"):  # left by a process killed mid-write
             log.info("removing %s, left by an interrupted write", stale)
             stale.unlink(missing_ok=True)
+
+    def _remove_parts(self) -> None:
+        """Delete the parts folder's own files (and the folder, if that empties it)."""
+        for pattern in ("*.npz", "*.tmp*", "*.corrupt", "manifest.json"):
+            for path in self.parts.glob(pattern):
+                path.unlink(missing_ok=True)
+        try:
+            self.parts.rmdir()
+        except OSError:  # something else in it: left alone
+            pass
 
     def _path(self, branch: str, index: int) -> Path:
         return self.parts / f"{branch}-{index:05d}.npz"
@@ -135,12 +162,14 @@ class ResultStore:
 
 # NetCDF attributes of the per-point variables; the variables themselves are META_FIELDS
 VARIABLE_ATTRS = {
-    "label": {"long_name": "motion label (P1..Pn, QP, chaos, failed, pending)"},
+    "label": {"long_name": "motion label (P1..Pn, QP, chaos, aperiodic, failed, pending)"},
     "period": {"long_name": "Poincare period n (0: none)"},
     "period_residual": {"long_name": "residual of the period test"},
     "k01": {"long_name": "0-1 test K"},
     "lle": {"long_name": "largest Lyapunov exponent", "units": "1/tau"},
     "criteria_agree": {"long_name": "1 if the exponent and the 0-1 test agree on chaos"},
+    "transient": {"long_name": "mesh periods discarded before the section"},
+    "settled": {"long_name": "1 if the section settled within the maximum transient"},
     "error": {"long_name": "why the point failed"},
     "wall_time": {"units": "s"},
 }
@@ -218,6 +247,18 @@ def _checksum(arrays: dict, meta: dict) -> str:
     record = {k: v for k, v in meta.items() if k != "checksum"}
     h.update(json.dumps(record, sort_keys=True).encode())
     return h.hexdigest()
+
+
+def _is_any_sweep_file(path: Path) -> bool:
+    """Whether ``path`` is a NetCDF file that a sweep wrote (of any definition)."""
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path) as ds:
+            title = str(ds.attrs.get("title", ""))
+    except Exception:  # noqa: BLE001 - not NetCDF, unreadable: not a sweep's
+        return False
+    return title.startswith("PRHTS bifurcation sweep of ")
 
 
 def _is_sweep_file(path: Path, manifest: dict) -> bool:

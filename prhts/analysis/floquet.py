@@ -35,8 +35,9 @@ import numba
 import numpy as np
 
 from .. import gear_train as gt
+from .. import system
 from .. import torque_converter as tc
-from ..monolithic import prepare, rk4_step
+from ..monolithic import WORK_ROWS, advance, prepare
 from ..numerics import REFERENCE_STEPS
 from ..parameters import SystemParams
 from .modes import state_scales
@@ -50,47 +51,19 @@ class FloquetError(RuntimeError):
 
 
 @numba.njit(cache=True)
-def _contact_code(t, y, pg):
-    """Which side of the clearance every mesh is on, as one integer (base 3 digits)."""
-    b = pg[gt.BACKLASH]
-    c, s = gt.mesh_clock(t, pg)
-    code = 0
-    for n in range(int(pg[gt.N_PLANETS])):
-        k_s, k_r, e_s, e_r, de_s, de_r, dk_s, dk_r = gt.planet_excitation(c, s, pg, n)
-        d_s, d_r, v_s, v_r = gt.deflections(y, pg, n, e_s, e_r, de_s, de_r)
-        code = 3 * code + (0 if d_s < -b else (1 if d_s <= b else 2))
-        code = 3 * code + (0 if d_r < -b else (1 if d_r <= b else 2))
-    return code
-
-
-@numba.njit(cache=True)
-def _advance_batch(states, dt, n_steps, pg, pc, refine):
-    """RK4 at step dt; a step in which a mesh enters or leaves contact is redone with
-    ``refine`` sub-steps.  The dead zone's kink inside a step costs fixed-step RK4 an
-    O(dt) error per crossing, which makes finite-difference multipliers jitter by a few
-    per cent from one parameter value to the next; the sub-steps cut it ``refine``-fold."""
+def _advance_batch(states, dt, n_steps, pg, pc):
+    """Every row advanced by n_steps reference steps (``monolithic.advance``: each step
+    cut at the contact changes inside it, so the map is smooth in the state and
+    finite-difference multipliers do not jitter with where a kink falls in a step)."""
     rows, n = states.shape
-    work = np.empty((5, n))
+    work = np.empty((WORK_ROWS, n))
+    row = np.empty(system.N_OUTPUTS)
+    out = np.empty((1, system.N_OUTPUTS))
     y = np.empty(n)
-    saved = np.empty(n)
-    h = dt / refine
     for r in range(rows):
         for j in range(n):
             y[j] = states[r, j]
-        code = _contact_code(0.0, y, pg)
-        for i in range(n_steps):
-            t = i * dt
-            for j in range(n):
-                saved[j] = y[j]
-            rk4_step(y, t, dt, pg, pc, work)
-            new = _contact_code(t + dt, y, pg)
-            if refine > 1 and new != code:
-                for j in range(n):
-                    y[j] = saved[j]
-                for k in range(refine):
-                    rk4_step(y, t + k * h, h, pg, pc, work)
-                new = _contact_code(t + dt, y, pg)
-            code = new
+        advance(y, 0.0, dt, n_steps, 0, pg, pc, work, row, out)
         for j in range(n):
             states[r, j] = y[j]
 
@@ -120,7 +93,6 @@ class PRHTSMap:
         params: SystemParams,
         steps_per_period: int = REFERENCE_STEPS,
         y_template: np.ndarray | None = None,
-        refine: int = 64,
     ):
         self.params = params
         self.pg, self.pc, y0 = prepare(params)
@@ -149,7 +121,6 @@ class PRHTSMap:
         self.basis = np.column_stack([pos] + cols)  # n x n_reduced, orthonormal columns
         self.n_rigid = kernel.shape[1]
         self.steps_per_period = steps_per_period
-        self.refine = refine
         self.dt = g.mesh_period / steps_per_period
 
     @property
@@ -170,7 +141,7 @@ class PRHTSMap:
     def __call__(self, z: np.ndarray, periods: int = 1) -> np.ndarray:
         z = np.atleast_2d(np.asarray(z, float))
         y = np.ascontiguousarray(self.expand(z))
-        _advance_batch(y, self.dt, periods * self.steps_per_period, self.pg, self.pc, self.refine)
+        _advance_batch(y, self.dt, periods * self.steps_per_period, self.pg, self.pc)
         if not np.all(np.isfinite(y)):
             raise FloquetError("trajectory diverged (non-finite state)")
         if self.stator_held and np.any(y[:, self.i_stator] != 0.0):
@@ -459,12 +430,11 @@ def prhts_map_factory(
     name: str,
     steps_per_period: int = REFERENCE_STEPS,
     y0=None,
-    refine: int = 64,
 ):
     """``make_map(value)``: the PRHTS period map with parameter ``name`` = value."""
 
     def make_map(value: float) -> PRHTSMap:
-        return PRHTSMap(base.replace(**{name: value}), steps_per_period, y0, refine)
+        return PRHTSMap(base.replace(**{name: value}), steps_per_period, y0)
 
     return make_map
 

@@ -10,6 +10,15 @@ perturbation of the sun alone would never leave that subspace).  Both trajectori
 their state set at the start of every period, so that an engine for which setting a
 state restarts something (the co-simulation master's exchange history) treats them
 alike.  The exponent is returned per unit dimensionless time tau = omega_n t.
+
+The separation is first *aligned*: for ``align`` periods it is renormalised but its
+growth not counted.  A random first direction lies mostly along fast-decaying
+directions; until those have died out, the logarithms measure their decay, not the
+slowest one.  On a periodic orbit of this model the largest multipliers are close
+together (0.99994, 0.9984, 0.9972 per period at Omega 1.1): the direction needs about
+two thousand periods to turn into the slowest one, and an exponent counted from the
+start reads -7e-4 per tau where the Floquet multiplier says -1.1e-5.  In chaos the
+direction aligns in a few periods and the alignment changes nothing.
 """
 
 from __future__ import annotations
@@ -54,10 +63,11 @@ def separation_map(params: SystemParams) -> np.ndarray:
 
 @dataclass
 class LyapunovResult:
-    exponent: float  # per unit tau
+    exponent: float  # per unit tau, over ``periods`` after the alignment
     exponent_first_half: float  # the same over the first half: a convergence check
     periods: int
     y_final: np.ndarray
+    align: int = 0  # periods of alignment before the counted ones
 
 
 def largest_lyapunov(
@@ -68,8 +78,10 @@ def largest_lyapunov(
     d0: float = 1e-8,
     seed: int = 0,
     steps_per_period: int = REFERENCE_STEPS,
+    align: int | None = None,
 ) -> LyapunovResult:
-    """Largest Lyapunov exponent per unit tau.
+    """Largest Lyapunov exponent per unit tau, counted over ``periods`` after ``align``
+    periods of alignment (default: as many as are counted).
 
     ``system``: an engine (its current state is the start, unless ``y0`` is given), or a
     parameter set for the monolithic reference (start ``y0``, default the operating
@@ -81,6 +93,9 @@ def largest_lyapunov(
         raise ValueError(f"periods must be >= 2 (got {periods})")
     if not d0 > 0:
         raise ValueError(f"d0 must be > 0 (got {d0})")
+    align = periods if align is None else int(align)
+    if align < 0:
+        raise ValueError(f"align must be >= 0 (got {align})")
     engine = (
         system
         if isinstance(system, Engine)
@@ -102,9 +117,9 @@ def largest_lyapunov(
     direction *= d0 / np.linalg.norm(t_map @ direction)
     z = y + direction
     neighbour = engine.clone()
-    logs = np.empty(periods)
+    logs = np.empty(align + periods)
     try:
-        for k in range(periods):
+        for k in range(align + periods):
             engine.set_state(y)
             neighbour.set_state(z)
             engine.advance(1, sample=False)
@@ -121,10 +136,12 @@ def largest_lyapunov(
         if neighbour is not engine:
             neighbour.close()
     tau_per_period = params.gear.omega_n * params.gear.mesh_period
+    counted = logs[align:]
     half = periods // 2
     return LyapunovResult(
-        float(logs.sum() / (periods * tau_per_period)),
-        float(logs[:half].sum() / (half * tau_per_period)),
+        float(counted.sum() / (periods * tau_per_period)),
+        float(counted[:half].sum() / (half * tau_per_period)),
         periods,
         y,
+        align,
     )
