@@ -392,3 +392,42 @@ def test_a_cosim_sweep_uses_the_ssp_values_and_set_overrides_them(fmu_paths, tmp
     np.testing.assert_array_equal(x["edited"], x["set"])
     np.testing.assert_array_equal(x["override"], x["default"])
     assert not np.array_equal(x["edited"], x["default"])
+
+
+def test_a_local_cluster_starts_no_dashboard_and_leaves_port_8787_alone(caplog):
+    """No dashboard unless asked for, and no 'Port 8787 is already in use' when another
+    Dask user (or a second sweep) holds the port: the scheduler's HTTP server (health,
+    metrics) takes a free local port."""
+    import logging
+    import socket
+
+    from orchestration.sweeps.runner import connect
+
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))
+        holder.listen()
+    except OSError:  # someone holds it already: the same situation
+        pass
+    try:
+        with caplog.at_level(logging.WARNING, logger="distributed"):
+            client, cluster = connect(None, 1)
+            try:
+                import urllib.error
+                import urllib.request
+
+                port = (
+                    cluster.scheduler.http_server.port
+                    if hasattr(cluster.scheduler.http_server, "port")
+                    else int(cluster.dashboard_link.split(":")[2].split("/")[0])
+                )
+                assert port != 8787
+                with pytest.raises(urllib.error.HTTPError) as err:  # no dashboard page
+                    urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=10)
+                assert err.value.code == 404
+                assert "8787" not in caplog.text
+            finally:
+                client.close()
+                cluster.close()
+    finally:
+        holder.close()

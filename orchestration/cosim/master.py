@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..defaults import DEFAULT_ALGORITHM
 from ..errors import CoSimulationError
 from .algorithms import ALGORITHMS, MasterAlgorithm, make_algorithm  # noqa: F401 - re-exported
 from .fmu_unit import FmuUnit
@@ -210,7 +211,7 @@ class CoSimulation:
         self,
         step_size: float,
         *,
-        algorithm: str | MasterAlgorithm = "jacobi",
+        algorithm: str | MasterAlgorithm = DEFAULT_ALGORITHM,
         values: dict | None = None,
         start_time: float = 0.0,
         iterations: int = 1,
@@ -288,7 +289,7 @@ class CoSimulation:
         stop_time: float,
         step_size: float,
         *,
-        algorithm: str | MasterAlgorithm = "jacobi",
+        algorithm: str | MasterAlgorithm = DEFAULT_ALGORITHM,
         values: dict | None = None,
         recorder: Recorder | None = None,
         start_time: float = 0.0,

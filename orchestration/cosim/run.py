@@ -15,6 +15,7 @@ from prhts import SystemParams
 from ..cliutil import Parser
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
+from ..parameter_options import add_parameter_options, parameter_changes
 from .master import ALGORITHMS, CoSimulation
 from .recorder import Recorder
 from .ssp import require_ssp
@@ -34,7 +35,6 @@ DEFAULT_RECORD = (
 
 def parse_params(items, params_file: str | None = None, ssp: str | None = None) -> SystemParams:
     """The parameters of a run: the SSP's values (if given), under --set/--params-file."""
-    from ..sweeps.config import parameter_changes  # the one NAME=VALUE parser
     from .system import with_ssp
 
     changes = parameter_changes(items, params_file)
@@ -71,14 +71,7 @@ def plot(csv_path: Path, png_path: Path, title: str = "") -> Path:
 def main(argv=None) -> int:
     parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--ssp", default=DEFAULT_SSP, help="system file")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="a PRHTS parameter, e.g. Omega=1.2 (repeatable)",
-    )
-    parser.add_argument("--params-file", help="JSON object of parameters (--set wins)")
+    add_parameter_options(parser)
     parser.add_argument("--periods", type=int, default=100, help="mesh periods to simulate")
     parser.add_argument(
         "--steps-per-period",

@@ -30,10 +30,11 @@ from prhts.engine import MonolithicEngine
 from prhts.numerics import REFERENCE_STEPS
 
 from ..cliutil import Parser, Status, positive_int
+from ..errors import CoSimulationError
 from ..studies.sample_points import OMEGA_SAMPLES, ZETA_OMEGA_SAMPLES, ZETA_SAMPLES
 from ..studies.sample_points import OMEGA_ZETA_SWEEP as ZETA_SWEEP_OMEGA
 from ..sweeps import SweepConfig, run_sweep
-from .bifurcation import LABEL_COLOURS, bifurcation_diagram, bifurcation_overlay
+from .bifurcation import LABEL_COLOURS, bifurcation_figure, overlay_diagram
 
 OMEGA_POINTS = tuple(w for w, _ in OMEGA_SAMPLES)  # paper Fig. 5-8, zeta = 0.035
 ZETA_POINTS = tuple(z for z, _ in ZETA_SAMPLES)  # paper Fig. 11-15, at ZETA_SWEEP_OMEGA
@@ -72,8 +73,8 @@ PRESETS = {
         record=1000,
         lle_periods=3000,
         cosim_points=41,
-        cosim_transient=400,
-        cosim_record=100,
+        cosim_transient=1500,
+        cosim_record=200,
         cosim_lle=1000,
         map_omegas=61,
         map_zetas=25,
@@ -123,7 +124,24 @@ PRESETS = {
 }
 
 
+PRESET = {"name": "full"}  # the preset being drawn: marks the figures of the short ones
+
+
 def save(fig, out: Path, name: str) -> list:
+    """PNG and PDF of ``fig``; a --quick or --smoke figure carries the preset in its file
+    name (``<name>_smoke.png``) and a note on the figure, so it is never taken for a result."""
+    preset = PRESET["name"]
+    if preset != "full":
+        name = f"{name}_{preset}"
+        fig.text(
+            0.995,
+            0.995,
+            f"{preset} preset: few points, short runs (a check of the pipeline, not a result)",
+            ha="right",
+            va="top",
+            fontsize=7,
+            color="C3",
+        )
     paths = []
     for ext in ("png", "pdf"):
         path = out / f"{name}.{ext}"
@@ -231,13 +249,18 @@ def overlay_figure(params, title, sec, out, name, ssp):
 
 def spectra_figure(runs, out, name):
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    peak = 0.0
     for i, (title, params, run) in enumerate(runs):
         f_m = params.gear.omega_m / (2 * np.pi)
         freq, amp = amplitude_spectrum(run["x"], run.t[1] - run.t[0], f_m)
-        ax.semilogy(freq, amp * 10.0 ** (-2 * i), lw=0.7, label=title)
+        shifted = amp * 10.0 ** (-2 * i)
+        peak = max(peak, float(np.max(shifted[1:])))  # (not the mean at frequency 0)
+        ax.semilogy(freq, shifted, lw=0.7, label=title)
     ax.set_xlim(0, 3)
+    # six decades below the lowest curve's peak: the round-off floor stays out of view
+    ax.set_ylim(peak * 10.0 ** (-2 * (len(runs) - 1) - 6), peak * 3)
     ax.set_xlabel("frequency / mesh frequency")
-    ax.set_ylabel("amplitude of x (curves offset by 10^-2)")
+    ax.set_ylabel("amplitude of x (each curve 10⁻² below the one before)")
     ax.legend(fontsize=8)
     ax.set_title("Amplitude spectra at the sample points")
     return save(fig, out, name)
@@ -263,13 +286,18 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
             lle_periods=lle,
         )
         path = run_sweep(
-            cfg, out / "regime_map" / f"zeta_{z:.4f}.nc", scheduler=scheduler, progress=False
+            cfg,
+            out / "regime_map" / f"zeta_{z:.4f}.nc",
+            scheduler=scheduler,
+            progress=False,
+            replace=True,
         )
         with xr.open_dataset(path) as ds:
             labels[i] = ds["label"].values
-    names = ["P1", "P2", "P3", "P4", "Pn", "QP", "chaos", "failed"]
+    names = ["P1", "P2", "P3", "P4", "Pn", "QP", "chaos", "aperiodic", "failed"]
     code = {n: k for k, n in enumerate(names)}
     grid = np.vectorize(lambda s: code.get(s, code["Pn"]))(labels)
+    shown = sorted(set(grid.ravel().tolist()))  # the legend lists what occurs, nothing else
     from matplotlib.colors import ListedColormap
 
     colours = [LABEL_COLOURS.get(n, "#c9b6e4") for n in names]
@@ -284,8 +312,9 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
         vmax=len(names) - 0.5,
         shading="nearest",
     )
-    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours]
-    legend = list(names)
+    counts = {k: int(np.sum(grid == k)) for k in shown}
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colours[k]) for k in shown]
+    legend = [f"{'P5 or longer' if names[k] == 'Pn' else names[k]} ({counts[k]})" for k in shown]
     for key, kinds, style, text in (
         ("P1", ("PD",), "k-o", "P1 → P2: period doubling (Floquet)"),
         ("P2", ("PD",), "k--s", "P2 → P4: period doubling (Floquet)"),
@@ -298,7 +327,9 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
             if r[f"{key}_loss"] and r[f"{key}_kind"] in kinds
         ]
         if pts:
-            (line,) = ax.plot(*zip(*pts, strict=True), style, ms=3, lw=1.0, mfc="white")
+            (line,) = ax.plot(
+                *zip(*pts, strict=True), style, ms=3, lw=1.0, mfc="white", clip_on=False
+            )
             handles.append(line)
             legend.append(text)
     ax.legend(handles, legend, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8)
@@ -340,12 +371,16 @@ def main(argv=None) -> int:
         client, cluster = connect(None, args.workers)  # one cluster for every sweep
     try:
         return _figures(args, PRESETS[preset], preset, cluster.scheduler_address, status)
+    except CoSimulationError as err:  # one line, as every command
+        print(f"error: {err}".splitlines()[0], file=sys.stderr)
+        return 1
     finally:
         client.close()
         cluster.close()
 
 
 def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> int:
+    PRESET["name"] = preset
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     progress = status.enabled  # a bar per sweep, at a terminal, in every preset
@@ -378,9 +413,11 @@ def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> in
         ),
     }
     for name, cfg in sweeps.items():
-        nc = run_sweep(cfg, out / f"{name}.nc", scheduler=scheduler, progress=progress)
-        for ext in ("png", "pdf"):
-            written.append(bifurcation_diagram(nc, out / f"{name}.{ext}"))
+        # replace: the figures' own sweeps, recomputed when the model or the preset changed
+        nc = run_sweep(
+            cfg, out / f"{name}.nc", scheduler=scheduler, progress=progress, replace=True
+        )
+        written += save(bifurcation_figure(nc), out, name)
     # sample points (Fig. 5-9, 11-15)
     table = {}
     spectra = []
@@ -432,15 +469,14 @@ def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> in
             ssp=args.ssp,
         )
         name = "Omega_sweep_cosim.nc" if preset == "full" else f"Omega_sweep_cosim_{preset}.nc"
-        cosim_nc = run_sweep(cosim, out / name, scheduler=scheduler, progress=progress)
-        for ext in ("png", "pdf"):
-            written.append(
-                bifurcation_overlay(
-                    out / "fig04_bifurcation_Omega.nc",
-                    cosim_nc,
-                    out / f"overlay_bifurcation_Omega.{ext}",
-                )
-            )
+        cosim_nc = run_sweep(
+            cosim, out / name, scheduler=scheduler, progress=progress, replace=True
+        )
+        written += save(
+            overlay_diagram(out / "fig04_bifurcation_Omega.nc", cosim_nc),
+            out,
+            "overlay_bifurcation_Omega",
+        )
     omegas = np.linspace(1.0, 1.6, s.map_omegas)
     zetas = np.linspace(0.02, 0.08, s.map_zetas)
     from ..studies.boundary_curves import boundary_curves

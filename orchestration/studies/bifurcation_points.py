@@ -15,7 +15,6 @@ For the Omega sweep at zeta = 0.035 and the zeta sweep at Omega = 1.3 (monolithi
 Writes ``bifurcation_points.json`` and ``floquet_bifurcation.png`` into ``--out``.
 """
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -28,24 +27,15 @@ from prhts.analysis import detect_period
 from prhts.analysis import floquet as fq
 from prhts.monolithic import poincare_section
 
+from ..cliutil import Parser
+from ..errors import CoSimulationError
+from ..parameter_options import add_parameter_options, parameter_changes
 from .calibrate import LAMBDA_CHAOS, lyapunov_full, stable_doubled
 
 SWEEPS = {
     "Omega": {"fixed": {"zeta": 0.035}, "range": (1.10, 1.45), "lambda": (1.26, 1.50)},
     "zeta": {"fixed": {"Omega": 1.3}, "range": (0.15, 0.02), "lambda": (0.020, 0.050)},
 }
-
-
-INTEGERS = ("n_planets", "z_sun", "z_planet", "mesh_harmonics")
-
-
-def parse_changes(items) -> dict:
-    """NAME=VALUE items as parameter changes (integers for the integer parameters)."""
-    out = {}
-    for item in items:
-        name, _, value = item.partition("=")
-        out[name] = int(value) if name in INTEGERS else float(value)
-    return out
 
 
 def _x(pmap: fq.PRHTSMap, y: np.ndarray) -> float:
@@ -178,9 +168,9 @@ def _rounded(obj):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/calibration")
-    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    add_parameter_options(ap)
     ap.add_argument("--figure-only", action="store_true", help="redraw from the JSON")
     ap.add_argument(
         "--sweeps", nargs="*", default=list(SWEEPS), help="recompute only these (others: JSON)"
@@ -191,7 +181,10 @@ def main(argv=None) -> int:
         results = json.loads((out / "bifurcation_points.json").read_text())
         figure(results, out / "floquet_bifurcation.png")
         return 0
-    base = SystemParams().replace(**parse_changes(args.set))
+    try:
+        base = SystemParams().replace(**parameter_changes(args.set, args.params_file))
+    except (CoSimulationError, ValueError) as err:
+        ap.error(str(err).splitlines()[0])
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     if set(args.sweeps) != set(SWEEPS):

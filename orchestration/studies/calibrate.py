@@ -22,7 +22,6 @@ searched as discrete choices.  The log (one JSON line per evaluated set) and the
 go to ``--out`` (default ``docs/calibration``).
 """
 
-import argparse
 import json
 import math
 import sys
@@ -37,6 +36,7 @@ from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.monolithic import simulate
 from prhts.numerics import REFERENCE_STEPS
 
+from ..cliutil import Parser
 from .sample_points import OMEGA_ZETA_SWEEP  # the Omega of the paper's zeta sweep
 
 ZETA_OMEGA_SWEEP = 0.035
@@ -273,7 +273,7 @@ def search(structure: str, rng, budget: float, log, spread: float = 0.12) -> dic
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--structures", nargs="*", default=list(DEFAULT_STRUCTURES))
     ap.add_argument("--out", default="docs/calibration")

@@ -40,13 +40,14 @@ from prhts.analysis import Classification, classify
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.engine import MonolithicEngine, Section, poincare
 
-from ..cliutil import Status
+from ..cliutil import Parser, Status
 from ..cosim.master import ALGORITHMS, CoSimulation
 from ..cosim.recorder import Recorder
 from ..cosim.ssp import require_ssp
 from ..cosim.system import run_values
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
+from ..parameter_options import add_parameter_options, parameter_changes
 
 log = logging.getLogger(__name__)
 
@@ -106,30 +107,15 @@ def _finite_or_none(obj):
     return obj
 
 
-class _UsageError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports bad input as one line (the caller prints it, exit 2)."""
-
-    def error(self, message):
-        raise _UsageError(message)
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = Parser(
         prog="prhts check",
         description=__doc__.splitlines()[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument(
-        "--set", action="append", default=[], metavar="NAME=VALUE", help="parameter changes"
-    )
+    add_parameter_options(p, "parameter changes")
     p.add_argument(
         "--no-progress", action="store_true", help="no stage lines on stderr (at a terminal)"
     )
-    p.add_argument("--params-file", help="JSON object of parameter changes (--set wins)")
     p.add_argument("--ssp", default=DEFAULT_SSP, help="SSP file of the two FMUs")
     p.add_argument(
         "--steps-per-period",
@@ -193,7 +179,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _validate(args) -> tuple[dict, SystemParams, list]:
     from ..cosim.system import with_ssp
-    from ..sweeps.config import parameter_changes
 
     changes, _ = with_ssp(args.ssp, parameter_changes(args.set, args.params_file))
     try:
@@ -499,11 +484,13 @@ def plot_overlay(report: CheckReport, arrays: dict, path: Path) -> Path:
     b.set_ylabel("dx/dτ")
     b.set_title("(b) Poincaré map")
     period = 1.0 / (t_ref[1] - t_ref[0]) / s["steps_per_period"]  # mesh frequency
-    c.plot((t_ref - t_ref[0]) * period, x_ref, lw=1.8, color="0.6")
-    c.plot((t_co - t_co[0]) * period, x_co, lw=0.8, color="C3")
+    c.plot((t_ref - t_ref[0]) * period, x_ref, lw=2.4, color="0.7", label="monolithic RK4")
+    c.plot((t_co - t_co[0]) * period, x_co, lw=0.8, ls="--", color="C3", label=cosim)
+    difference = float(np.max(np.abs(np.interp(t_co, t_ref, x_ref) - x_co)))
     c.set_xlabel("t / T_m (last periods)")
     c.set_ylabel("x")
-    c.set_title("(c) steady response")
+    c.set_title(f"(c) steady response: max |Δx| = {difference:.1e}")
+    c.legend(fontsize=7, loc="lower right")
     point = ", ".join(f"{k}={v}" for k, v in report.changes.items()) or "defaults"
     fig.suptitle(
         f"prhts check at {point}: monolithic {report.monolithic['label']}, "
@@ -517,9 +504,12 @@ def plot_overlay(report: CheckReport, arrays: dict, path: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(argv)  # bad usage: one line, SystemExit(2)
+    except SystemExit as stop:
+        return int(stop.code or 0)
+    try:
         changes, params, steps = _validate(args)
-    except (_UsageError, CoSimulationError) as err:
+    except CoSimulationError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     try:

@@ -31,7 +31,7 @@ from ..cliutil import Parser, positive_int
 from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
-from ..sweeps.config import parameter_changes
+from ..parameter_options import add_parameter_options, parameter_changes
 from .pool import parallel_map
 
 # The paper does not say at which Omega it swept zeta; its Fig. 9(a) (Omega = 1.3, zeta = 0.035)
@@ -152,8 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--engines", nargs="+", choices=tuple(ENGINE_TITLES), default=["monolithic", "cosim"]
     )
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
-    parser.add_argument("--params-file", default=None, help="JSON object of parameters")
+    add_parameter_options(parser)
     parser.add_argument(
         "--transient", type=int, default=1500, help="mesh periods discarded, at least"
     )

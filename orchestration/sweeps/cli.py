@@ -20,7 +20,8 @@ from ..cliutil import FIGURE_SUFFIXES, Parser, check_output_file, positive_int
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
 from ..errors import CoSimulationError
-from .config import CONTINUATION, SweepConfig, parameter_changes
+from ..parameter_options import add_parameter_options, parameter_changes
+from .config import CONTINUATION, SweepConfig
 from .point import ENGINES
 from .runner import run_sweep, summary
 from .store import ResultStore
@@ -41,10 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--points", type=int, default=41, help="values, evenly spaced")
     p.add_argument("--engine", choices=ENGINES, default="cosim", help="what computes each point")
-    p.add_argument(
-        "--set", action="append", default=[], metavar="NAME=VALUE", help="other parameters"
-    )
-    p.add_argument("--params-file", help="JSON object of other parameters (--set wins)")
+    add_parameter_options(p, "other parameters")
     p.add_argument(
         "--transient", type=int, default=1500, help="mesh periods discarded per point, at least"
     )

@@ -17,16 +17,10 @@ from ..cosim.ssp import require_ssp
 from ..cosim.system import ssp_parameters
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
+from ..parameter_options import INTEGER_PARAMETERS, parameter_changes, parse_set  # noqa: F401
 from .point import ENGINES, PointSpec
 
 CONTINUATION = ("none", "up", "down", "both")
-# the parameters that are counts (tooth numbers, planets, harmonics), from the dataclasses
-INTEGER_PARAMETERS = {
-    f.name
-    for cls in (GearTrainParams, TorqueConverterParams)
-    for f in dataclasses.fields(cls)
-    if isinstance(f.default, int) and not isinstance(f.default, bool)
-}
 
 
 @dataclasses.dataclass
@@ -154,8 +148,10 @@ class SweepConfig:
         )
 
     def manifest(self) -> dict:
-        """What makes two sweeps the same: settings, and the SSP's content (not its path)."""
+        """What makes two sweeps the same: settings, the SSP's content (not its path), and
+        the code that computes a point (the model, the analysis, the engines)."""
         d = dataclasses.asdict(self)
+        d["code"] = code_digest()
         d["ssp"] = (
             hashlib.sha256(Path(self.ssp).read_bytes()).hexdigest()
             if self.engine == "cosim"
@@ -164,6 +160,19 @@ class SweepConfig:
         if self.engine == "monolithic":
             d["steps_per_period"], d["algorithm"] = REFERENCE_STEPS, "rk4"
         return d
+
+
+def code_digest() -> str:
+    """Hash of the sources a point's result depends on: all of prhts (equations, integrators,
+    analysis), the co-simulation engine and the point computation; an edit of any of them
+    makes earlier results another sweep's."""
+    from prhts._jit_cache import sources_digest
+
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256(sources_digest().encode())
+    for path in sorted([here / "point.py", *(here.parent / "cosim").glob("*.py")]):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 MAX_POINTS = 1_000_000  # points of one sweep (a larger one: several sweeps, or a cluster)
@@ -190,37 +199,3 @@ def _check_size(points: int, transient: int, record: int, lle: int) -> None:
             f"--points x --record = {points * record} section points need {need / 2**30:.3g} "
             f"GiB, more than half of this machine's {memory / 2**30:.3g} GiB"
         )
-
-
-def parse_set(items, flag: str = "--set") -> dict:
-    """NAME=VALUE items as parameter changes (integers where the parameter is one)."""
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise CoSimulationError(f"{flag} {item!r}: expected NAME=VALUE")
-        try:
-            number = float(value)
-        except ValueError:
-            raise CoSimulationError(f"{flag} {name}: {value!r} is not a number") from None
-        out[name] = int(number) if name in INTEGER_PARAMETERS and number.is_integer() else number
-    return out
-
-
-def parameter_changes(items, params_file: str | None = None, flag: str = "--set") -> dict:
-    """Parameter changes from a ``--params-file`` JSON object, overridden by ``--set`` items."""
-    changes = load_params_file(params_file) if params_file else {}
-    changes.update(parse_set(items, flag))
-    return changes
-
-
-def load_params_file(path: str) -> dict:
-    import json
-
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as err:
-        raise CoSimulationError(f"--params-file {path}: {err}") from None
-    if not isinstance(data, dict):
-        raise CoSimulationError(f"--params-file {path}: expected a JSON object of NAME: VALUE")
-    return data

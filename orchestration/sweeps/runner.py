@@ -37,8 +37,15 @@ def connect(scheduler: str | None, workers: int | None):
     if workers is not None and workers < 1:
         raise CoSimulationError(f"workers must be >= 1 (got {workers})")
     n = workers or os.cpu_count() or 1
+    # no dashboard; and the scheduler's HTTP server (health, metrics), which distributed
+    # starts even without one, on a free local port instead of 8787, so that a second
+    # sweep or another Dask user on the machine gives no "Port 8787 is already in use"
     cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
     )
     return Client(cluster), cluster
 

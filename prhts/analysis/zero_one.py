@@ -26,9 +26,9 @@ def zero_one_test(phi: np.ndarray, n_c: int = 100, seed: int = 0) -> float:
     for c in rng.uniform(np.pi / 5, 4 * np.pi / 5, n_c):
         p = np.cumsum(phi * np.cos(j * c))
         q = np.cumsum(phi * np.sin(j * c))
-        m = np.array([np.mean((p[n:] - p[:-n]) ** 2 + (q[n:] - q[:-n]) ** 2) for n in lags])
-        # subtract the oscillating term (mean of phi is 0 here) and a regularising ramp
-        d = m - np.mean(phi) ** 2 * (1 - np.cos(lags * c)) / (1 - np.cos(c))
+        # the mean-square displacement; the oscillating term that the correlation method
+        # subtracts, mean(phi)^2 (1 - cos nc) / (1 - cos c), is 0: phi is centred above
+        d = np.array([np.mean((p[n:] - p[:-n]) ** 2 + (q[n:] - q[:-n]) ** 2) for n in lags])
         if np.std(d) == 0:
             ks.append(0.0)
             continue
