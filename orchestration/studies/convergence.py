@@ -124,7 +124,9 @@ def plot_convergence(rows, path: Path) -> Path:
 def main(argv=None) -> int:
     parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--ssp", default=DEFAULT_SSP, help="system file")
-    parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the figure")
+    parser.add_argument(
+        "--out", type=Path, default=Path("results"), help="folder for the figure (docs/ holds ours)"
+    )
     args = parser.parse_args(argv)
     params = SystemParams()
     algorithms = ("jacobi", "gauss-seidel", "gauss-seidel-reverse", "extrapolation", "iterative")
