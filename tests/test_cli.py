@@ -71,7 +71,23 @@ BAD = {
     "boundary-curves-zetas": ["boundary-curves", "--zetas", "0.08", "0.02", "3"],
     "boundary-curves-tol": ["boundary-curves", "--tol", "0"],
     "unknown-command": ["simulate"],
+    "sweep-max-transient-below": ["sweep", "--transient", "500", "--max-transient", "100"],
+    "sample-points-max-transient": ["sample-points", "--max-transient", "10"],
+    "bifurcation-points-set-value": ["bifurcation-points", "--set", "Omega=x"],
+    "bifurcation-points-set-form": ["bifurcation-points", "--set", "Omega"],
+    "bifurcation-points-params-file": ["bifurcation-points", "--params-file", "{tmp}/list.json"],
+    "ssp-no-fmus": ["ssp", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/x.ssp"],
 }
+# usage errors found before any work exit 2 (every case above exits nonzero)
+EXIT_2 = (
+    "sweep-max-transient-below",
+    "sample-points-max-transient",
+    "bifurcation-points-set-value",
+    "bifurcation-points-set-form",
+    "bifurcation-points-params-file",
+    "ssp-no-fmus",
+    "study-ssp-missing",
+)
 
 
 @pytest.fixture(scope="module")
@@ -93,6 +109,8 @@ def test_bad_input_is_one_line_and_a_nonzero_exit(case, files):
     assert proc.returncode not in (0, None), proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr, proc.stderr
     assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
+    if case in EXIT_2:
+        assert proc.returncode == 2, proc.stderr
 
 
 def test_the_table_covers_every_command():

@@ -124,6 +124,16 @@ def main(argv=None) -> int:
     parser.add_argument("--fmu-dir", default=DEFAULT_FMU_DIR, help="folder of the built FMUs")
     parser.add_argument("--out", default=DEFAULT_SSP, help="SSP file to write")
     args = parser.parse_args(argv)
+    missing = [
+        m
+        for m in ("PlanetaryGearTrain", "TorqueConverter")
+        if not (Path(args.fmu_dir) / f"{m}.fmu").is_file()
+    ]
+    if missing:  # bad input before any work: one line, exit 2
+        parser.error(
+            f"no {missing[0]}.fmu in {args.fmu_dir} (give --fmu-dir, or build them: "
+            f"prhts build-fmus --out {args.fmu_dir})"
+        )
     print(write_prhts_ssp(args.out, args.fmu_dir))
     return 0
 

@@ -15,7 +15,9 @@ from prhts import monolithic as mono
 
 from ..cliutil import Parser
 from ..cosim import CoSimulation, Recorder, run_values
+from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
+from ..errors import CoSimulationError
 
 # a chaotic point of the default model: largest Lyapunov exponent +0.011 per tau, K = 0.87
 CHAOTIC = SystemParams().replace(Omega=1.5, zeta=0.025)
@@ -128,6 +130,10 @@ def main(argv=None) -> int:
         "--out", type=Path, default=Path("results"), help="folder for the figure (docs/ holds ours)"
     )
     args = parser.parse_args(argv)
+    try:  # bad input before any work: one line, exit 2
+        require_ssp(args.ssp)
+    except CoSimulationError as err:
+        parser.error(str(err))
     params = SystemParams()
     algorithms = ("jacobi", "gauss-seidel", "gauss-seidel-reverse", "extrapolation", "iterative")
     with CoSimulation.from_ssp(args.ssp) as sim:
