@@ -144,3 +144,17 @@ def test_rk4_order_four_in_permanent_contact():
     errors = _rk4_errors(params, ref, [16, 32, 64])
     orders = np.log2(errors[:-1] / errors[1:])
     assert np.all(orders > 3.5), orders
+
+
+def test_rk4_order_four_on_a_period_two_orbit_that_changes_contact():
+    """The order study of docs/model.md (orchestration.studies.reference_order), shortened:
+    Omega 1.3, zeta 0.05, a P2 orbit whose meshes separate every period."""
+    from orchestration.studies.reference_order import section_errors
+
+    params = SystemParams().replace(Omega=1.3, zeta=0.05)
+    rows = section_errors(
+        params, periods=5, transient=300, steps=(64, 128, 256), reference_steps=2048
+    )
+    errors = np.array([err for _, err in rows])
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all(orders > 3.5), orders
