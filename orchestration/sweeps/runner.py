@@ -85,6 +85,12 @@ def run_sweep(
     if found == total:  # nothing to compute: no cluster either
         print(f"{out}: every point is computed already, none recomputed", file=sys.stderr)
         return store.assemble(branches, attrs)
+    # progress at a terminal only (a log file gets the summary lines), from the first second:
+    # the cluster takes seconds to start
+    progress = progress and sys.stderr.isatty()
+    if progress:
+        where = f"the Dask scheduler at {scheduler}" if scheduler else "a local Dask cluster"
+        print(f"{out}: {total - found} points to compute; starting {where}", file=sys.stderr)
     client, cluster = connect(scheduler, workers)
     bar = None
     try:
