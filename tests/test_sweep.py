@@ -431,3 +431,21 @@ def test_a_local_cluster_starts_no_dashboard_and_leaves_port_8787_alone(caplog):
                 cluster.close()
     finally:
         holder.close()
+
+
+def test_replace_recomputes_a_different_sweep_and_never_touches_a_foreign_file(tmp_path, scheduler):
+    """--replace: another sweep's results at --out (parts and NetCDF) are deleted and the
+    points computed anew; without it they are refused; a file no sweep wrote stays."""
+    out = tmp_path / "s.nc"
+    run_sweep(small(record=100), out, scheduler=scheduler, progress=False)
+    other = small(record=120)
+    with pytest.raises(CoSimulationError, match="belongs to a different sweep"):
+        run_sweep(other, out, scheduler=scheduler, progress=False)
+    run_sweep(other, out, scheduler=scheduler, progress=False, replace=True)
+    with xr.open_dataset(out) as ds:
+        assert ds.sizes["section"] == 120 and int(ds.attrs["record"]) == 120
+    foreign = tmp_path / "f.nc"
+    foreign.write_text("not a sweep")
+    with pytest.raises(CoSimulationError, match="is never overwritten"):
+        run_sweep(other, foreign, scheduler=scheduler, progress=False, replace=True)
+    assert foreign.read_text() == "not a sweep"

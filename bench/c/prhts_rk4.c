@@ -43,6 +43,29 @@ static double stiffness(double c1, double s1, double k_mean, const double *pg, i
     return k;
 }
 
+/* gt.mesh_angles: cos, sin of planet n's sun and ring mesh angles by angle addition */
+static inline __attribute__((always_inline)) void mesh_angles(double c, double s, const double *pg, int n, double *cs, double *ss,
+                        double *cr, double *sr)
+{
+    const int j = GT_PHASES + GT_PLANET_SLOTS * n;
+    *cs = c * pg[j] - s * pg[j + 1];
+    *ss = s * pg[j] + c * pg[j + 1];
+    *cr = c * pg[j + 2] - s * pg[j + 3];
+    *sr = s * pg[j + 2] + c * pg[j + 3];
+}
+
+/* gt.transmission_errors: e = e_a cos(theta) + the pin offset, and de/dt, of both meshes */
+static inline __attribute__((always_inline)) void transmission_errors(double cs, double ss, double cr, double sr, const double *pg,
+                                int n, double *e_s, double *e_r, double *de_s, double *de_r)
+{
+    const double w = pg[GT_OMEGA_M];
+    const double offset = pg[GT_PHASES + GT_PLANET_SLOTS * n + 4];
+    *e_s = pg[GT_E_S] * cs + offset;
+    *e_r = pg[GT_E_R] * cr + offset;
+    *de_s = -pg[GT_E_S] * w * ss;
+    *de_r = -pg[GT_E_R] * w * sr;
+}
+
 /* system.rhs_clocked: the derivative given the mesh clock c, s = cos, sin(w_m t) */
 static void rhs_clocked(double c, double s, const double *y, const double *pg, const double *pc,
                         double *dy)
@@ -61,21 +84,16 @@ static void rhs_clocked(double c, double s, const double *y, const double *pg, c
     const double tau_sun = -t_p, tau_input = -t_t;
 
     /* gear train (gt.rhs_clocked): each planet's phased excitation from the mesh clock */
-    const double w = pg[GT_OMEGA_M];
     const double ca = pg[GT_COS_A];
     const double b = pg[GT_BACKLASH];
     const int n_h = (int)pg[GT_HARMONICS];
     double sum_s = 0.0, sum_r = 0.0;
     for (int i = 0; i < n_pl; i++) {
-        const int j = GT_PHASES + GT_PLANET_SLOTS * i;
-        const double cs = c * pg[j] - s * pg[j + 1];
-        const double ss = s * pg[j] + c * pg[j + 1];
-        const double cr = c * pg[j + 2] - s * pg[j + 3];
-        const double sr = s * pg[j + 2] + c * pg[j + 3];
+        double cs, ss, cr, sr, e_s, e_r, de_s, de_r;
+        mesh_angles(c, s, pg, i, &cs, &ss, &cr, &sr);
+        transmission_errors(cs, ss, cr, sr, pg, i, &e_s, &e_r, &de_s, &de_r);
         double k_s = stiffness(cs, ss, pg[GT_K_SP], pg, GT_KH_S, n_h);
         double k_r = stiffness(cr, sr, pg[GT_K_RP], pg, GT_KH_R, n_h);
-        const double e_s = pg[GT_E_S] * cs + pg[j + 4], e_r = pg[GT_E_R] * cr + pg[j + 4];
-        const double de_s = -pg[GT_E_S] * w * ss, de_r = -pg[GT_E_R] * w * sr;
         const double d_s = y[GT_S] - y[GT_C] * ca + y[GT_P1 + i] + e_s;
         const double d_r = y[GT_R] - y[GT_C] * ca - y[GT_P1 + i] + e_r;
         const double v_s = y[m + GT_S] - y[m + GT_C] * ca + y[m + GT_P1 + i] + de_s;
@@ -196,16 +214,11 @@ static void mesh_gaps(double c, double s, const double *y, const double *pg, dou
 {
     const int n_pl = (int)pg[GT_N_PLANETS];
     const int m = 3 + n_pl;
-    const double w = pg[GT_OMEGA_M];
     const double ca = pg[GT_COS_A];
     for (int i = 0; i < n_pl; i++) {
-        const int j = GT_PHASES + GT_PLANET_SLOTS * i;
-        const double cs = c * pg[j] - s * pg[j + 1];
-        const double ss = s * pg[j] + c * pg[j + 1];
-        const double cr = c * pg[j + 2] - s * pg[j + 3];
-        const double sr = s * pg[j + 2] + c * pg[j + 3];
-        const double e_s = pg[GT_E_S] * cs + pg[j + 4], e_r = pg[GT_E_R] * cr + pg[j + 4];
-        const double de_s = -pg[GT_E_S] * w * ss, de_r = -pg[GT_E_R] * w * sr;
+        double cs, ss, cr, sr, e_s, e_r, de_s, de_r;
+        mesh_angles(c, s, pg, i, &cs, &ss, &cr, &sr);
+        transmission_errors(cs, ss, cr, sr, pg, i, &e_s, &e_r, &de_s, &de_r);
         d[2 * i] = y[GT_S] - y[GT_C] * ca + y[GT_P1 + i] + e_s;
         d[2 * i + 1] = y[GT_R] - y[GT_C] * ca - y[GT_P1 + i] + e_r;
         v[2 * i] = y[m + GT_S] - y[m + GT_C] * ca + y[m + GT_P1 + i] + de_s;

@@ -4,6 +4,7 @@
 """
 
 import dataclasses
+import functools
 import hashlib
 import os
 from pathlib import Path
@@ -162,6 +163,7 @@ class SweepConfig:
         return d
 
 
+@functools.cache
 def code_digest() -> str:
     """Hash of the sources a point's result depends on: all of prhts (equations, integrators,
     analysis), the co-simulation engine and the point computation; an edit of any of them

@@ -64,11 +64,12 @@ def run_sweep(
     from dask.distributed import as_completed
 
     config.validate()
-    store = ResultStore(out, config.manifest(), replace)
+    manifest = config.manifest()  # (hashes the SSP and the code: once)
+    store = ResultStore(out, manifest, replace)
     branches = config.branches()
     total = sum(len(v) for v in branches.values())
     attrs = {
-        **config.manifest(),
+        **manifest,
         "title": f"PRHTS bifurcation sweep of {config.parameter}",
         "section": "stroboscopic, once per mesh period, at t = k T_m",
     }

@@ -48,6 +48,7 @@ class ResultStore:
             json.dumps(manifest, sort_keys=True).encode()
         ).hexdigest()
         manifest_file = self.parts / "manifest.json"
+        replaced = False
         if manifest_file.exists():
             try:
                 old = json.loads(manifest_file.read_text())
@@ -68,11 +69,13 @@ class ResultStore:
                     file=sys.stderr,
                 )
                 self._remove_parts()
-                if self.out.exists() and _is_any_sweep_file(self.out):
-                    self.out.unlink()
-        elif replace and self.out.exists() and _is_any_sweep_file(self.out):
-            if not _is_sweep_file(self.out, manifest):
-                print(f"{self.out}: replacing the results of a different sweep", file=sys.stderr)
+                replaced = True
+        if replace and self.out.exists() and not _is_sweep_file(self.out, manifest):
+            if _is_any_sweep_file(self.out):  # another sweep's NetCDF (a foreign file: kept)
+                if not replaced:
+                    print(
+                        f"{self.out}: replacing the results of a different sweep", file=sys.stderr
+                    )
                 self.out.unlink()
         if self.out.exists() and not _is_sweep_file(self.out, manifest):
             raise CoSimulationError(
