@@ -21,18 +21,31 @@ from .model_description import complete
 SUFFIX = {"linux64": ".so", "win64": ".dll"}
 
 
-def _declarations(script: Path, model: str) -> tuple[dict, dict]:
-    """Instantiate the slave once, in place: the unit of every variable and the inputs
-    each output reads directly (declared next to the output, in ``add_output``)."""
+def declared_slave(model: str):
+    """The slave of ``model``, instantiated once in place: what it declares (units,
+    dependencies, start minimums) for the model description and the native twin."""
+    script = bundle.script(model)
     name = f"_units_{model}"
     try:
         spec = importlib.util.spec_from_file_location(name, script)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
-        slave = getattr(module, model)(instance_name="units", resources=str(script.parent))
-        return slave.units, slave.dependencies
+        return getattr(module, model)(instance_name="units", resources=str(script.parent))
     finally:
         sys.modules.pop(name, None)
+
+
+def _declarations(model: str) -> tuple[dict, dict, dict]:
+    """The unit of every variable, the inputs each output reads directly (declared next
+    to the output, in ``add_output``) and the exact start value of every Real parameter
+    and input."""
+    slave = declared_slave(model)
+    starts = {name: hold[0] for name, hold in slave.inputs.items()}
+    for var in slave.vars.values():
+        value = getattr(slave, var.name, None)
+        if var.causality.name == "parameter" and isinstance(value, float):
+            starts[var.name] = value
+    return slave.units, slave.dependencies, starts
 
 
 def install_library(
@@ -68,7 +81,7 @@ def build(model: str, dest: Path, libraries: dict) -> Path:
     model description; return the FMU path."""
     dest.mkdir(parents=True, exist_ok=True)
     script = bundle.script(model)
-    units, dependencies = _declarations(script, model)
+    units, dependencies, starts = _declarations(model)
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
         staged = Path(tmp) / f"{model}.py"  # (the builder wants the script alone in a folder)
         staged.write_bytes(script.read_bytes())
@@ -85,7 +98,7 @@ def build(model: str, dest: Path, libraries: dict) -> Path:
         Path(fmu),
         model,
         libraries,
-        lambda xml, content: complete(xml, units, dependencies, content),
+        lambda xml, content: complete(xml, units, dependencies, content, starts),
         bundle.runtime_resources(model),
     )
     return Path(fmu)

@@ -32,6 +32,7 @@ CORE_MODULES = (
     "operating_point.py",
     "numerics.py",
     "contact.py",
+    "packing.py",
 )
 RUNTIME_MODULES = ("slave.py", "compiled.py")
 

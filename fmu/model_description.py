@@ -21,10 +21,18 @@ from prhts.units import BASE_UNITS
 GENERATION_TOOL = f"prhts {__version__} (slave API: PythonFMU {pythonfmu.__version__})"
 
 
-def complete(xml: bytes, units: dict, feedthrough: dict, content: dict | None = None) -> bytes:
+def complete(
+    xml: bytes,
+    units: dict,
+    feedthrough: dict,
+    content: dict | None = None,
+    starts: dict | None = None,
+) -> bytes:
     """Return the completed XML.
 
     ``units`` maps variable name -> unit name (every Real must have one);
+    ``starts`` maps a Real variable's name -> its exact start value (PythonFMU writes 16
+    significant digits, which is not the value the slave starts from);
     ``feedthrough`` maps output name -> names of the inputs it depends on directly;
     ``content`` (the FMU's other entries, name -> bytes), if given, fixes the GUID: a hash
     of this XML without GUID and date and of every entry, and no generation date, so the
@@ -44,6 +52,8 @@ def complete(xml: bytes, units: dict, feedthrough: dict, content: dict | None = 
             if name not in units:
                 raise ValueError(f"variable {name} has no unit")
             real.set("unit", units[name])
+            if starts is not None and name in starts and real.get("start") is not None:
+                real.set("start", repr(float(starts[name])))
 
     used = sorted({u for u in units.values()})
     unknown = [u for u in used if u not in BASE_UNITS]

@@ -32,6 +32,7 @@ STEPS_PER_MESH_PERIOD = REFERENCE_STEPS
 STEPS_PER_FASTEST_PERIOD = 32
 MAX_INTERNAL_STEPS = 1 << 21  # about 1 s of a compiled step; a longer one is refused
 TOO_MANY_STEPS = 2  # advance's code for a step that would need more
+MAX_STEP_WORK = tc.RATE_WORK  # max_step's scratch
 
 # the Real outputs of each FMU, in the order ``outputs`` writes them
 OUTPUTS = {
@@ -178,16 +179,17 @@ def rk4(model, t, y, h, n_steps, u, p, work):
             rk4_step(model, t + i * h, y, h, u, p, work)
 
 
-def max_step(model, t, y, u, p) -> float:
+@kernel
+def max_step(model, t, y, u, p, work):
     """The largest internal RK4 step (s) of the FMU's subsystem at state ``y``, inputs
-    ``u`` and time t (see STEPS_PER_MESH_PERIOD).  Plain Python: called once, when the
-    FMU initialises."""
+    ``u`` and time t (see STEPS_PER_MESH_PERIOD); ``work``: MAX_STEP_WORK entries of
+    scratch.  Called once, when the FMU initialises."""
     if model == GEAR_TRAIN:
         mesh = 2.0 * math.pi / (p[gt.OMEGA_M] * STEPS_PER_MESH_PERIOD)
         rate = gt.fastest_rate(p)
     else:
         mesh = math.inf
-        rate = tc.fastest_rate(y, held(u, 0, t), held(u, 1, t), p)
+        rate = tc.fastest_rate(y, held(u, 0, t), held(u, 1, t), p, work)
     return min(mesh, 2.0 * math.pi / (STEPS_PER_FASTEST_PERIOD * rate))
 
 

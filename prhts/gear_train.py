@@ -272,7 +272,59 @@ def rhs_clocked(c, s, y, tau_sun, tau_input, p, dy):
     dy[2 * m + 1] = w_e - y[m + C] / p[R_C]
 
 
-def fastest_rate(p) -> float:
+@kernel
+def start_state(p, tau_sun, y):
+    """The gear-train state on the mean operating point at t = 0 into ``y`` (its first
+    n_states(N) entries; the rest are zeroed): see :func:`static_state`."""
+    n_pl = int(p[N_PLANETS])
+    m = 3 + n_pl
+    b = p[BACKLASH]
+    force = tau_sun / (n_pl * p[R_BS])
+    sign = 1.0 if force >= 0.0 else -1.0
+    d_s = force / p[K_SP] + sign * b
+    d_r = force / p[K_RP] + sign * b
+    sum_s = 0.0
+    sum_r = 0.0
+    for n in range(n_pl):
+        sum_s += excitation(0.0, p, n)[2]
+        sum_r += excitation(0.0, p, n)[3]
+    mean_s = sum_s / n_pl
+    mean_r = sum_r / n_pl
+    for j in range(len(y)):
+        y[j] = 0.0
+    y[S] = d_s - mean_s
+    y[R] = d_r - mean_r
+    for n in range(n_pl):
+        e_s = excitation(0.0, p, n)[2]
+        e_r = excitation(0.0, p, n)[3]
+        y[P1 + n] = 0.5 * ((mean_s - e_s) - (mean_r - e_r))
+    y[m + C] = p[V_C]
+    y[m + R] = p[V_R]
+    y[m + S] = p[V_S]
+    for n in range(n_pl):
+        y[m + P1 + n] = p[V_P]
+    w_c = p[V_C] / p[R_C]
+    y[2 * m] = w_c
+    y[2 * m + 1] = p[D_GOV] * (p[W_HI] - w_c) / p[K_D]
+
+
+@kernel
+def _row_norm(a_s, a_r, p):
+    """Max-row-sum norm of a mesh matrix with sun and ring entries a_s, a_r (see
+    fastest_rate)."""
+    n_pl = p[N_PLANETS]
+    ca = p[COS_A]
+    arm = 2.0 + ca  # |coefficients| of a mesh deflection in the coordinates it couples
+    return max(
+        (a_s + a_r) * arm / p[M_P],
+        n_pl * a_s * arm / p[M_S],
+        n_pl * a_r * arm / p[M_R],
+        n_pl * (a_s + a_r) * ca * arm / p[M_C],
+    )
+
+
+@kernel
+def fastest_rate(p):
     """An upper bound (1/s) of |lambda| over the eigenvalues of the gear train's
     linearisation, at any mesh angle and in or out of contact: what bounds an explicit
     integrator's step (``fmu_ode.max_step``).
@@ -282,29 +334,21 @@ def fastest_rate(p) -> float:
     ``|lambda| <= (c + sqrt(c^2 + 4 k)) / 2`` with k = ||M^-1 K||, c = ||M^-1 C||.  Here
     the max-row-sum norm, each mesh at its largest stiffness k_m + sum |a_h| and its
     larger damping (contact or clearance); the row of a gear sums its own mesh
-    stiffnesses and their couplings (carrier: through cos(alpha)).  Plain Python, called
-    once per FMU initialisation.
+    stiffnesses and their couplings (carrier: through cos(alpha)).
     """
-    n_pl = p[N_PLANETS]
-    ca = p[COS_A]
-    arm = 2.0 + ca  # |coefficients| of a mesh deflection in the coordinates it couples
     h = int(p[HARMONICS])
-    k_s = p[K_SP] + sum(abs(p[KH_S + i]) for i in range(h))
-    k_r = p[K_RP] + sum(abs(p[KH_R + i]) for i in range(h))
+    sum_s = 0.0
+    sum_r = 0.0
+    for i in range(h):
+        sum_s += abs(p[KH_S + i])
+        sum_r += abs(p[KH_R + i])
+    k_s = p[K_SP] + sum_s
+    k_r = p[K_RP] + sum_r
     gap = max(1.0, p[CLEARANCE_DAMPING])
     c_s = p[C_S] * gap
     c_r = p[C_R] * gap
-
-    def row_norm(a_s, a_r):
-        return max(
-            (a_s + a_r) * arm / p[M_P],
-            n_pl * a_s * arm / p[M_S],
-            n_pl * a_r * arm / p[M_R],
-            n_pl * (a_s + a_r) * ca * arm / p[M_C],
-        )
-
-    k = row_norm(k_s, k_r)
-    c = row_norm(c_s, c_r)
+    k = _row_norm(k_s, k_r, p)
+    c = _row_norm(c_s, c_r, p)
     # the engine on its damper against the carrier (soft next to the meshes)
     inv_j = 1.0 / p[J_E] + 1.0 / (p[R_C] * p[R_C] * p[M_C])
     k = max(k, 2.0 * p[K_D] * inv_j)
@@ -401,27 +445,6 @@ def static_state(p, tau_sun: float) -> list:
     mean error and each planet's rotation splits its own deviation between its two
     meshes (an initial condition only; the transient settles it).
     """
-    n_pl = int(p[N_PLANETS])
-    m = 3 + n_pl
-    b = p[BACKLASH]
-    force = tau_sun / (n_pl * p[R_BS])
-    sign = 1.0 if force >= 0.0 else -1.0
-    d_s = force / p[K_SP] + sign * b
-    d_r = force / p[K_RP] + sign * b
-    errors = [excitation(0.0, p, n)[2:4] for n in range(n_pl)]
-    mean_s = sum(e[0] for e in errors) / n_pl
-    mean_r = sum(e[1] for e in errors) / n_pl
-    y = [0.0] * n_states(n_pl)
-    y[S] = d_s - mean_s
-    y[R] = d_r - mean_r
-    for n in range(n_pl):
-        y[P1 + n] = 0.5 * ((mean_s - errors[n][0]) - (mean_r - errors[n][1]))
-    y[m + C] = p[V_C]
-    y[m + R] = p[V_R]
-    y[m + S] = p[V_S]
-    for n in range(n_pl):
-        y[m + P1 + n] = p[V_P]
-    w_c = p[V_C] / p[R_C]
-    y[2 * m] = w_c
-    y[2 * m + 1] = p[D_GOV] * (p[W_HI] - w_c) / p[K_D]
+    y = [0.0] * n_states(int(p[N_PLANETS]))
+    start_state(p, tau_sun, y)
     return y

@@ -121,15 +121,14 @@ def solve_operating_point(params: SystemParams, tol: float = 1e-11) -> Operating
 
 
 def converter_static_state(p_tc, omega_pump: float, omega_turbine: float) -> list:
-    """Torque-converter state in steady state at the given shaft-end speeds."""
-    t_p, t_t, t_st, q = tc.static_characteristic(omega_pump, omega_turbine, p_tc)
+    """Torque-converter state in steady state at the given shaft-end speeds
+    (``torque_converter.start_state``); ValueError if there is no steady flow."""
     y = [0.0] * tc.N_STATES
-    y[tc.N_P] = omega_pump
-    y[tc.N_T] = omega_turbine
-    y[tc.N_ST] = 0.0
-    y[tc.Q] = q
-    y[tc.PHI_P] = t_p / p_tc[tc.K_PS]
-    y[tc.PHI_T] = t_t / p_tc[tc.K_TS]
+    code = tc.start_state(p_tc, omega_pump, omega_turbine, y)
+    if code:
+        raise ValueError(
+            f"{tc.FLOW_FAILURES[code]} (pump {omega_pump} rad/s, turbine {omega_turbine} rad/s)"
+        )
     return y
 
 

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from . import gear_train as gt
+from . import packing
 from . import torque_converter as tc
 
 
@@ -282,37 +283,17 @@ class GearTrainParams(_Validated):
     )
 
     def _check_consistency(self):
-        if self.clearance_damping > 1.0:
-            raise ValueError(
-                f"GearTrainParams.clearance_damping must be <= 1 (got {self.clearance_damping})"
-            )
-        if self.mesh_harmonics != int(self.mesh_harmonics):
-            raise ValueError(
-                f"GearTrainParams.mesh_harmonics must be an integer (got {self.mesh_harmonics})"
-            )
-        for name, amps, k_m in zip(
-            ("sun", "ring"), self.stiffness_harmonics(), (self.k_sp, self.k_rp), strict=True
-        ):
-            lowest = min(
-                k_m + sum(a * math.cos((h + 1) * 2 * math.pi * i / 256) for h, a in enumerate(amps))
-                for i in range(256)
-            )
-            if not lowest > 0:
-                raise ValueError(
-                    f"GearTrainParams: the {name} mesh stiffness wave (epsilon = {self.epsilon}, "
-                    f"mesh_harmonics = {self.mesh_harmonics}) goes negative"
-                )
-        n = self.n_planets
-        z_ring = self.z_sun + 2 * self.z_planet
-        if (self.z_sun + z_ring) % n:
-            raise ValueError(
-                f"GearTrainParams: (z_sun + z_ring) = {self.z_sun + z_ring} must be divisible by "
-                f"n_planets = {n} for equally spaced planets"
-            )
-        r_c = self.module * (self.z_sun + self.z_planet) / 2
-        tip = self.module * (self.z_planet + 2) / 2
-        if n > 1 and 2 * r_c * math.sin(math.pi / n) <= 2 * tip:
-            raise ValueError(f"GearTrainParams.n_planets = {n}: neighbouring planets would overlap")
+        code = packing.gear_consistency(
+            **{name: self._kernel_value(name) for name in packing.GEAR_CONSISTENCY_ARGS}
+        )
+        if code:
+            raise ValueError(packing.GEAR_RULES[code].format(**dataclasses.asdict(self)))
+
+    def _kernel_value(self, name: str):
+        """A field as the kernels take it: integer fields as int (a float 3.0 passes the
+        range check)."""
+        value = getattr(self, name)
+        return int(value) if name in _INTEGER_FIELDS else value
 
     # --- derived geometry -------------------------------------------------------------
     @property
@@ -324,26 +305,26 @@ class GearTrainParams(_Validated):
         """Ring-to-sun ratio k = z_r / z_s (Willis: w_s + k w_r = (1 + k) w_c)."""
         return self.z_ring / self.z_sun
 
+    def _geometry(self):
+        return (self.module, self.z_sun, self.z_planet, self.pressure_angle)
+
+    def _masses(self):
+        return self._geometry() + (
+            self.n_planets,
+            self.J_sun,
+            self.J_planet,
+            self.m_planet,
+            self.J_carrier,
+            self.J_ring,
+        )
+
     def base_radii(self):
         """(r_bs, r_bp, r_br, r_c): base radii of sun, planet, ring and carrier radius, m."""
-        ca = math.cos(self.pressure_angle)
-        m = self.module
-        return (
-            m * self.z_sun / 2 * ca,
-            m * self.z_planet / 2 * ca,
-            m * self.z_ring / 2 * ca,
-            m * (self.z_sun + self.z_planet) / 2,
-        )
+        return packing.base_radii(*self._geometry())
 
     def equivalent_masses(self):
         """(m_c, m_r, m_s, m_p): J / r^2 of carrier (+ N orbiting planets), ring, sun, planet, kg."""
-        r_bs, r_bp, r_br, r_c = self.base_radii()
-        return (
-            self.J_carrier / r_c**2 + self.n_planets * self.m_planet,
-            self.J_ring / r_br**2,
-            self.J_sun / r_bs**2,
-            self.J_planet / r_bp**2,
-        )
+        return packing.equivalent_masses(*self._masses())
 
     def contact_ratios(self):
         """(sun-planet, ring-planet) transverse contact ratios of the standard involute meshes.
@@ -351,19 +332,7 @@ class GearTrainParams(_Validated):
         Length of the path of contact over the base pitch; addendum one module, no profile
         shift; the internal ring's tip circle lies inside its pitch circle.
         """
-        m = self.module
-        ca = math.cos(self.pressure_angle)
-        sa = math.sin(self.pressure_angle)
-        r_s, r_p, r_r = m * self.z_sun / 2, m * self.z_planet / 2, m * self.z_ring / 2
-        a = r_s + r_p
-        pitch = math.pi * m * ca
-
-        def arm(r_tip, r):
-            return math.sqrt(r_tip**2 - (r * ca) ** 2)
-
-        sun = (arm(r_s + m, r_s) + arm(r_p + m, r_p) - a * sa) / pitch
-        ring = (arm(r_p + m, r_p) - arm(r_r - m, r_r) + a * sa) / pitch
-        return sun, ring
+        return packing.contact_ratios(*self._geometry())
 
     def mesh_phases(self):
         """Mesh phase of each planet's sun and ring mesh relative to planet 1, in mesh cycles.
@@ -374,8 +343,8 @@ class GearTrainParams(_Validated):
         phased, which the tooth counts decide, not a free choice.
         """
         n_pl = self.n_planets
-        sun = [(self.z_sun * n / n_pl) % 1.0 for n in range(n_pl)]
-        ring = [(-self.z_ring * n / n_pl) % 1.0 for n in range(n_pl)]
+        sun = [packing.mesh_phase(self.z_sun, n, n_pl) for n in range(n_pl)]
+        ring = [packing.mesh_phase(-self.z_ring, n, n_pl) for n in range(n_pl)]
         return sun, ring
 
     def stiffness_harmonics(self):
@@ -388,18 +357,10 @@ class GearTrainParams(_Validated):
         the truncated series (no Gibbs overshoot into negative stiffness).
         """
         h_max = int(self.mesh_harmonics)
-        out = []
-        for k_m, ratio in zip((self.k_sp, self.k_rp), self.contact_ratios(), strict=True):
-            duty = ratio - math.floor(ratio)
-            base = math.sin(math.pi * duty)
-            amps = []
-            for h in range(1, h_max + 1):
-                x = h / (h_max + 1)
-                sigma = 1.0 if h == 1 else math.sin(math.pi * x) / (math.pi * x)
-                shape = 1.0 if h == 1 else math.sin(math.pi * h * duty) / (h * base) * sigma
-                amps.append(self.epsilon * k_m * shape)
-            out.append(amps)
-        return out[0], out[1]
+        return tuple(
+            [packing.stiffness_harmonic(k_m, ratio, h, h_max, self.epsilon) for h in range(1, h_max + 1)]
+            for k_m, ratio in zip((self.k_sp, self.k_rp), self.contact_ratios(), strict=True)
+        )
 
     @property
     def mesh_mass(self) -> float:
@@ -408,10 +369,7 @@ class GearTrainParams(_Validated):
         1/m_e = N/m_s + 1/m_p + N cos^2(alpha)/m_c: the acceleration of delta_s per unit
         mesh force when all N sun meshes carry it and the ring is held.
         """
-        m_c, m_r, m_s, m_p = self.equivalent_masses()
-        ca = math.cos(self.pressure_angle)
-        n = self.n_planets
-        return 1.0 / (n / m_s + 1.0 / m_p + n * ca * ca / m_c)
+        return packing.mesh_mass(*self._masses())
 
     @property
     def omega_n(self) -> float:
@@ -430,59 +388,21 @@ class GearTrainParams(_Validated):
 
     def reference_velocities(self, omega_carrier: float, omega_ring: float):
         """Line-of-action velocities (v_c, v_r, v_s, v_p) of the rigid rotation, m/s."""
-        r_bs, r_bp, r_br, r_c = self.base_radii()
-        v_c = r_c * omega_carrier
-        v_r = r_br * omega_ring
-        v_s = (r_bs + r_br) * omega_carrier - r_br * omega_ring
-        v_p = v_c * math.cos(self.pressure_angle) - v_s
-        return v_c, v_r, v_s, v_p
+        return packing.reference_velocities(*self._geometry(), omega_carrier, omega_ring)
 
     def pack(self, omega_carrier: float, omega_ring: float) -> list:
         """Flat parameter vector for the gear_train kernels (reference speeds in rad/s)."""
         _check("GearTrainParams", "omega_carrier_start", omega_carrier, "nonnegative")
         _check("GearTrainParams", "omega_ring_start", omega_ring, "nonnegative")
         p = [0.0] * gt.n_params(self.n_planets)
-        r_bs, r_bp, r_br, r_c = self.base_radii()
-        m_c, m_r, m_s, m_p = self.equivalent_masses()
-        w_n = self.omega_n
-        p[gt.N_PLANETS] = float(self.n_planets)
-        p[gt.COS_A] = math.cos(self.pressure_angle)
-        p[gt.R_C], p[gt.R_BS], p[gt.R_BP], p[gt.R_BR] = r_c, r_bs, r_bp, r_br
-        p[gt.M_C], p[gt.M_R], p[gt.M_S], p[gt.M_P] = m_c, m_r, m_s, m_p
-        p[gt.K_SP], p[gt.K_RP] = self.k_sp, self.k_rp
-        p[gt.EPS] = self.epsilon
-        p[gt.BACKLASH] = self.backlash
-        p[gt.E_S], p[gt.E_R] = self.te_sun, self.te_ring
-        p[gt.PHI_R] = self.phase_ring
-        p[gt.OMEGA_M] = self.Omega * w_n
-        p[gt.OMEGA_N] = w_n
-        p[gt.C_S] = 2.0 * self.zeta * self.k_sp / w_n
-        p[gt.C_R] = 2.0 * self.zeta * self.k_rp / w_n
-        p[gt.J_E] = self.J_engine
-        p[gt.D_GOV] = self.governor_gain
-        p[gt.W_HI] = self.omega_high_idle
-        p[gt.K_D], p[gt.C_D] = self.k_damper, self.c_damper
-        p[gt.T_L0], p[gt.C_L] = self.load_torque, self.load_damping
-        p[gt.V_C], p[gt.V_R], p[gt.V_S], p[gt.V_P] = self.reference_velocities(
-            omega_carrier, omega_ring
-        )
-        p[gt.CLEARANCE_DAMPING] = self.clearance_damping
-        p[gt.HARMONICS] = float(self.mesh_harmonics)
-        amp_s, amp_r = self.stiffness_harmonics()
-        for h in range(len(amp_s)):
-            p[gt.KH_S + h] = amp_s[h]
-            p[gt.KH_R + h] = amp_r[h]
-        sun, ring = self.mesh_phases()
-        for n in range(self.n_planets):
-            psi_s = 2.0 * math.pi * sun[n]
-            psi_r = self.phase_ring + 2.0 * math.pi * ring[n]
-            j = gt.PHASES + gt.PLANET_SLOTS * n
-            p[j], p[j + 1] = math.cos(psi_s), math.sin(psi_s)
-            p[j + 2], p[j + 3] = math.cos(psi_r), math.sin(psi_r)
-            # a pin ahead by delta along the carrier's rotation acts on both meshes of its
-            # planet like a carrier rotation: -delta cos(alpha) in each deflection
-            p[j + 4] = -self.pin_error * math.cos(self.pressure_angle) if n == 0 else 0.0
+        values = {f.name: self._kernel_value(f.name) for f in dataclasses.fields(self)}
+        packing.pack_gear(**values, omega_carrier=omega_carrier, omega_ring=omega_ring, p=p)
         return p
+
+
+_INTEGER_FIELDS = {
+    f.name for f in dataclasses.fields(GearTrainParams) if isinstance(f.default, int)
+}
 
 
 @dataclass(frozen=True)
@@ -633,35 +553,14 @@ class TorqueConverterParams(_Validated):
     )
 
     def _check_consistency(self):
-        p = self.pack()
-        rho = p[tc.RHO]
-        den = rho * p[tc.L_F] / p[tc.AREA] - sum(
-            (rho * p[s]) ** 2 / p[j]
-            for s, j in ((tc.S_P, tc.J_P), (tc.S_T, tc.J_T), (tc.S_ST, tc.J_ST))
-        )
-        if not den > 0:
-            raise ValueError(
-                "TorqueConverterParams: shape factors S_pump/S_turbine/S_stator too large for the "
-                "inertias: the fluid-impeller mass matrix is not positive definite"
-            )
+        code = packing.converter_consistency(self.pack())
+        if code:
+            raise ValueError(packing.CONVERTER_RULES[code].format(**dataclasses.asdict(self)))
 
     def pack(self) -> list:
         """Flat parameter vector for the torque_converter kernels."""
         p = [0.0] * tc.N_PARAMS
-        p[tc.J_P], p[tc.J_T], p[tc.J_ST] = self.J_pump, self.J_turbine, self.J_stator
-        p[tc.RHO] = self.rho
-        p[tc.R_P], p[tc.R_T], p[tc.R_ST] = self.R_pump, self.R_turbine, self.R_stator
-        p[tc.TA_P] = math.tan(self.alpha_pump)
-        p[tc.TA_T] = math.tan(self.alpha_turbine)
-        p[tc.TA_ST] = math.tan(self.alpha_stator)
-        p[tc.TB_P] = math.tan(self.beta_pump)
-        p[tc.TB_T] = math.tan(self.beta_turbine)
-        p[tc.TB_ST] = math.tan(self.beta_stator)
-        p[tc.AREA], p[tc.L_F] = self.flow_area, self.fluid_length
-        p[tc.S_P], p[tc.S_T], p[tc.S_ST] = self.S_pump, self.S_turbine, self.S_stator
-        p[tc.C_SH], p[tc.C_F] = self.C_shock, self.C_friction
-        p[tc.K_PS], p[tc.C_PS] = self.k_pump_shaft, self.c_pump_shaft
-        p[tc.K_TS], p[tc.C_TS] = self.k_turbine_shaft, self.c_turbine_shaft
+        packing.pack_converter(**dataclasses.asdict(self), p=p)
         return p
 
 

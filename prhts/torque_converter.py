@@ -58,7 +58,18 @@ K_TS = 22
 C_TS = 23
 N_PARAMS = 24
 
-MAX_BRACKET = 200  # doublings of the flow bracket in steady_flow (2^200: any finite head)
+MAX_BRACKET = 200  # doublings of the flow bracket in flow (2^200: any finite head)
+# flow's codes (negative: a flow is positive)
+NOT_PUMPING = -1.0  # needs pump speed > turbine speed >= 0
+NO_BOUND = -2.0  # no upper bound on Q within MAX_BRACKET doublings
+NO_RANGE = -3.0  # no flow range to search
+FLOW_FAILURES = {
+    NOT_PUMPING: "steady flow needs pump speed > turbine speed >= 0",
+    NO_BOUND: f"steady flow: no upper bound on Q found in {MAX_BRACKET} doublings",
+    NO_RANGE: "steady flow: no flow range to search",
+}
+# fastest_rate's scratch: two states, two derivatives, the Jacobian
+RATE_WORK = 4 * N_STATES + N_STATES * N_STATES
 
 
 @kernel
@@ -193,45 +204,6 @@ def rhs(y, omega_pump, omega_turbine, p, dy):
     return rhs_at(y, 0, omega_pump, omega_turbine, p, dy, 0)
 
 
-def fastest_rate(y, omega_pump, omega_turbine, p) -> float:
-    """An upper bound (1/s) of |lambda| over the eigenvalues of the converter's Jacobian
-    at state ``y`` and the given shaft speeds: what bounds an explicit integrator's step
-    (``fmu_ode.max_step``).
-
-    The Jacobian comes from central differences of :func:`rhs`; its eigenvalues are
-    bounded by the max-row-sum norm of any diagonal similarity of it, here the one that
-    balances its rows and columns (Osborne's iteration, as LAPACK's gebal), which brings
-    that norm close to the spectral radius (exact for a lone shaft mode).  The stator is
-    left out while its one-way clutch holds it (a constraint, not a degree of freedom).
-    Plain Python, called once per FMU initialisation.
-    """
-    keep = [i for i in range(N_STATES) if not (i == N_ST and y[N_ST] <= 0.0)]
-    up = [0.0] * N_STATES
-    dn = [0.0] * N_STATES
-    a = [[0.0] * len(keep) for _ in keep]
-    for col, j in enumerate(keep):
-        step = 1e-6 * max(abs(y[j]), 1e-3)
-        yp = list(y)
-        ym = list(y)
-        yp[j] += step
-        ym[j] -= step
-        rhs(yp, omega_pump, omega_turbine, p, up)
-        rhs(ym, omega_pump, omega_turbine, p, dn)
-        for row, i in enumerate(keep):
-            a[row][col] = (up[i] - dn[i]) / (2.0 * step)
-    n = len(keep)
-    for _ in range(50):
-        for i in range(n):
-            r = sum(abs(a[i][j]) for j in range(n) if j != i)
-            c = sum(abs(a[j][i]) for j in range(n) if j != i)
-            if r > 0.0 and c > 0.0:
-                f = math.sqrt(r / c)
-                for j in range(n):
-                    a[i][j] /= f
-                    a[j][i] *= f
-    return max(sum(abs(v) for v in row) for row in a)
-
-
 @kernel
 def dissipation_at(y, o, omega_pump, omega_turbine, p):
     """Power (W, >= 0) dissipated by the torus-flow losses and the two shaft dampers."""
@@ -272,33 +244,54 @@ def stored_energy(y, p):
 
 
 def steady_flow(n_p: float, n_t: float, p, n_st: float = 0.0) -> float:
-    """Torus flow Q (m^3/s) in steady state at pump, turbine and stator speeds.
+    """Torus flow Q (m^3/s) in steady state at pump, turbine and stator speeds
+    (:func:`flow`); ValueError if there is none."""
+    q = flow(n_p, n_t, n_st, p)
+    if q < 0.0:
+        raise ValueError(f"{FLOW_FAILURES[q]} (pump {n_p} rad/s, turbine {n_t} rad/s)")
+    return q
+
+
+def static_characteristic(n_p: float, n_t: float, p):
+    """Steady torques at pump / turbine speeds: (T_p, T_t, T_st, Q) (:func:`characteristic`).
+
+    T_p > 0 is absorbed by the pump, T_t < 0 is delivered by the turbine, T_st >= 0 is
+    the stator reaction; T_p + T_t + T_st = 0.  In the converter range the one-way
+    clutch holds the stator; beyond the coupling point the held stator would need a
+    negative reaction, so it freewheels at the speed where the fluid exerts no torque
+    on it (T_st = 0, torque ratio 1).  ValueError if there is no steady flow.
+    """
+    t_p, t_t, t_st, q = characteristic(n_p, n_t, p)
+    if q < 0.0:
+        raise ValueError(f"{FLOW_FAILURES[q]} (pump {n_p} rad/s, turbine {n_t} rad/s)")
+    return t_p, t_t, t_st, q
+
+
+@kernel
+def flow(n_p, n_t, n_st, p):
+    """Torus flow Q (m^3/s) in steady state at pump, turbine and stator speeds, or one
+    of the FLOW_FAILURES codes (negative).
 
     Solves h_q(Q) = 0 by bisection on Q in (0, Q_max]: the head is positive at Q -> 0+
     while the pump runs faster than the turbine, and the quadratic losses win at large Q.
     """
     if not n_p > n_t >= 0.0:
-        raise ValueError(f"steady flow needs pump speed > turbine speed >= 0 (got {n_p}, {n_t})")
-
-    def head(q):
-        return hydraulic_terms(n_p, n_t, n_st, q, p)[3]
-
+        return NOT_PUMPING
     lo = 1e-12
     hi = p[AREA] * p[R_P] * n_p  # flow velocity of the pump tip speed: far beyond
+    bounded = False
     for _ in range(MAX_BRACKET):
-        if not head(hi) > 0.0:
+        if not hydraulic_terms(n_p, n_t, n_st, hi, p)[3] > 0.0:
+            bounded = True
             break
         hi *= 2.0
-    else:
-        raise ValueError(
-            f"steady flow: no upper bound on Q found in {MAX_BRACKET} doublings "
-            f"(pump {n_p} rad/s, turbine {n_t} rad/s, flow area {p[AREA]} m2)"
-        )
+    if not bounded:
+        return NO_BOUND
     if not (hi > lo and math.isfinite(hi)):
-        raise ValueError(f"steady flow: no flow range to search (upper bound {hi} m3/s)")
+        return NO_RANGE
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if head(mid) > 0.0:
+        if hydraulic_terms(n_p, n_t, n_st, mid, p)[3] > 0.0:
             lo = mid
         else:
             hi = mid
@@ -307,22 +300,22 @@ def steady_flow(n_p: float, n_t: float, p, n_st: float = 0.0) -> float:
     return 0.5 * (lo + hi)
 
 
-def static_characteristic(n_p: float, n_t: float, p):
-    """Steady torques at pump / turbine speeds: (T_p, T_t, T_st, Q).
-
-    T_p > 0 is absorbed by the pump, T_t < 0 is delivered by the turbine, T_st >= 0 is
-    the stator reaction; T_p + T_t + T_st = 0.  In the converter range the one-way
-    clutch holds the stator; beyond the coupling point the held stator would need a
-    negative reaction, so it freewheels at the speed where the fluid exerts no torque
-    on it (T_st = 0, torque ratio 1).
-    """
-    q = steady_flow(n_p, n_t, p)
+@kernel
+def characteristic(n_p, n_t, p):
+    """Steady torques at pump / turbine speeds: (T_p, T_t, T_st, Q), Q a FLOW_FAILURES
+    code (and the torques NaN) if there is no steady flow (:func:`static_characteristic`)."""
+    q = flow(n_p, n_t, 0.0, p)
+    if q < 0.0:
+        return math.nan, math.nan, math.nan, q
     h_p, h_t, h_st, _ = hydraulic_terms(n_p, n_t, 0.0, q, p)
     if -h_st < 0.0:  # clutch releases: find the stator speed with zero fluid torque
-        lo, hi = 0.0, n_p
+        lo = 0.0
+        hi = n_p
         for _ in range(200):
             n_st = 0.5 * (lo + hi)
-            q = steady_flow(n_p, n_t, p, n_st)
+            q = flow(n_p, n_t, n_st, p)
+            if q < 0.0:
+                return math.nan, math.nan, math.nan, q
             h_p, h_t, h_st, _ = hydraulic_terms(n_p, n_t, n_st, q, p)
             if h_st > 0.0:  # fluid still drives the stator forward
                 lo = n_st
@@ -332,3 +325,86 @@ def static_characteristic(n_p: float, n_t: float, p):
                 break
         return -h_p, -h_t, 0.0, q
     return -h_p, -h_t, -h_st, q
+
+
+@kernel
+def start_state(p, omega_pump, omega_turbine, y):
+    """The converter state in steady state at the given shaft-end speeds into ``y`` (its
+    first N_STATES entries; the rest are zeroed); returns 0, or the FLOW_FAILURES
+    code of the steady flow."""
+    t_p, t_t, t_st, q = characteristic(omega_pump, omega_turbine, p)
+    if q < 0.0:
+        return q
+    for j in range(len(y)):
+        y[j] = 0.0
+    y[N_P] = omega_pump
+    y[N_T] = omega_turbine
+    y[N_ST] = 0.0
+    y[Q] = q
+    y[PHI_P] = t_p / p[K_PS]
+    y[PHI_T] = t_t / p[K_TS]
+    return 0.0
+
+
+@kernel
+def _kept(col, skip):
+    """The state index of column ``col`` of the Jacobian without state ``skip`` (-1: none)."""
+    if skip >= 0 and col >= skip:
+        return col + 1
+    return col
+
+
+@kernel
+def fastest_rate(y, omega_pump, omega_turbine, p, work):
+    """An upper bound (1/s) of |lambda| over the eigenvalues of the converter's Jacobian
+    at state ``y`` and the given shaft speeds: what bounds an explicit integrator's step
+    (``fmu_ode.max_step``).  ``work``: RATE_WORK entries of scratch.
+
+    The Jacobian comes from central differences of :func:`rhs_at`; its eigenvalues are
+    bounded by the max-row-sum norm of any diagonal similarity of it, here the one that
+    balances its rows and columns (Osborne's iteration, as LAPACK's gebal), which brings
+    that norm close to the spectral radius (exact for a lone shaft mode).  The stator is
+    left out while its one-way clutch holds it (a constraint, not a degree of freedom).
+    """
+    ns = N_STATES
+    yp = 0  # offsets into work: the two perturbed states, their derivatives, the Jacobian
+    ym = ns
+    up = 2 * ns
+    dn = 3 * ns
+    a = 4 * ns
+    skip = N_ST if y[N_ST] <= 0.0 else -1
+    n = ns - 1 if skip >= 0 else ns
+    for col in range(n):
+        j = _kept(col, skip)
+        step = 1e-6 * max(abs(y[j]), 1e-3)
+        for i in range(ns):
+            work[yp + i] = y[i]
+            work[ym + i] = y[i]
+        work[yp + j] += step
+        work[ym + j] -= step
+        rhs_at(work, yp, omega_pump, omega_turbine, p, work, up)
+        rhs_at(work, ym, omega_pump, omega_turbine, p, work, dn)
+        for row in range(n):
+            i = _kept(row, skip)
+            work[a + row * n + col] = (work[up + i] - work[dn + i]) / (2.0 * step)
+    for _ in range(50):
+        for i in range(n):
+            r = 0.0
+            c = 0.0
+            for j in range(n):
+                if j != i:
+                    r += abs(work[a + i * n + j])
+                    c += abs(work[a + j * n + i])
+            if r > 0.0 and c > 0.0:
+                f = math.sqrt(r / c)
+                for j in range(n):
+                    work[a + i * n + j] /= f
+                    work[a + j * n + i] *= f
+    best = 0.0
+    for i in range(n):
+        total = 0.0
+        for j in range(n):
+            total += abs(work[a + i * n + j])
+        if i == 0 or total > best:
+            best = total
+    return best

@@ -122,6 +122,7 @@ class ModelSlave(Fmi2Slave):
         self.units = {}  # variable name -> unit, written into the XML by model_description.py
         self.dependencies = {}  # output name -> inputs it reads directly (feedthrough)
         self.validators = {}  # variable name -> check(value) raising ValueError
+        self.start_minimums = {}  # start parameter -> its least value (None: any finite)
         self.start_time = 0.0
         self.p = None
         self.initialized = False  # True after fmi2ExitInitializationMode
@@ -223,6 +224,7 @@ class ModelSlave(Fmi2Slave):
     def add_start(self, name, start, unit, description, minimum=None):
         """A start-value parameter (finite; >= ``minimum`` when given)."""
         setattr(self, name, start)
+        self.start_minimums[name] = minimum
         self.add(
             Real(
                 name,
@@ -667,7 +669,10 @@ class ModelSlave(Fmi2Slave):
         }
 
     def _max_step(self):
-        return fmu_ode.max_step(self.ode_model, self.time, self.y, self.held_inputs(), self.p)
+        work = [0.0] * fmu_ode.MAX_STEP_WORK
+        return fmu_ode.max_step(
+            self.ode_model, self.time, self.y, self.held_inputs(), self.p, work
+        )
 
     def max_internal_step(self):
         """The calculated parameter: h_max, or before initialisation that of the start

@@ -1,0 +1,155 @@
+"""Build the native FMUs, PlanetaryGearTrainNative.fmu and TorqueConverterNative.fmu.
+
+Each has the variables (value references, units, start values, ranges) of its PythonFMU
+twin, whose model description it starts from, and C generated from the prhts equations
+(generate.py) with the shared FMI layer (fmi2Functions.c): binaries/linux64 (gcc) and,
+when the mingw-w64 cross compiler is there, binaries/win64, and the C itself in
+sources/ (an importer can compile it for another platform, e.g. macOS).  No Python at
+run time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+import tempfile
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+from prhts import __version__
+
+from .. import bundle, export_library, reproducible
+from . import generate
+
+HERE = Path(__file__).resolve().parent
+HEADERS = {"model.h": HERE / "model.h", "prhts_fmi2.h": export_library.EXPORT / "prhts_fmi2.h"}
+# the arithmetic as numba's: no contraction into fused multiply-adds, no fast math
+FLAGS = ["-O2", "-std=gnu11", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra"]
+QUIET = ["-Wno-unused-variable", "-Wno-unused-but-set-variable", "-Wno-unused-parameter"]
+SUFFIX = {"linux64": ".so", "win64": ".dll"}
+GENERATOR = f"prhts {__version__} native C generated from the prhts equations (fmu/native)"
+
+
+class NativeBuildError(RuntimeError):
+    """A native FMU cannot be built (no compiler, a compile error)."""
+
+
+def sources(model: str, xml: bytes) -> tuple[dict, str]:
+    """({file name: C text} of a native FMU, its GUID)."""
+    equations, header = generate.equations()
+    minimums = _start_minimums(model)
+    draft = generate.model_source(model, xml, "{guid}", minimums)
+    files = {
+        "equations.c": equations,
+        "equations.h": header,
+        "fmi2Functions.c": (HERE / "fmi2Functions.c").read_text(),
+        **{name: path.read_text() for name, path in HEADERS.items()},
+    }
+    digest = hashlib.sha256(xml)
+    for name, text in sorted({**files, "model.c": draft}.items()):
+        digest.update(name.encode() + b"\0" + text.encode() + b"\0")
+    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "prhts-native:" + digest.hexdigest())) + "}"
+    files["model.c"] = generate.model_source(model, xml, guid, minimums)
+    return files, guid
+
+
+def _start_minimums(model: str) -> dict:
+    from ..build import declared_slave
+
+    return declared_slave(model).start_minimums
+
+
+def compile_library(files: dict, out: Path, platform: str) -> Path:
+    """Compile the native FMU's C for ``platform`` (linux64, win64) to ``out``."""
+    with tempfile.TemporaryDirectory(prefix="prhts_native_") as tmp:
+        for name, text in files.items():
+            (Path(tmp) / name).write_text(text)
+        c_files = [str(Path(tmp) / n) for n in ("fmi2Functions.c", "model.c", "equations.c")]
+        if platform == "linux64":
+            cmd = [export_library.compiler(), *FLAGS, *QUIET, "-fPIC", "-shared"]
+            cmd += ["-fvisibility=hidden", f"-I{tmp}", *c_files, "-o", str(out), "-lm"]
+        elif platform == "win64":
+            cc = export_library.windows_compiler()
+            if cc is None:
+                raise NativeBuildError(f"no {export_library.MINGW} for the win64 binary")
+            cmd = [cc, *FLAGS, *QUIET, "-shared", f"-I{tmp}", *c_files, "-o", str(out)]
+            cmd += ["-static-libgcc", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base"]
+        else:
+            raise NativeBuildError(f"unknown platform {platform}")
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise NativeBuildError(f"compiling for {platform} failed:\n{proc.stderr.strip()}")
+        if proc.stderr.strip():
+            print(f"warning: {platform} compiler output:\n{proc.stderr.strip()}", file=sys.stderr)
+    return out
+
+
+def model_description(xml: bytes, identifier: str, guid: str, source_files: list) -> bytes:
+    """The PythonFMU twin's model description as the native FMU's."""
+    root = ET.fromstring(xml)
+    root.set("modelName", identifier)
+    root.set("guid", guid)
+    root.set("generationTool", GENERATOR)
+    root.set("description", root.get("description", "") + " (native C, no Python)")
+    cs = root.find("CoSimulation")
+    cs.set("modelIdentifier", identifier)
+    cs.set("needsExecutionTool", "false")
+    for child in list(cs):
+        cs.remove(child)
+    files = ET.SubElement(cs, "SourceFiles")
+    for name in source_files:
+        ET.SubElement(files, "File", name=name)
+    for sv in root.find("ModelVariables"):
+        if sv.get("name") == "compiled":
+            sv.set(
+                "description",
+                "no effect in the native FMU (its equations are always compiled C); kept so "
+                "that both variants have the same variables",
+            )
+    ET.indent(root, space="  ")
+    return b"<?xml version='1.0' encoding='UTF-8'?>\n" + ET.tostring(root, encoding="utf-8")
+
+
+def python_description(model: str) -> bytes:
+    """The model description of the PythonFMU FMU of ``model`` (built without binaries)."""
+    from ..build import build as build_python_fmu
+
+    with tempfile.TemporaryDirectory(prefix=f"prhts_twin_{model}_") as tmp:
+        fmu = build_python_fmu(model, Path(tmp), {})
+        with zipfile.ZipFile(fmu) as z:
+            return z.read("modelDescription.xml")
+
+
+def build(model: str, dest: Path, platforms=None) -> Path:
+    """Build the native twin of PythonFMU model ``model`` into ``dest``; returns its path."""
+    spec = generate.SPECS[model]
+    xml = python_description(model)
+    files, guid = sources(model, xml)
+    platforms = platforms or (
+        ["linux64", "win64"] if export_library.windows_compiler() else ["linux64"]
+    )
+    entries = {f"sources/{name}": text.encode() for name, text in files.items()}
+    with tempfile.TemporaryDirectory(prefix="prhts_native_lib_") as tmp:
+        for platform in platforms:
+            lib = compile_library(files, Path(tmp) / f"lib{SUFFIX[platform]}", platform)
+            entries[f"binaries/{platform}/{spec.identifier}{SUFFIX[platform]}"] = lib.read_bytes()
+    c_files = ["fmi2Functions.c", "model.c", "equations.c"]
+    description = model_description(xml, spec.identifier, guid, c_files)
+    dest.mkdir(parents=True, exist_ok=True)
+    out = dest / f"{spec.identifier}.fmu"
+    reproducible.write_zip(out, {"modelDescription.xml": description, **dict(sorted(entries.items()))})
+    return out
+
+
+def build_all(dest: Path) -> list[Path]:
+    """Both native FMUs into ``dest``."""
+    if export_library.windows_compiler() is None:
+        print(
+            f"warning: no {export_library.MINGW}: the native FMUs get no win64 binary "
+            "(apt-get install gcc-mingw-w64-x86-64)",
+            file=sys.stderr,
+        )
+    return [build(model, dest) for model in bundle.MODELS]

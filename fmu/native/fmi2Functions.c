@@ -1,0 +1,1024 @@
+/* fmi2Functions.c -- the FMI 2.0 Co-Simulation layer of the native prhts FMUs.
+ *
+ * Shared by every native FMU (in the style of the Modelica Reference-FMUs): the model is
+ * a generated model.c (prhts_model_info: variables, start values, range checks, start
+ * state) and the equations generated from prhts/ (equations.c).  No Python anywhere.
+ *
+ * It behaves as the PythonFMU pair's slave (fmu/runtime/slave.py) does: the same
+ * variables and checks, the first-order hold of the inputs (fmi2SetRealInputDerivatives,
+ * order 1), the internal step bound (fmu_ode.max_step), FMU states that carry their mode,
+ * a communication point that must be the instance's time, and an error status with a
+ * log message (never a crash, never a non-finite value with fmi2OK) for anything wrong.
+ *
+ * The FMI state machine is one mode per instance and, per function, a mask of the modes
+ * it is allowed in (ALLOWED below), checked on entry.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "prhts_fmi2.h"
+#include "model.h"
+
+/* --- the state machine ------------------------------------------------------------------ */
+enum {
+    INSTANTIATED = 1 << 0,
+    INITIALIZATION = 1 << 1,
+    STEP_COMPLETE = 1 << 2,
+    TERMINATED = 1 << 3,
+    ERROR = 1 << 4,
+    FATAL = 1 << 5
+};
+#define ANY_MODE (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | TERMINATED | ERROR)
+#define SETTABLE (INSTANTIATED | INITIALIZATION | STEP_COMPLETE)
+
+static const char *mode_name(int mode)
+{
+    switch (mode) {
+    case INSTANTIATED: return "Instantiated";
+    case INITIALIZATION: return "Initialization Mode";
+    case STEP_COMPLETE: return "Step Complete";
+    case TERMINATED: return "Terminated";
+    case ERROR: return "Error";
+    default: return "Fatal";
+    }
+}
+
+/* --- the instance ----------------------------------------------------------------------- */
+typedef struct State {
+    int mode; /* the mode it restores (Instantiated: taken before initialisation) */
+    double time;
+    double inputs[3 * PRHTS_MAX_INPUTS];
+    long n_y;
+    double y[PRHTS_MAX_Y];
+    struct State *next;
+} State;
+
+typedef struct {
+    char *name;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    int logging_on;
+    int mode;
+    int initialized;
+    double start_time, time;
+    double values[PRHTS_MAX_VALUES];
+    double inputs[3 * PRHTS_MAX_INPUTS]; /* value, rate, time set */
+    double p[PRHTS_MAX_P];
+    long n_p;
+    double y[PRHTS_MAX_Y], y_next[PRHTS_MAX_Y];
+    long n_y;
+    double h_max;
+    double work[PRHTS_WORK_ROWS * PRHTS_MAX_Y];
+    double out[PRHTS_MAX_OUTPUTS], scratch[PRHTS_MAX_Y];
+    State *states;
+} Instance;
+
+static const prhts_model *M = &prhts_model_info;
+
+static void logf_(Instance *c, fmi2Status status, const char *fmt, ...)
+{
+    char msg[1024];
+    va_list ap;
+    if (c == NULL || c->logger == NULL)
+        return;
+    if (status == fmi2OK && !c->logging_on)
+        return;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    const char *category = status == fmi2OK        ? "logAll"
+                           : status == fmi2Warning ? "logStatusWarning"
+                           : status == fmi2Discard ? "logStatusDiscard"
+                           : status == fmi2Error   ? "logStatusError"
+                                                   : "logStatusFatal";
+    /* the message goes through "%s": a host's logger formats it (FMI 2.0, 2.1.5) */
+    c->logger(c->env, c->name, status, category, "%s", msg);
+}
+
+/* on entry of every function but fmi2Instantiate: a live instance in an allowed mode */
+static int allowed(Instance *c, const char *function, int modes)
+{
+    if (c == NULL)
+        return 0;
+    if (!(c->mode & modes)) {
+        logf_(c, fmi2Error, "%s: not allowed in %s", function, mode_name(c->mode));
+        return 0;
+    }
+    return 1;
+}
+
+#define ENTER(function, modes)                                                                 \
+    Instance *c = (Instance *)component;                                                       \
+    if (!allowed(c, function, modes))                                                          \
+        return fmi2Error;
+
+static fmi2Status fail(Instance *c, const char *function, const char *fmt, ...)
+{
+    char msg[900];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    logf_(c, fmi2Error, "%s: %s", function, msg);
+    return fmi2Error;
+}
+
+static const prhts_variable *find(unsigned int vr)
+{
+    for (int i = 0; i < M->n_variables; i++)
+        if (M->variables[i].vr == vr)
+            return &M->variables[i];
+    return NULL;
+}
+
+static const char *type_name(prhts_type t)
+{
+    return t == VAR_REAL ? "Real" : t == VAR_INTEGER ? "Integer" : "Boolean";
+}
+
+/* --- checks (generated from the dataclasses' ranges: model.c) ------------------------------ */
+static int check_value(Instance *c, const char *function, const prhts_variable *v, double x)
+{
+    const char *label = v->label;
+    switch (v->check) {
+    case CHECK_NONE:
+        return 1;
+    case CHECK_FINITE:
+        if (isfinite(x))
+            return 1;
+        fail(c, function, "%s must be finite (got %.17g)", label, x);
+        return 0;
+    case CHECK_MIN:
+        if (!isfinite(x)) {
+            fail(c, function, "%s must be finite (got %.17g)", label, x);
+            return 0;
+        }
+        if (x >= v->lo)
+            return 1;
+        fail(c, function, "%s must be >= %.17g (got %.17g)", label, v->lo, x);
+        return 0;
+    default:
+        break;
+    }
+    if (!isfinite(x)) {
+        fail(c, function, "%s must be finite (got %.17g)", label, x);
+        return 0;
+    }
+    switch (v->check) {
+    case CHECK_POSITIVE:
+        if (x > 0)
+            return 1;
+        fail(c, function, "%s must be > 0 (got %.17g)", label, x);
+        return 0;
+    case CHECK_NONNEGATIVE:
+        if (x >= 0)
+            return 1;
+        fail(c, function, "%s must be >= 0 (got %.17g)", label, x);
+        return 0;
+    case CHECK_INTEGER:
+        if (x == floor(x) && x >= 1)
+            return 1;
+        fail(c, function, "%s must be an integer >= 1 (got %.17g)", label, x);
+        return 0;
+    case CHECK_RANGE:
+        if (v->integer_bounds && x != floor(x)) {
+            fail(c, function, "%s must be an integer (got %.17g)", label, x);
+            return 0;
+        }
+        if (v->lo <= x && x < v->hi)
+            return 1;
+        if (v->integer_bounds)
+            fail(c, function, "%s must be an integer in [%.0f, %.0f] (got %.17g)", label, v->lo,
+                 v->hi - 1, x);
+        else
+            fail(c, function, "%s must be in [%g, %g) (got %.17g)", label, v->lo, v->hi, x);
+        return 0;
+    default:
+        return 1;
+    }
+}
+
+static int inputs_finite(Instance *c, const char *function)
+{
+    for (int i = 0; i < M->n_inputs; i++) {
+        const char *name = "?";
+        for (int k = 0; k < M->n_variables; k++)
+            if (M->variables[k].role == ROLE_INPUT && M->variables[k].index == i)
+                name = M->variables[k].name;
+        if (!isfinite(c->inputs[3 * i])) {
+            fail(c, function, "input %s must be finite (got %.17g)", name, c->inputs[3 * i]);
+            return 0;
+        }
+        if (!isfinite(c->inputs[3 * i + 1])) {
+            fail(c, function, "the derivative of input %s must be finite (got %.17g)", name,
+                 c->inputs[3 * i + 1]);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* --- the start state ------------------------------------------------------------------------ */
+/* p, y and h_max of the start state the parameter values define, at the start time (each
+ * input's hold restarts there); 0, or -1 with the reason in msg */
+static int start_state(Instance *c, double *p, long *n_p, double *y, long *n_y, double *h_max,
+                       char *msg, size_t len)
+{
+    double substeps = c->values[M->substeps_slot];
+    if (!(substeps >= 1 && substeps <= M->max_substeps)) {
+        snprintf(msg, len, "substeps must be in [1, %d] (got %.17g)", M->max_substeps, substeps);
+        return -1;
+    }
+    for (int i = 0; i < M->n_inputs; i++)
+        if (!isfinite(c->inputs[3 * i]) || !isfinite(c->inputs[3 * i + 1])) {
+            snprintf(msg, len, "the inputs must be finite");
+            return -1;
+        }
+    if (M->start(c->values, p, n_p, y, n_y, msg, len) != 0)
+        return -1;
+    for (long j = 0; j < *n_y; j++)
+        if (!isfinite(y[j])) {
+            snprintf(msg, len, "the start state is not finite");
+            return -1;
+        }
+    double u[3 * PRHTS_MAX_INPUTS];
+    memcpy(u, c->inputs, sizeof u);
+    for (int i = 0; i < M->n_inputs; i++)
+        u[3 * i + 2] = c->start_time;
+    *h_max = prhts_max_step(M->ode_model, c->start_time, y, *n_y, u, 3 * M->n_inputs, p, *n_p,
+                            c->work, PRHTS_WORK_ROWS * PRHTS_MAX_Y);
+    if (!(*h_max > 0) || isnan(*h_max)) {
+        snprintf(msg, len, "the internal step bound is not positive (%g s)", *h_max);
+        return -1;
+    }
+    return 0;
+}
+
+/* exit initialisation (or a state restored into a fresh instance): Step Complete, or why not */
+static int initialize(Instance *c, const char *function)
+{
+    char msg[800];
+    if (start_state(c, c->p, &c->n_p, c->y, &c->n_y, &c->h_max, msg, sizeof msg) != 0) {
+        fail(c, function, "%s", msg);
+        return 0;
+    }
+    c->time = c->start_time;
+    for (int i = 0; i < M->n_inputs; i++)
+        c->inputs[3 * i + 2] = c->time;
+    c->initialized = 1;
+    c->mode = STEP_COMPLETE;
+    return 1;
+}
+
+/* outputs of the current state, or (before initialisation) of the start state */
+static int evaluate_outputs(Instance *c, const char *function)
+{
+    if (c->initialized) {
+        prhts_outputs(M->ode_model, c->time, c->y, c->n_y, c->inputs, 3 * M->n_inputs, c->p,
+                      c->n_p, c->out, M->n_outputs, c->scratch, PRHTS_MAX_Y);
+        return 1;
+    }
+    double p[PRHTS_MAX_P], y[PRHTS_MAX_Y], h;
+    long n_p, n_y;
+    char msg[800];
+    if (start_state(c, p, &n_p, y, &n_y, &h, msg, sizeof msg) != 0) {
+        fail(c, function, "no start state for these parameters: %s", msg);
+        return 0;
+    }
+    double u[3 * PRHTS_MAX_INPUTS];
+    memcpy(u, c->inputs, sizeof u);
+    for (int i = 0; i < M->n_inputs; i++)
+        u[3 * i + 2] = c->start_time;
+    prhts_outputs(M->ode_model, c->start_time, y, n_y, u, 3 * M->n_inputs, p, n_p, c->out,
+                  M->n_outputs, c->scratch, PRHTS_MAX_Y);
+    return 1;
+}
+
+static int calculated(Instance *c, const char *function, int index, double *value)
+{
+    if (c->initialized) {
+        *value = M->calculated(index, c->p, c->h_max);
+        return 1;
+    }
+    double p[PRHTS_MAX_P], y[PRHTS_MAX_Y], h;
+    long n_p, n_y;
+    char msg[800];
+    if (start_state(c, p, &n_p, y, &n_y, &h, msg, sizeof msg) != 0) {
+        fail(c, function, "no start state for these parameters: %s", msg);
+        return 0;
+    }
+    *value = M->calculated(index, p, h);
+    return 1;
+}
+
+/* --- inquiry and life cycle ----------------------------------------------------------------- */
+PRHTS_EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+PRHTS_EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
+                                           fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                           const fmi2CallbackFunctions *functions,
+                                           fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    fmi2CallbackLogger logger = functions != NULL ? functions->logger : NULL;
+    void *env = functions != NULL ? functions->componentEnvironment : NULL;
+    const char *name = instanceName != NULL ? instanceName : "?";
+    (void)fmuResourceLocation;
+    (void)visible;
+#define REFUSE(...)                                                                            \
+    do {                                                                                       \
+        if (logger != NULL)                                                                    \
+            logger(env, name, fmi2Error, "logStatusError", __VA_ARGS__);                       \
+        return NULL;                                                                           \
+    } while (0)
+    if (instanceName == NULL || instanceName[0] == '\0')
+        REFUSE("fmi2Instantiate: the instance needs a name");
+    if (fmuType != fmi2CoSimulation)
+        REFUSE("fmi2Instantiate: %s is a Co-Simulation FMU", M->identifier);
+    if (fmuGUID == NULL || strcmp(fmuGUID, M->guid) != 0)
+        REFUSE("fmi2Instantiate: GUID %s is not this FMU's %s (a model description of another "
+               "build?)",
+               fmuGUID != NULL ? fmuGUID : "(none)", M->guid);
+    Instance *c = (Instance *)calloc(1, sizeof(Instance));
+    if (c == NULL)
+        REFUSE("fmi2Instantiate: out of memory");
+    c->name = (char *)malloc(strlen(instanceName) + 1);
+    if (c->name == NULL) {
+        free(c);
+        REFUSE("fmi2Instantiate: out of memory");
+    }
+    strcpy(c->name, instanceName);
+#undef REFUSE
+    c->logger = logger;
+    c->env = env;
+    c->logging_on = loggingOn != 0;
+    for (int i = 0; i < M->n_variables; i++) {
+        const prhts_variable *v = &M->variables[i];
+        if (v->role == ROLE_PARAMETER)
+            c->values[v->index] = v->start;
+        else if (v->role == ROLE_INPUT)
+            c->inputs[3 * v->index] = v->start;
+    }
+    c->mode = INSTANTIATED;
+    logf_(c, fmi2OK, "%s (native C, generated from the prhts equations)", M->identifier);
+    return c;
+}
+
+static void free_states(Instance *c)
+{
+    while (c->states != NULL) {
+        State *next = c->states->next;
+        free(c->states);
+        c->states = next;
+    }
+}
+
+PRHTS_EXPORT void fmi2FreeInstance(fmi2Component component)
+{
+    Instance *c = (Instance *)component;
+    if (c == NULL)
+        return;
+    free_states(c);
+    free(c->name);
+    free(c);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn,
+                                            size_t nCategories, const fmi2String categories[])
+{
+    ENTER("fmi2SetDebugLogging", ANY_MODE)
+    static const char *known[] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
+                                  "logStatusFatal", "logAll"};
+    if (nCategories > 0 && categories == NULL)
+        return fail(c, "fmi2SetDebugLogging", "%zu categories but no array", nCategories);
+    for (size_t i = 0; i < nCategories; i++) {
+        int ok = 0;
+        for (size_t k = 0; k < sizeof known / sizeof *known; k++)
+            ok |= categories[i] != NULL && strcmp(categories[i], known[k]) == 0;
+        if (!ok)
+            return fail(c, "fmi2SetDebugLogging", "unknown log category %s",
+                        categories[i] != NULL ? categories[i] : "(null)");
+    }
+    c->logging_on = loggingOn != 0;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDefined,
+                                            fmi2Real tolerance, fmi2Real startTime,
+                                            fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    ENTER("fmi2SetupExperiment", INSTANTIATED)
+    (void)toleranceDefined;
+    (void)tolerance;
+    if (!isfinite(startTime))
+        return fail(c, "fmi2SetupExperiment", "start time must be finite (got %.17g)", startTime);
+    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
+        return fail(c, "fmi2SetupExperiment",
+                    "stop time must be finite and >= the start time (got %.17g)", stopTime);
+    c->start_time = startTime;
+    c->time = startTime;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component component)
+{
+    ENTER("fmi2EnterInitializationMode", INSTANTIATED)
+    c->mode = INITIALIZATION;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component component)
+{
+    ENTER("fmi2ExitInitializationMode", INITIALIZATION)
+    if (!initialize(c, "fmi2ExitInitializationMode")) {
+        c->mode = ERROR;
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component component)
+{
+    ENTER("fmi2Terminate", STEP_COMPLETE | ERROR)
+    c->mode = TERMINATED;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
+{
+    ENTER("fmi2Reset", ANY_MODE)
+    State *states = c->states;
+    char *name = c->name;
+    fmi2CallbackLogger logger = c->logger;
+    void *env = c->env;
+    int logging_on = c->logging_on;
+    memset(c, 0, sizeof *c);
+    c->states = states; /* (a host may still free or restore them) */
+    c->name = name;
+    c->logger = logger;
+    c->env = env;
+    c->logging_on = logging_on;
+    for (int i = 0; i < M->n_variables; i++) {
+        const prhts_variable *v = &M->variables[i];
+        if (v->role == ROLE_PARAMETER)
+            c->values[v->index] = v->start;
+        else if (v->role == ROLE_INPUT)
+            c->inputs[3 * v->index] = v->start;
+    }
+    c->mode = INSTANTIATED;
+    return fmi2OK;
+}
+
+/* --- getters and setters ---------------------------------------------------------------------- */
+static const prhts_variable *variable(Instance *c, const char *function, unsigned int vr,
+                                      prhts_type type)
+{
+    const prhts_variable *v = find(vr);
+    if (v == NULL) {
+        fail(c, function, "unknown value reference %u", vr);
+        return NULL;
+    }
+    if (v->type != type) {
+        fail(c, function, "%s (value reference %u) is a %s, not a %s", v->name, vr,
+             type_name(v->type), type_name(type));
+        return NULL;
+    }
+    return v;
+}
+
+static fmi2Status get_values(Instance *c, const char *function, const fmi2ValueReference vr[],
+                             size_t nvr, prhts_type type, double *out)
+{
+    int outputs_ready = 0;
+    if (nvr > 0 && (vr == NULL || out == NULL))
+        return fail(c, function, "%zu value references but no array", nvr);
+    for (size_t i = 0; i < nvr; i++) {
+        const prhts_variable *v = variable(c, function, vr[i], type);
+        double x;
+        if (v == NULL)
+            return fmi2Error;
+        switch (v->role) {
+        case ROLE_PARAMETER: x = c->values[v->index]; break;
+        case ROLE_INPUT: x = c->inputs[3 * v->index]; break;
+        case ROLE_OUTPUT:
+            if (!outputs_ready && !evaluate_outputs(c, function))
+                return fmi2Error;
+            outputs_ready = 1; /* once per call */
+            x = c->out[v->index];
+            break;
+        default:
+            if (!calculated(c, function, v->index, &x))
+                return fmi2Error;
+            break;
+        }
+        if (type == VAR_REAL && !isfinite(x))
+            return fail(c, function, "%s is not finite (%.17g) at t = %.17g s", v->name, x,
+                        c->time);
+        out[i] = x;
+    }
+    return fmi2OK;
+}
+
+static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueReference vr[],
+                             size_t nvr, prhts_type type, const double *values)
+{
+    if (nvr > 0 && (vr == NULL || values == NULL))
+        return fail(c, function, "%zu value references but no array", nvr);
+    for (size_t i = 0; i < nvr; i++) {
+        const prhts_variable *v = variable(c, function, vr[i], type);
+        double x = values[i];
+        if (v == NULL)
+            return fmi2Error;
+        if (v->role == ROLE_OUTPUT || v->role == ROLE_CALCULATED)
+            return fail(c, function, "%s is an %s: it cannot be set", v->name,
+                        v->role == ROLE_OUTPUT ? "output" : "calculatedParameter");
+        if (v->role == ROLE_PARAMETER && !(c->mode & (INSTANTIATED | INITIALIZATION)))
+            return fail(c, function,
+                        "%s is a fixed parameter: it can be set only before "
+                        "fmi2ExitInitializationMode (instance is in %s)",
+                        v->name, mode_name(c->mode));
+        if (!check_value(c, function, v, x))
+            return fmi2Error;
+        if (v->role == ROLE_PARAMETER) {
+            c->values[v->index] = x;
+        } else {
+            c->inputs[3 * v->index] = x;
+            c->inputs[3 * v->index + 2] = c->time;
+        }
+    }
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[],
+                                    size_t nvr, fmi2Real value[])
+{
+    ENTER("fmi2GetReal", ANY_MODE)
+    return get_values(c, "fmi2GetReal", vr, nvr, VAR_REAL, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueReference vr[],
+                                       size_t nvr, fmi2Integer value[])
+{
+    ENTER("fmi2GetInteger", ANY_MODE)
+    for (size_t i = 0; i < nvr; i++) {
+        double x;
+        if (vr == NULL || value == NULL)
+            return fail(c, "fmi2GetInteger", "%zu value references but no array", nvr);
+        if (get_values(c, "fmi2GetInteger", &vr[i], 1, VAR_INTEGER, &x) != fmi2OK)
+            return fmi2Error;
+        value[i] = (fmi2Integer)x;
+    }
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueReference vr[],
+                                       size_t nvr, fmi2Boolean value[])
+{
+    ENTER("fmi2GetBoolean", ANY_MODE)
+    for (size_t i = 0; i < nvr; i++) {
+        double x;
+        if (vr == NULL || value == NULL)
+            return fail(c, "fmi2GetBoolean", "%zu value references but no array", nvr);
+        if (get_values(c, "fmi2GetBoolean", &vr[i], 1, VAR_BOOLEAN, &x) != fmi2OK)
+            return fmi2Error;
+        value[i] = x != 0.0 ? fmi2True : fmi2False;
+    }
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[],
+                                      size_t nvr, fmi2String value[])
+{
+    ENTER("fmi2GetString", ANY_MODE)
+    (void)value;
+    if (nvr > 0 && vr == NULL)
+        return fail(c, "fmi2GetString", "%zu value references but no array", nvr);
+    for (size_t i = 0; i < nvr; i++) {
+        const prhts_variable *v = find(vr[i]);
+        return v == NULL ? fail(c, "fmi2GetString", "unknown value reference %u", vr[i])
+                         : fail(c, "fmi2GetString", "%s (value reference %u) is a %s, not a String",
+                                v->name, vr[i], type_name(v->type));
+    }
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[],
+                                    size_t nvr, const fmi2Real value[])
+{
+    ENTER("fmi2SetReal", SETTABLE)
+    return set_values(c, "fmi2SetReal", vr, nvr, VAR_REAL, value);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[],
+                                       size_t nvr, const fmi2Integer value[])
+{
+    ENTER("fmi2SetInteger", SETTABLE)
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return fail(c, "fmi2SetInteger", "%zu value references but no array", nvr);
+    for (size_t i = 0; i < nvr; i++) {
+        double x = (double)value[i];
+        const prhts_variable *v = find(vr[i]);
+        if (v != NULL && v->role == ROLE_PARAMETER && v->index == M->substeps_slot &&
+            !(x >= 1 && x <= M->max_substeps))
+            return fail(c, "fmi2SetInteger",
+                        "substeps must be in [1, %d] (got %d): each sub-step costs four model "
+                        "evaluations; use a smaller communication step instead",
+                        M->max_substeps, value[i]);
+        if (set_values(c, "fmi2SetInteger", &vr[i], 1, VAR_INTEGER, &x) != fmi2OK)
+            return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[],
+                                       size_t nvr, const fmi2Boolean value[])
+{
+    ENTER("fmi2SetBoolean", SETTABLE)
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return fail(c, "fmi2SetBoolean", "%zu value references but no array", nvr);
+    for (size_t i = 0; i < nvr; i++) {
+        double x = value[i] != fmi2False ? 1.0 : 0.0;
+        if (set_values(c, "fmi2SetBoolean", &vr[i], 1, VAR_BOOLEAN, &x) != fmi2OK)
+            return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
+                                      size_t nvr, const fmi2String value[])
+{
+    ENTER("fmi2SetString", SETTABLE)
+    (void)value;
+    if (nvr > 0 && vr == NULL)
+        return fail(c, "fmi2SetString", "%zu value references but no array", nvr);
+    for (size_t i = 0; i < nvr; i++) {
+        const prhts_variable *v = find(vr[i]);
+        return v == NULL ? fail(c, "fmi2SetString", "unknown value reference %u", vr[i])
+                         : fail(c, "fmi2SetString", "%s (value reference %u) is a %s, not a String",
+                                v->name, vr[i], type_name(v->type));
+    }
+    return fmi2OK;
+}
+
+/* --- co-simulation ------------------------------------------------------------------------------ */
+PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component component,
+                                                    const fmi2ValueReference vr[], size_t nvr,
+                                                    const fmi2Integer order[],
+                                                    const fmi2Real value[])
+{
+    ENTER("fmi2SetRealInputDerivatives", SETTABLE)
+    const char *f = "fmi2SetRealInputDerivatives";
+    int index[PRHTS_MAX_INPUTS * 4];
+    if (nvr > 0 && (vr == NULL || order == NULL || value == NULL))
+        return fail(c, f, "%zu value references but no array", nvr);
+    if (nvr > sizeof index / sizeof *index)
+        return fail(c, f, "%zu value references: more than the inputs", nvr);
+    for (size_t i = 0; i < nvr; i++) { /* all or nothing */
+        const prhts_variable *v = find(vr[i]);
+        if (v == NULL || v->role != ROLE_INPUT)
+            return fail(c, f, "value reference %u is not a Real input", vr[i]);
+        if (order[i] != 1)
+            return fail(c, f,
+                        "%s: derivative of order %d: the inputs are interpolated to first order "
+                        "only (order 1)",
+                        v->name, order[i]);
+        if (!isfinite(value[i]))
+            return fail(c, f, "the derivative of %s must be finite (got %.17g)", v->name,
+                        value[i]);
+        index[i] = v->index;
+    }
+    for (size_t i = 0; i < nvr; i++)
+        c->inputs[3 * index[i] + 1] = value[i];
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component component,
+                                                     const fmi2ValueReference vr[], size_t nvr,
+                                                     const fmi2Integer order[], fmi2Real value[])
+{
+    ENTER("fmi2GetRealOutputDerivatives", ANY_MODE)
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
+    return fail(c, "fmi2GetRealOutputDerivatives",
+                "not provided (maxOutputDerivativeOrder is 0)");
+}
+
+PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,
+                                   fmi2Real communicationStepSize,
+                                   fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    ENTER("fmi2DoStep", STEP_COMPLETE)
+    const char *f = "fmi2DoStep";
+    double t = currentCommunicationPoint, step = communicationStepSize;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!(isfinite(step) && step > 0))
+        return fail(c, f, "communication step size must be finite and > 0 (got %.17g)", step);
+    if (!isfinite(t))
+        return fail(c, f, "communication point must be finite (got %.17g)", t);
+    double gap = t - c->time;
+    double scale = fabs(c->time) > step ? fabs(c->time) : step;
+    if (fabs(gap) > M->time_tolerance * scale)
+        return fail(c, f,
+                    "communication point t = %.17g s is not the instance's time %.17g s (the "
+                    "end of the last step, or the time of the restored FMU state)",
+                    t, c->time);
+    if (!inputs_finite(c, f))
+        return fmi2Error;
+    long substeps = (long)c->values[M->substeps_slot];
+    double n = prhts_internal_steps(step, substeps, c->h_max);
+    if (!(n <= M->max_internal_steps))
+        return fail(c, f,
+                    "a step of %.17g s needs %.3g internal RK4 steps of at most %.3g s "
+                    "(max_internal_step), more than the %.0f one fmi2DoStep may take: use "
+                    "shorter communication steps",
+                    step, n, c->h_max, M->max_internal_steps);
+    if (gap != 0.0) { /* the host's time, within round-off: each input hold stays put */
+        for (int i = 0; i < M->n_inputs; i++)
+            c->inputs[3 * i + 2] += gap;
+        c->time = t;
+    }
+    memcpy(c->y_next, c->y, sizeof(double) * (size_t)c->n_y);
+    long code = prhts_advance(M->ode_model, t, c->y_next, c->n_y, step, substeps, c->h_max,
+                              c->inputs, 3 * M->n_inputs, c->p, c->n_p, c->work, PRHTS_WORK_ROWS,
+                              c->n_y);
+    if (code != 0) {
+        c->mode = ERROR;
+        return fail(c, f, "step from t = %.17g s failed (code %ld)", t, code);
+    }
+    for (long j = 0; j < c->n_y; j++)
+        if (!isfinite(c->y_next[j])) {
+            c->mode = ERROR;
+            return fail(c, f, "state became non-finite at t = %.17g s", t + step);
+        }
+    memcpy(c->y, c->y_next, sizeof(double) * (size_t)c->n_y);
+    c->time = t + step;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2CancelStep(fmi2Component component)
+{
+    ENTER("fmi2CancelStep", ANY_MODE)
+    return fail(c, "fmi2CancelStep", "fmi2DoStep never runs asynchronously: nothing to cancel");
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s,
+                                      fmi2Status *value)
+{
+    ENTER("fmi2GetStatus", ANY_MODE)
+    (void)s;
+    (void)value;
+    return fail(c, "fmi2GetStatus", "fmi2DoStep never returns fmi2Pending: no status to ask");
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s,
+                                          fmi2Real *value)
+{
+    ENTER("fmi2GetRealStatus", ANY_MODE)
+    if (s != fmi2LastSuccessfulTime || value == NULL)
+        return fail(c, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is provided");
+    *value = c->time;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s,
+                                             fmi2Integer *value)
+{
+    ENTER("fmi2GetIntegerStatus", ANY_MODE)
+    (void)s;
+    (void)value;
+    return fail(c, "fmi2GetIntegerStatus", "no integer status is provided");
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s,
+                                             fmi2Boolean *value)
+{
+    ENTER("fmi2GetBooleanStatus", ANY_MODE)
+    if (s != fmi2Terminated || value == NULL)
+        return fail(c, "fmi2GetBooleanStatus", "only fmi2Terminated is provided");
+    *value = fmi2False; /* the FMU never asks to end the simulation */
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s,
+                                            fmi2String *value)
+{
+    ENTER("fmi2GetStringStatus", ANY_MODE)
+    (void)s;
+    (void)value;
+    return fail(c, "fmi2GetStringStatus", "no string status is provided");
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetDirectionalDerivative(
+    fmi2Component component, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+    const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
+    fmi2Real dvUnknown[])
+{
+    ENTER("fmi2GetDirectionalDerivative", ANY_MODE)
+    (void)vUnknown_ref;
+    (void)nUnknown;
+    (void)vKnown_ref;
+    (void)nKnown;
+    (void)dvKnown;
+    (void)dvUnknown;
+    return fail(c, "fmi2GetDirectionalDerivative",
+                "not provided (providesDirectionalDerivative is false)");
+}
+
+/* --- FMU states ---------------------------------------------------------------------------------- */
+/* A state pointer a host hands back is checked against the instance's own live states by
+ * its value, never read through first (it may be freed, or not a state at all). */
+static State *live_state(Instance *c, fmi2FMUstate s)
+{
+    for (State *k = c->states; k != NULL; k = k->next)
+        if ((void *)k == s)
+            return k;
+    return NULL;
+}
+
+PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
+{
+    ENTER("fmi2GetFMUstate", ANY_MODE)
+    if (FMUstate == NULL)
+        return fail(c, "fmi2GetFMUstate", "no place for the state (NULL)");
+    State *s = live_state(c, *FMUstate); /* FMI: a state given back is overwritten */
+    if (s == NULL) {
+        s = (State *)calloc(1, sizeof(State));
+        if (s == NULL)
+            return fail(c, "fmi2GetFMUstate", "out of memory");
+        s->next = c->states;
+        c->states = s;
+    }
+    s->mode = c->initialized ? (c->mode == ERROR ? STEP_COMPLETE : c->mode) : INSTANTIATED;
+    if (s->mode == INITIALIZATION)
+        s->mode = INSTANTIATED;
+    s->time = c->time;
+    memcpy(s->inputs, c->inputs, sizeof s->inputs);
+    s->n_y = c->initialized ? c->n_y : 0;
+    memcpy(s->y, c->y, sizeof(double) * (size_t)s->n_y);
+    *FMUstate = s;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
+{
+    ENTER("fmi2SetFMUstate", ANY_MODE)
+    const char *f = "fmi2SetFMUstate";
+    State *s = live_state(c, FMUstate);
+    if (s == NULL)
+        return fail(c, f, "not a live FMU state of this instance (freed, or never taken here)");
+    if (c->initialized && s->n_y == 0)
+        return fail(c, f, "the FMU state was taken before initialization: it holds no state");
+    if (s->n_y > 0 && !c->initialized) { /* a fresh instance: initialise it as exit init does */
+        int mode = c->mode;
+        if (!initialize(c, f))
+            return fmi2Error;
+        if (s->n_y != c->n_y) {
+            c->initialized = 0;
+            c->mode = mode;
+            return fail(c, f, "the FMU state has %ld states, this instance %ld", s->n_y, c->n_y);
+        }
+    }
+    if (s->n_y != c->n_y)
+        return fail(c, f, "the FMU state has %ld states, this instance %ld", s->n_y, c->n_y);
+    c->time = s->time;
+    memcpy(c->inputs, s->inputs, sizeof c->inputs);
+    memcpy(c->y, s->y, sizeof(double) * (size_t)s->n_y);
+    if (c->initialized)
+        c->mode = s->mode == TERMINATED ? TERMINATED : STEP_COMPLETE;
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
+{
+    ENTER("fmi2FreeFMUstate", ANY_MODE)
+    if (FMUstate == NULL)
+        return fail(c, "fmi2FreeFMUstate", "no state (NULL)");
+    if (*FMUstate == NULL)
+        return fmi2OK;
+    for (State **k = &c->states; *k != NULL; k = &(*k)->next)
+        if ((void *)*k == *FMUstate) {
+            State *dead = *k;
+            *k = dead->next;
+            free(dead);
+            *FMUstate = NULL;
+            return fmi2OK;
+        }
+    return fail(c, "fmi2FreeFMUstate", "not a live FMU state of this instance");
+}
+
+/* serialized: magic, the GUID's hash, mode, n_y, n_inputs, then time, inputs and y as
+ * IEEE doubles in the byte order of the machine (the FMI standard keeps states on one) */
+#define MAGIC "PRHTSNS1"
+typedef struct {
+    char magic[8];
+    uint64_t guid;
+    int32_t mode, n_y, n_inputs, reserved;
+} Header;
+
+static uint64_t guid_hash(void)
+{
+    uint64_t h = 1469598103934665603ull;
+    for (const char *p = M->guid; *p; p++)
+        h = (h ^ (unsigned char)*p) * 1099511628211ull;
+    return h;
+}
+
+static size_t serialized_size(const State *s)
+{
+    return sizeof(Header) + sizeof(double) * (1 + 3 * (size_t)M->n_inputs + (size_t)s->n_y);
+}
+
+PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate,
+                                                   size_t *size)
+{
+    ENTER("fmi2SerializedFMUstateSize", ANY_MODE)
+    State *s = live_state(c, FMUstate);
+    if (s == NULL || size == NULL)
+        return fail(c, "fmi2SerializedFMUstateSize", "not a live FMU state of this instance");
+    *size = serialized_size(s);
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate FMUstate,
+                                              fmi2Byte serializedState[], size_t size)
+{
+    ENTER("fmi2SerializeFMUstate", ANY_MODE)
+    State *s = live_state(c, FMUstate);
+    if (s == NULL)
+        return fail(c, "fmi2SerializeFMUstate", "not a live FMU state of this instance");
+    if (serializedState == NULL || size < serialized_size(s))
+        return fail(c, "fmi2SerializeFMUstate", "%zu bytes given, %zu needed", size,
+                    serialized_size(s));
+    Header h;
+    memset(&h, 0, sizeof h);
+    memcpy(h.magic, MAGIC, 8);
+    h.guid = guid_hash();
+    h.mode = s->mode;
+    h.n_y = (int32_t)s->n_y;
+    h.n_inputs = M->n_inputs;
+    char *out = serializedState;
+    memcpy(out, &h, sizeof h);
+    out += sizeof h;
+    memcpy(out, &s->time, sizeof(double));
+    out += sizeof(double);
+    memcpy(out, s->inputs, sizeof(double) * 3 * (size_t)M->n_inputs);
+    out += sizeof(double) * 3 * (size_t)M->n_inputs;
+    memcpy(out, s->y, sizeof(double) * (size_t)s->n_y);
+    return fmi2OK;
+}
+
+PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component,
+                                                const fmi2Byte serializedState[], size_t size,
+                                                fmi2FMUstate *FMUstate)
+{
+    ENTER("fmi2DeSerializeFMUstate", ANY_MODE)
+    const char *f = "fmi2DeSerializeFMUstate";
+    Header h;
+    if (serializedState == NULL || FMUstate == NULL)
+        return fail(c, f, "no bytes or no place for the state (NULL)");
+    if (size < sizeof h)
+        return fail(c, f, "%zu bytes: not a serialized state of %s", size, M->identifier);
+    memcpy(&h, serializedState, sizeof h);
+    if (memcmp(h.magic, MAGIC, 8) != 0 || h.guid != guid_hash())
+        return fail(c, f, "not a serialized state of this build of %s", M->identifier);
+    if (h.n_inputs != M->n_inputs || h.n_y < 0 || h.n_y > PRHTS_MAX_Y ||
+        !(h.mode == INSTANTIATED || h.mode == STEP_COMPLETE || h.mode == TERMINATED) ||
+        (h.mode == INSTANTIATED) != (h.n_y == 0))
+        return fail(c, f, "the serialized state is inconsistent (mode %d, %d states)", h.mode,
+                    h.n_y);
+    State tmp;
+    memset(&tmp, 0, sizeof tmp);
+    tmp.n_y = h.n_y;
+    if (size != serialized_size(&tmp))
+        return fail(c, f, "%zu bytes, a state of %d states has %zu", size, h.n_y,
+                    serialized_size(&tmp));
+    const char *in = serializedState + sizeof h;
+    memcpy(&tmp.time, in, sizeof(double));
+    in += sizeof(double);
+    memcpy(tmp.inputs, in, sizeof(double) * 3 * (size_t)M->n_inputs);
+    in += sizeof(double) * 3 * (size_t)M->n_inputs;
+    memcpy(tmp.y, in, sizeof(double) * (size_t)tmp.n_y);
+    if (!isfinite(tmp.time))
+        return fail(c, f, "the serialized state's time is not finite");
+    for (int i = 0; i < 3 * M->n_inputs; i++)
+        if (!isfinite(tmp.inputs[i]))
+            return fail(c, f, "the serialized state's inputs are not finite");
+    for (long j = 0; j < tmp.n_y; j++)
+        if (!isfinite(tmp.y[j]))
+            return fail(c, f, "the serialized state is not finite");
+    State *s = (State *)calloc(1, sizeof(State));
+    if (s == NULL)
+        return fail(c, f, "out of memory");
+    *s = tmp;
+    s->mode = h.mode;
+    s->next = c->states;
+    c->states = s;
+    *FMUstate = s;
+    return fmi2OK;
+}
