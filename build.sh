@@ -51,6 +51,8 @@ case "${1:-main}" in
         .venv/bin/python -m pip install --quiet -e ".[test]"
         .venv/bin/prhts build-fmus --out build/fmu
         .venv/bin/prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp
+        .venv/bin/prhts build-fmus --native --out build/fmu-native
+        .venv/bin/prhts ssp --native --fmu-dir build/fmu-native --out build/PRHTS-native.ssp
         # labels from Benettin's exponent on both engines; the co-simulation's labels are
         # then checked point by point against the monolithic reference's
         .venv/bin/prhts sweep --param Omega --range 1.0 1.6 --points 41 \
@@ -76,6 +78,8 @@ case "${1:-main}" in
         build/test-venv/bin/python -m pip install --quiet "${wheel}[test]"
         build/test-venv/bin/prhts build-fmus --out build/fmu
         build/test-venv/bin/prhts ssp --fmu-dir build/fmu --out build/PRHTS.ssp
+        build/test-venv/bin/prhts build-fmus --native --out build/fmu-native
+        build/test-venv/bin/prhts ssp --native --fmu-dir build/fmu-native --out build/PRHTS-native.ssp
         # PYTHONSAFEPATH: child processes (python -m ...) must not import ./prhts either
         PYTHONSAFEPATH=1 PRHTS_TEST_INSTALLED=1 build/test-venv/bin/pytest "${@:2}"
         ;;

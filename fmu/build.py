@@ -1,6 +1,8 @@
-"""Build PlanetaryGearTrain.fmu and TorqueConverter.fmu into build/fmu/.
+"""Build PlanetaryGearTrain.fmu and TorqueConverter.fmu into build/fmu/, or with --native
+their Python-free twins PlanetaryGearTrainNative.fmu and TorqueConverterNative.fmu into
+build/fmu-native/ (fmu/native).
 
-Usage: python -m fmu.build [--out build/fmu]
+Usage: python -m fmu.build [--native] [--out DIR]
 """
 
 import argparse
@@ -115,9 +117,35 @@ def main(argv=None) -> int:
         description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     parser.add_argument(
-        "--out", "--dest", dest="out", type=Path, default=Path("build/fmu"), help="output folder"
+        "--out",
+        "--dest",
+        dest="out",
+        type=Path,
+        default=None,
+        help="output folder (default: build/fmu, with --native build/fmu-native)",
+    )
+    parser.add_argument(
+        "--native",
+        action="store_true",
+        help="build the native FMUs (C generated from the prhts equations, no Python at run "
+        "time) instead of the PythonFMU pair",
     )
     args = parser.parse_args(argv)
+    if args.native:
+        from .native import build as native
+
+        out = args.out or Path("build/fmu-native")
+        try:
+            for path in native.build_all(out):
+                print(path)
+        except (native.NativeBuildError, export_library.ExportLibraryError) as err:
+            print(f"error: cannot build the native FMUs: {err}", file=sys.stderr)
+            return 1
+        except OSError as err:
+            print(f"error: cannot build the native FMUs into {out}: {err}", file=sys.stderr)
+            return 1
+        return 0
+    args.out = args.out or Path("build/fmu")
     try:
         with tempfile.TemporaryDirectory(prefix="prhts_export_") as tmp:
             libraries = {"linux64": export_library.build(Path(tmp) / "prhts_fmi2.so")}

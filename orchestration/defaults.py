@@ -6,3 +6,5 @@ DEFAULT_STEPS_PER_PERIOD = 16  # macro steps per mesh period
 DEFAULT_ALGORITHM = "extrapolation"
 DEFAULT_SSP = "build/PRHTS.ssp"
 DEFAULT_FMU_DIR = "build/fmu"
+DEFAULT_NATIVE_SSP = "build/PRHTS-native.ssp"  # the Python-free pair (fmu/native)
+DEFAULT_NATIVE_FMU_DIR = "build/fmu-native"

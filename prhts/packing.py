@@ -130,10 +130,21 @@ def mesh_phase(z, n, n_planets):
 
 
 @kernel
-def mesh_mass(module, z_sun, z_planet, pressure_angle, n_planets, J_sun, J_planet, m_planet, J_carrier, J_ring):
+def mesh_mass(
+    module, z_sun, z_planet, pressure_angle, n_planets, J_sun, J_planet, m_planet, J_carrier, J_ring
+):
     """Equivalent mass m_e of the in-phase sun-planet mesh mode, kg."""
     m_c, m_r, m_s, m_p = equivalent_masses(
-        module, z_sun, z_planet, pressure_angle, n_planets, J_sun, J_planet, m_planet, J_carrier, J_ring
+        module,
+        z_sun,
+        z_planet,
+        pressure_angle,
+        n_planets,
+        J_sun,
+        J_planet,
+        m_planet,
+        J_carrier,
+        J_ring,
     )
     ca = math.cos(pressure_angle)
     n = n_planets
@@ -241,10 +252,28 @@ def pack_gear(
     omega_ring (rad/s)."""
     r_bs, r_bp, r_br, r_c = base_radii(module, z_sun, z_planet, pressure_angle)
     m_c, m_r, m_s, m_p = equivalent_masses(
-        module, z_sun, z_planet, pressure_angle, n_planets, J_sun, J_planet, m_planet, J_carrier, J_ring
+        module,
+        z_sun,
+        z_planet,
+        pressure_angle,
+        n_planets,
+        J_sun,
+        J_planet,
+        m_planet,
+        J_carrier,
+        J_ring,
     )
     m_e = mesh_mass(
-        module, z_sun, z_planet, pressure_angle, n_planets, J_sun, J_planet, m_planet, J_carrier, J_ring
+        module,
+        z_sun,
+        z_planet,
+        pressure_angle,
+        n_planets,
+        J_sun,
+        J_planet,
+        m_planet,
+        J_carrier,
+        J_ring,
     )
     w_n = math.sqrt(k_sp / m_e)
     for i in range(gt.N_PARAMS):
@@ -375,5 +404,3 @@ def converter_consistency(p):
     if not den > 0:
         return 1
     return 0
-
-

@@ -358,7 +358,10 @@ class GearTrainParams(_Validated):
         """
         h_max = int(self.mesh_harmonics)
         return tuple(
-            [packing.stiffness_harmonic(k_m, ratio, h, h_max, self.epsilon) for h in range(1, h_max + 1)]
+            [
+                packing.stiffness_harmonic(k_m, ratio, h, h_max, self.epsilon)
+                for h in range(1, h_max + 1)
+            ]
             for k_m, ratio in zip((self.k_sp, self.k_rp), self.contact_ratios(), strict=True)
         )
 

@@ -9,6 +9,8 @@ Run as a script for the long figures (cases, crashes, hangs, contract violations
 
     python tests/fuzz_fmus.py --cases 800 --seed 1 --fmu-dir build/fmu [--batch 1]
 
+(``--fmu-dir build/fmu-native``: the native twins.)
+
 ``--batch 1`` runs every case in a fresh child; larger batches run several cases per
 child (faster; a crash then ends the child and the rest of its batch is re-run in a new
 one).  tests/test_fuzz.py draws cases with hypothesis and runs them the same way.
@@ -83,13 +85,22 @@ class HypothesisDraw:
         return self.data.draw(self.st.integers(lo, hi))
 
 
+def fmu_file(fmu_dir: Path, model: str) -> Path:
+    """The FMU of ``model`` in ``fmu_dir``: the PythonFMU one (``<model>.fmu``) or its
+    native twin (``<model>Native.fmu``, fmu/native), whichever the folder holds."""
+    for name in (f"{model}.fmu", f"{model}Native.fmu"):
+        if (fmu_dir / name).is_file():
+            return fmu_dir / name
+    return fmu_dir / f"{model}.fmu"
+
+
 def variables(fmu_dir: Path) -> dict:
     """model -> list of (name, vr, type, causality, start) from the model descriptions."""
     from fmpy import read_model_description
 
     out = {}
     for model in MODELS:
-        md = read_model_description(str(fmu_dir / f"{model}.fmu"))
+        md = read_model_description(str(fmu_file(fmu_dir, model)))
         out[model] = [
             (v.name, v.valueReference, v.type, v.causality, v.start) for v in md.modelVariables
         ]
@@ -328,7 +339,7 @@ def _child() -> None:
         case = json.loads(line)
         model = case["model"]
         if model not in unpacked:
-            path = str(fmu_dir / f"{model}.fmu")
+            path = str(fmu_file(fmu_dir, model))
             unpacked[model] = (read_model_description(path), extract(path))
         md, directory = unpacked[model]
         inst = _Instance(md, directory, "fuzz")

@@ -140,7 +140,9 @@ def build(model: str, dest: Path, platforms=None) -> Path:
     description = model_description(xml, spec.identifier, guid, c_files)
     dest.mkdir(parents=True, exist_ok=True)
     out = dest / f"{spec.identifier}.fmu"
-    reproducible.write_zip(out, {"modelDescription.xml": description, **dict(sorted(entries.items()))})
+    reproducible.write_zip(
+        out, {"modelDescription.xml": description, **dict(sorted(entries.items()))}
+    )
     return out
 
 

@@ -81,7 +81,7 @@ static const prhts_model *M = &prhts_model_info;
 
 static void logf_(Instance *c, fmi2Status status, const char *fmt, ...)
 {
-    char msg[1024];
+    char msg[1024], escaped[2 * sizeof msg];
     va_list ap;
     if (c == NULL || c->logger == NULL)
         return;
@@ -95,8 +95,17 @@ static void logf_(Instance *c, fmi2Status status, const char *fmt, ...)
                            : status == fmi2Discard ? "logStatusDiscard"
                            : status == fmi2Error   ? "logStatusError"
                                                    : "logStatusFatal";
-    /* the message goes through "%s": a host's logger formats it (FMI 2.0, 2.1.5) */
-    c->logger(c->env, c->name, status, category, "%s", msg);
+    /* The logger takes the message as a printf format: C hosts (libcosim, ecos) format
+     * it, FMPy passes it on as it is.  A message without '%' reads right in both; in one
+     * with '%' each is doubled, which C hosts print as one. */
+    char *q = escaped;
+    for (const char *p = msg; *p; p++) {
+        *q++ = *p;
+        if (*p == '%')
+            *q++ = '%';
+    }
+    *q = '\0';
+    c->logger(c->env, c->name, status, category, escaped);
 }
 
 /* on entry of every function but fmi2Instantiate: a live instance in an allowed mode */
@@ -275,7 +284,7 @@ static int initialize(Instance *c, const char *function)
 }
 
 /* outputs of the current state, or (before initialisation) of the start state */
-static int evaluate_outputs(Instance *c, const char *function)
+static int evaluate_outputs(Instance *c, const char *function, const char *name)
 {
     if (c->initialized) {
         prhts_outputs(M->ode_model, c->time, c->y, c->n_y, c->inputs, 3 * M->n_inputs, c->p,
@@ -286,7 +295,7 @@ static int evaluate_outputs(Instance *c, const char *function)
     long n_p, n_y;
     char msg[800];
     if (start_state(c, p, &n_p, y, &n_y, &h, msg, sizeof msg) != 0) {
-        fail(c, function, "no start state for these parameters: %s", msg);
+        fail(c, function, "%s: no start state for these parameters: %s", name, msg);
         return 0;
     }
     double u[3 * PRHTS_MAX_INPUTS];
@@ -298,7 +307,8 @@ static int evaluate_outputs(Instance *c, const char *function)
     return 1;
 }
 
-static int calculated(Instance *c, const char *function, int index, double *value)
+static int calculated(Instance *c, const char *function, const char *name, int index,
+                      double *value)
 {
     if (c->initialized) {
         *value = M->calculated(index, c->p, c->h_max);
@@ -308,7 +318,7 @@ static int calculated(Instance *c, const char *function, int index, double *valu
     long n_p, n_y;
     char msg[800];
     if (start_state(c, p, &n_p, y, &n_y, &h, msg, sizeof msg) != 0) {
-        fail(c, function, "no start state for these parameters: %s", msg);
+        fail(c, function, "%s: no start state for these parameters: %s", name, msg);
         return 0;
     }
     *value = M->calculated(index, p, h);
@@ -331,8 +341,12 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
     (void)visible;
 #define REFUSE(...)                                                                            \
     do {                                                                                       \
-        if (logger != NULL)                                                                    \
-            logger(env, name, fmi2Error, "logStatusError", __VA_ARGS__);                       \
+        Instance tmp;                                                                          \
+        memset(&tmp, 0, sizeof tmp);                                                           \
+        tmp.logger = logger;                                                                   \
+        tmp.env = env;                                                                         \
+        tmp.name = (char *)name;                                                               \
+        logf_(&tmp, fmi2Error, __VA_ARGS__);                                                   \
         return NULL;                                                                           \
     } while (0)
     if (instanceName == NULL || instanceName[0] == '\0')
@@ -505,13 +519,13 @@ static fmi2Status get_values(Instance *c, const char *function, const fmi2ValueR
         case ROLE_PARAMETER: x = c->values[v->index]; break;
         case ROLE_INPUT: x = c->inputs[3 * v->index]; break;
         case ROLE_OUTPUT:
-            if (!outputs_ready && !evaluate_outputs(c, function))
+            if (!outputs_ready && !evaluate_outputs(c, function, v->name))
                 return fmi2Error;
             outputs_ready = 1; /* once per call */
             x = c->out[v->index];
             break;
         default:
-            if (!calculated(c, function, v->index, &x))
+            if (!calculated(c, function, v->name, v->index, &x))
                 return fmi2Error;
             break;
         }
@@ -533,6 +547,8 @@ static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueR
         double x = values[i];
         if (v == NULL)
             return fmi2Error;
+        if (!(c->mode & SETTABLE))
+            return fail(c, function, "%s cannot be set in %s", v->name, mode_name(c->mode));
         if (v->role == ROLE_OUTPUT || v->role == ROLE_CALCULATED)
             return fail(c, function, "%s is an %s: it cannot be set", v->name,
                         v->role == ROLE_OUTPUT ? "output" : "calculatedParameter");
@@ -609,14 +625,14 @@ PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueRe
 PRHTS_EXPORT fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[],
                                     size_t nvr, const fmi2Real value[])
 {
-    ENTER("fmi2SetReal", SETTABLE)
+    ENTER("fmi2SetReal", ANY_MODE) /* (the mode is checked per variable: set_values) */
     return set_values(c, "fmi2SetReal", vr, nvr, VAR_REAL, value);
 }
 
 PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer value[])
 {
-    ENTER("fmi2SetInteger", SETTABLE)
+    ENTER("fmi2SetInteger", ANY_MODE) /* (the mode is checked per variable: set_values) */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return fail(c, "fmi2SetInteger", "%zu value references but no array", nvr);
     for (size_t i = 0; i < nvr; i++) {
@@ -637,7 +653,7 @@ PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Boolean value[])
 {
-    ENTER("fmi2SetBoolean", SETTABLE)
+    ENTER("fmi2SetBoolean", ANY_MODE) /* (the mode is checked per variable: set_values) */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return fail(c, "fmi2SetBoolean", "%zu value references but no array", nvr);
     for (size_t i = 0; i < nvr; i++) {
@@ -651,7 +667,7 @@ PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
                                       size_t nvr, const fmi2String value[])
 {
-    ENTER("fmi2SetString", SETTABLE)
+    ENTER("fmi2SetString", ANY_MODE) /* (refused whatever the mode: no String variables) */
     (void)value;
     if (nvr > 0 && vr == NULL)
         return fail(c, "fmi2SetString", "%zu value references but no array", nvr);

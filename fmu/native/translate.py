@@ -227,7 +227,9 @@ class Translator:
             raise TranslationError(f"{src_file}:{first}: not a function")
         args = node.args
         if args.vararg or args.kwarg or args.kwonlyargs or args.defaults:
-            raise TranslationError(f"{src_file}:{first}: {node.name}: plain positional arguments only")
+            raise TranslationError(
+                f"{src_file}:{first}: {node.name}: plain positional arguments only"
+            )
         params = [a.arg for a in args.args]
         if len(params) != len(arg_types):
             raise TranslationError(

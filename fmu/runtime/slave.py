@@ -670,9 +670,7 @@ class ModelSlave(Fmi2Slave):
 
     def _max_step(self):
         work = [0.0] * fmu_ode.MAX_STEP_WORK
-        return fmu_ode.max_step(
-            self.ode_model, self.time, self.y, self.held_inputs(), self.p, work
-        )
+        return fmu_ode.max_step(self.ode_model, self.time, self.y, self.held_inputs(), self.p, work)
 
     def max_internal_step(self):
         """The calculated parameter: h_max, or before initialisation that of the start

@@ -11,8 +11,6 @@ does.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from prhts import SystemParams
@@ -22,6 +20,7 @@ from prhts.engine import Section
 
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_STEPS_PER_PERIOD
 from ..errors import CoSimulationError
+from . import fmu_state
 from .master import CoSimulation
 from .recorder import Recorder
 from .system import CONVERTER, GEAR, run_values
@@ -83,10 +82,7 @@ class CoSimEngine:
 
     # --- state --------------------------------------------------------------------------
     def _documents(self) -> dict:
-        return {
-            name: json.loads(bytes(blob).decode("utf-8"))
-            for name, blob in self.sim.snapshots().items()
-        }
+        return {name: fmu_state.decode(blob) for name, blob in self.sim.snapshots().items()}
 
     # The FMU states read by get_state are kept until the engine moves (advance, reset,
     # restore): a Lyapunov loop sets each state it has just read, and reading the FMUs'
@@ -117,7 +113,7 @@ class CoSimEngine:
         for name in (GEAR, CONVERTER):
             n = self._sizes[name]
             doc = dict(docs[name], y=[float(v) for v in y[i : i + n]] + docs[name]["y"][n:])
-            blobs[name] = json.dumps(doc).encode("utf-8")
+            blobs[name] = fmu_state.encode(doc)
             i += n
         self.restore(blobs)
 

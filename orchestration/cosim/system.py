@@ -9,12 +9,21 @@ from fmpy import read_model_description
 from prhts import SystemParams, solve_operating_point
 
 from ..cliutil import Parser
-from ..defaults import DEFAULT_FMU_DIR, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
+from ..defaults import (
+    DEFAULT_FMU_DIR,
+    DEFAULT_NATIVE_FMU_DIR,
+    DEFAULT_NATIVE_SSP,
+    DEFAULT_SSP,
+    DEFAULT_STEPS_PER_PERIOD,
+    REFERENCE_STEPS,
+)
 from .ssp import Bond, Component, Connection, SystemDescription, read_ssp, write_ssp
 
 GEAR = "gear"
 CONVERTER = "converter"
 FMU_FILES = {GEAR: "PlanetaryGearTrain.fmu", CONVERTER: "TorqueConverter.fmu"}
+# the Python-free twins (fmu/native): the same variables, their own model identifiers
+NATIVE_FMU_FILES = {GEAR: "PlanetaryGearTrainNative.fmu", CONVERTER: "TorqueConverterNative.fmu"}
 CONNECTIONS = [
     Connection(GEAR, "omega_sun", CONVERTER, "omega_pump"),
     Connection(GEAR, "omega_carrier", CONVERTER, "omega_turbine"),
@@ -81,14 +90,18 @@ def run_values(params: SystemParams, macro_per_period: int) -> dict:
 
 
 def prhts_system(
-    fmu_dir: str | Path, params: SystemParams | None = None, periods: int = 50
+    fmu_dir: str | Path,
+    params: SystemParams | None = None,
+    periods: int = 50,
+    files: dict = FMU_FILES,
 ) -> SystemDescription:
-    """The coupled system with parameter bindings for ``params`` (FMUs from ``fmu_dir``)."""
+    """The coupled system with parameter bindings for ``params`` (FMUs ``files`` from
+    ``fmu_dir``)."""
     params = params or SystemParams()
     fmu_dir = Path(fmu_dir)
     values = component_values(params)
     components = {}
-    for name, fmu in FMU_FILES.items():
+    for name, fmu in files.items():
         md = read_model_description(str(fmu_dir / fmu))
         units = {v.name: (v.causality, v.unit) for v in md.modelVariables}
         used = {c.start_connector for c in CONNECTIONS if c.start_element == name}
@@ -112,29 +125,46 @@ def prhts_system(
 
 
 def write_prhts_ssp(
-    path: str | Path, fmu_dir: str | Path, params: SystemParams | None = None
+    path: str | Path,
+    fmu_dir: str | Path,
+    params: SystemParams | None = None,
+    files: dict = FMU_FILES,
 ) -> Path:
-    system = prhts_system(fmu_dir, params)
-    return write_ssp(path, system, {name: Path(fmu_dir) / f for name, f in FMU_FILES.items()})
+    system = prhts_system(fmu_dir, params, files=files)
+    return write_ssp(path, system, {name: Path(fmu_dir) / f for name, f in files.items()})
 
 
 def main(argv=None) -> int:
 
     parser = Parser(description="Write the PRHTS SSP file from the built FMUs.")
-    parser.add_argument("--fmu-dir", default=DEFAULT_FMU_DIR, help="folder of the built FMUs")
-    parser.add_argument("--out", default=DEFAULT_SSP, help="SSP file to write")
+    parser.add_argument(
+        "--fmu-dir",
+        default=None,
+        help=f"folder of the built FMUs (default: {DEFAULT_FMU_DIR}, with --native "
+        f"{DEFAULT_NATIVE_FMU_DIR})",
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        help=f"SSP file to write (default: {DEFAULT_SSP}, with --native {DEFAULT_NATIVE_SSP})",
+    )
+    parser.add_argument(
+        "--native",
+        action="store_true",
+        help="the SSP of the native pair (prhts build-fmus --native)",
+    )
     args = parser.parse_args(argv)
-    missing = [
-        m
-        for m in ("PlanetaryGearTrain", "TorqueConverter")
-        if not (Path(args.fmu_dir) / f"{m}.fmu").is_file()
-    ]
+    files = NATIVE_FMU_FILES if args.native else FMU_FILES
+    fmu_dir = args.fmu_dir or (DEFAULT_NATIVE_FMU_DIR if args.native else DEFAULT_FMU_DIR)
+    out = args.out or (DEFAULT_NATIVE_SSP if args.native else DEFAULT_SSP)
+    missing = [f for f in files.values() if not (Path(fmu_dir) / f).is_file()]
     if missing:  # bad input before any work: one line, exit 2
+        native = " --native" if args.native else ""
         parser.error(
-            f"no {missing[0]}.fmu in {args.fmu_dir} (give --fmu-dir, or build them: "
-            f"prhts build-fmus --out {args.fmu_dir})"
+            f"no {missing[0]} in {fmu_dir} (give --fmu-dir, or build them: "
+            f"prhts build-fmus{native} --out {fmu_dir})"
         )
-    print(write_prhts_ssp(args.out, args.fmu_dir))
+    print(write_prhts_ssp(out, fmu_dir, files=files))
     return 0
 
 
