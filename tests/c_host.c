@@ -1,9 +1,10 @@
 /* A minimal native FMI 2.0 host for the tests: loads an unpacked FMU's binary (dlopen, or
  * LoadLibrary when built for Windows; no libpython in this process), instantiates it,
  * initialises it, steps it, provokes one refused call, and frees it.  Prints every log
- * line and the last values of value references 0..2.  C_HOST_LOGGING set: loggingOn.
+ * line and the last values of value references 0..2, or of the comma-separated value
+ * references given.  C_HOST_LOGGING set: loggingOn.
  *
- *   c_host <binary> <resource URI> <guid> <steps>
+ *   c_host <binary> <resource URI> <guid> <steps> [vr,vr,...]
  */
 #ifdef _WIN32
 #include <windows.h>
@@ -48,8 +49,8 @@ typedef void (*free_t)(fmi2Component);
 
 int main(int argc, char **argv)
 {
-    if (argc != 5) {
-        fprintf(stderr, "usage: c_host <binary.so> <resource URI> <guid> <steps>\n");
+    if (argc != 5 && argc != 6) {
+        fprintf(stderr, "usage: c_host <binary.so> <resource URI> <guid> <steps> [vr,...]\n");
         return 2;
     }
 #ifdef _WIN32
@@ -90,11 +91,23 @@ int main(int argc, char **argv)
     for (int i = 0; i < steps; i++)
         if (fmi2DoStep(c, i * h, h, fmi2True) != fmi2OK)
             return 1;
-    fmi2ValueReference vr[3] = {0, 1, 2}, bad = 4000000000u;
-    fmi2Real values[3];
-    if (fmi2GetReal(c, vr, 3, values) != fmi2OK)
+    fmi2ValueReference vr[64] = {0, 1, 2}, bad = 4000000000u;
+    fmi2Real values[64];
+    size_t n = 3;
+    if (argc == 6) {
+        char *p = argv[5];
+        for (n = 0; n < 64 && *p;) {
+            vr[n++] = (fmi2ValueReference)strtoul(p, &p, 10);
+            if (*p == ',')
+                p++;
+        }
+    }
+    if (fmi2GetReal(c, vr, n, values) != fmi2OK)
         return 1;
-    printf("values %.17g %.17g %.17g\n", values[0], values[1], values[2]);
+    printf("values");
+    for (size_t i = 0; i < n; i++)
+        printf(" %.17g", values[i]);
+    printf("\n");
     printf("bad reference: status %d\n", (int)fmi2GetReal(c, &bad, 1, values));
     printf("terminate: status %d\n", (int)fmi2Terminate(c));
     fmi2FreeInstance(c);

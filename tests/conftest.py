@@ -34,3 +34,18 @@ def fmu_paths():
 
         main(["--out", str(FMU_DIR)])
     return paths
+
+
+NATIVE_DIR = ROOT / "build" / "fmu-native"
+
+
+@pytest.fixture(scope="session")
+def native_paths():
+    """The two native FMUs (built here if ./build.sh has not built them yet), by the
+    model they mirror."""
+    paths = {m: NATIVE_DIR / f"{m}Native.fmu" for m in ("PlanetaryGearTrain", "TorqueConverter")}
+    if not all(p.exists() for p in paths.values()):
+        from fmu.build import main
+
+        main(["--native", "--out", str(NATIVE_DIR)])
+    return paths

@@ -1,0 +1,492 @@
+"""The native FMUs (fmu/native): C generated from the prhts equations, no Python.
+
+They equal their PythonFMU twins (same variables, checks and results: bit for bit where
+the arithmetic is the same), name no libpython, run in a C host with no Python anywhere
+and, built for win64, in a Windows host under Wine with linux64's results.
+"""
+
+import ctypes
+import math
+import os
+import re
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+from fmu_host import Host
+
+from fmu.native import generate, translate
+from prhts import fmu_ode
+from prhts.operating_point import initial_state, solve_operating_point
+from prhts.parameters import SystemParams
+
+HERE = Path(__file__).resolve().parent
+MODELS = ("PlanetaryGearTrain", "TorqueConverter")
+INPUTS = {
+    "PlanetaryGearTrain": ("tau_sun", "tau_input"),
+    "TorqueConverter": ("omega_pump", "omega_turbine"),
+}
+CFLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC"]
+
+
+# --- the translator ----------------------------------------------------------------------
+def _slice(y):
+    return y[1:3]
+
+
+def _for_else(n):
+    total = 0.0
+    for i in range(n):
+        total += i
+    else:
+        total = -1.0
+    return total
+
+
+def _string(x):
+    return "x"
+
+
+@pytest.mark.parametrize(
+    "function, types, message",
+    [
+        (_slice, (translate.VEC,), "slices are not supported"),
+        (_for_else, (translate.LONG,), "for ... else is not supported"),
+        (_string, (translate.DOUBLE,), "is not a number"),
+    ],
+)
+def test_the_translator_refuses_what_it_cannot_translate_naming_the_line(function, types, message):
+    with pytest.raises(translate.TranslationError, match=message) as err:
+        translate.Translator().root(function, types, "f")
+    assert re.search(r"test_native_fmus\.py:\d+:", str(err.value))
+
+
+def _python_semantics(a, b, n):
+    """Remainders and floor division take the divisor's sign, min and max keep the first
+    of equals, chained comparisons, integer true division."""
+    r = (a % b) + (n % 3) + (n // 3) * 1.0
+    if min(a, b) <= max(a, b) <= 10.0:
+        r += n / 4
+    return r
+
+
+@pytest.mark.parametrize(
+    "a, b, n", [(7.5, -2.0, -7), (-7.5, 2.0, 7), (3.0, 3.0, -1), (12.0, 0.5, 0)]
+)
+def test_translated_arithmetic_keeps_pythons_semantics(tmp_path, a, b, n):
+    tr = translate.Translator()
+    tr.root(_python_semantics, (translate.DOUBLE, translate.DOUBLE, translate.LONG), "f")
+    lib = _compile(tr.source(), tmp_path)
+    lib.f.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_long]
+    lib.f.restype = ctypes.c_double
+    assert lib.f(a, b, n) == _python_semantics(a, b, n)
+
+
+def _compile(source: str, tmp_path: Path):
+    if shutil.which("gcc") is None:
+        pytest.skip("no gcc")
+    c = tmp_path / "gen.c"
+    c.write_text(source)
+    so = tmp_path / "gen.so"
+    subprocess.run(["gcc", *CFLAGS, str(c), "-o", str(so), "-lm"], check=True)
+    return ctypes.CDLL(str(so))
+
+
+# --- the generated equations against numba ------------------------------------------------
+@pytest.fixture(scope="module")
+def equations(tmp_path_factory):
+    source, _ = generate.equations()
+    return _compile(source, tmp_path_factory.mktemp("equations"))
+
+
+def _ptr(a):
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+def test_generated_steps_and_outputs_equal_numbas_bit_for_bit(equations):
+    """fmu_ode.advance and fmu_ode.outputs, compiled by numba and generated as C, over 300
+    communication steps of each subsystem with first-order-held inputs: the same bits."""
+    import numba
+
+    @numba.njit
+    def advance(model, t, y, step, substeps, h_max, u, p, work):
+        return fmu_ode.advance(model, t, y, step, substeps, h_max, u, p, work)
+
+    @numba.njit
+    def outputs(model, t, y, u, p, out, scratch):
+        fmu_ode.outputs(model, t, y, u, p, out, scratch)
+
+    lib = equations
+    L, D, P = ctypes.c_long, ctypes.c_double, ctypes.POINTER(ctypes.c_double)
+    lib.prhts_advance.argtypes = [L, D, P, L, D, L, D, P, L, P, L, P, L, L]
+    lib.prhts_advance.restype = L
+    lib.prhts_outputs.argtypes = [L, D, P, L, P, L, P, L, P, L, P, L]
+    op = solve_operating_point(SystemParams())
+    pg, pc, y0 = initial_state(SystemParams(), op)
+    ng = len(y0) - 6
+    cases = (
+        (fmu_ode.GEAR_TRAIN, pg, y0[:ng], [op.tau_sun, 3e3, 0.0, op.tau_input, -2e3, 0.0]),
+        (
+            fmu_ode.TORQUE_CONVERTER,
+            pc,
+            y0[ng:],
+            [op.omega_sun, 50.0, 0.0, op.omega_carrier, 9.0, 0.0],
+        ),
+    )
+    for model, p, y, u in cases:
+        p, u = np.array(p), np.array(u)
+        ya, yb = np.array(y + [0.0, 0.0]), np.array(y + [0.0, 0.0])
+        wa, wb = np.zeros((10, ya.size)), np.zeros((10, ya.size))
+        h_max = fmu_ode.max_step(model, 0.0, list(ya), list(u), list(p), [0.0] * 60)
+        t, step = 0.0, 1e-4
+        for _ in range(300):
+            assert advance(model, t, ya, step, 8, h_max, u, p, wa) == 0
+            code = lib.prhts_advance(
+                model, t, _ptr(yb), yb.size, step, 8, h_max, _ptr(u), u.size, _ptr(p), p.size,
+                _ptr(wb), 10, yb.size,
+            )  # fmt: skip
+            assert code == 0
+            t += step
+        assert np.array_equal(ya, yb), np.max(np.abs(ya - yb))
+        n = len(fmu_ode.OUTPUTS[model])
+        oa, ob, s = np.zeros(n), np.zeros(n), np.zeros(ya.size)
+        outputs(model, t, ya, u, p, oa, s)
+        lib.prhts_outputs(
+            model,
+            t,
+            _ptr(yb),
+            yb.size,
+            _ptr(u),
+            u.size,
+            _ptr(p),
+            p.size,
+            _ptr(ob),
+            n,
+            _ptr(s),
+            s.size,
+        )
+        assert np.array_equal(oa, ob)
+
+
+# --- the FMUs ------------------------------------------------------------------------------
+@pytest.mark.parametrize("model", MODELS)
+def test_native_fmus_validate_and_carry_both_platforms_and_their_sources(native_paths, model):
+    path = native_paths[model]
+    assert validate_fmu(str(path)) == []
+    with zipfile.ZipFile(path) as z:
+        names = set(z.namelist())
+        xml = z.read("modelDescription.xml").decode()
+    ident = f"{model}Native"
+    assert f"binaries/linux64/{ident}.so" in names
+    assert {"sources/fmi2Functions.c", "sources/model.c", "sources/equations.c"} <= names
+    assert f'modelIdentifier="{ident}"' in xml
+    assert 'generationTool="prhts' in xml and "native C generated" in xml
+    if shutil.which("x86_64-w64-mingw32-gcc"):
+        assert f"binaries/win64/{ident}.dll" in names
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_native_fmus_have_the_variables_of_their_twins(fmu_paths, native_paths, model):
+    a, b = Host(fmu_paths[model], "py"), Host(native_paths[model], "native")
+    try:
+        va = [
+            (v.name, v.valueReference, v.type, v.causality, v.start, v.unit)
+            for v in a.md.modelVariables
+        ]
+        vb = [
+            (v.name, v.valueReference, v.type, v.causality, v.start, v.unit)
+            for v in b.md.modelVariables
+        ]
+        assert va == vb
+    finally:
+        a.close()
+        b.close()
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_native_binaries_name_no_python(native_paths, model, tmp_path):
+    with zipfile.ZipFile(native_paths[model]) as z:
+        so = z.read(f"binaries/linux64/{model}Native.so")
+        dll = (
+            z.read(f"binaries/win64/{model}Native.dll")
+            if shutil.which("x86_64-w64-mingw32-gcc")
+            else b""
+        )
+    for binary in (so, dll):
+        assert b"python" not in binary.lower()  # no libpython named, none to dlopen
+    (tmp_path / "lib.so").write_bytes(so)
+    needed = subprocess.run(
+        ["readelf", "-d", str(tmp_path / "lib.so")], capture_output=True, text=True
+    ).stdout
+    assert set(
+        re.findall(r"\[(.+?)\]", " ".join(line for line in needed.splitlines() if "NEEDED" in line))
+    ) <= {
+        "libm.so.6",
+        "libc.so.6",
+    }
+    if dll:
+        from test_windows import FMI2_FUNCTIONS, pe_tables
+
+        exports, imports = pe_tables(dll)
+        assert exports == FMI2_FUNCTIONS
+        assert imports <= {"kernel32.dll", "msvcrt.dll"}, imports
+
+
+def _drive(host, model, steps, h=1.5e-5):
+    """Steps with inputs that vary (sines, set with their derivatives): every Real output
+    after each step."""
+    host.init()
+    base = dict(zip(INPUTS[model], host.get(*INPUTS[model]), strict=True))
+    outs = [v.name for v in host.md.modelVariables if v.causality == "output"]
+    rows = []
+    for k in range(steps):
+        t = k * h
+        values = {
+            n: b * (1 + 0.01 * math.sin(2e3 * t + i)) for i, (n, b) in enumerate(base.items())
+        }
+        rates = {n: b * 0.01 * 2e3 * math.cos(2e3 * t + i) for i, (n, b) in enumerate(base.items())}
+        host.set(**values)
+        host.slopes(**rates)
+        host.fmu.doStep(t, h)
+        rows.append(host.get(*outs))
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_native_outputs_equal_the_pythonfmu_twin_over_1000_steps(fmu_paths, native_paths, model):
+    a, b = Host(fmu_paths[model], "py"), Host(native_paths[model], "native")
+    try:
+        ra, rb = _drive(a, model, 1000), _drive(b, model, 1000)
+    finally:
+        a.close()
+        b.close()
+    scale = np.maximum(np.abs(ra), 1e-300)
+    assert np.max(np.abs(ra - rb) / scale) <= 1e-12
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("no gcc")
+    from fmu import export_library
+
+    exe = tmp_path_factory.mktemp("c_host") / "c_host"
+    subprocess.run(
+        [
+            "gcc",
+            "-O1",
+            f"-I{export_library.EXPORT}",
+            "-o",
+            str(exe),
+            str(HERE / "c_host.c"),
+            "-ldl",
+        ],
+        check=True,
+    )
+    return exe
+
+
+def _unpacked(path: Path, where: Path) -> tuple[Path, str, str]:
+    with zipfile.ZipFile(path) as z:
+        z.extractall(where)
+    xml = (where / "modelDescription.xml").read_text()
+    return where, re.search(r' guid="([^"]+)"', xml)[1], xml
+
+
+def _output_vrs(xml: str) -> str:
+    return ",".join(re.findall(r'valueReference="(\d+)"[^>]*causality="output"', xml))
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_c_host_with_no_python_anywhere_runs_them(native_paths, c_host, tmp_path, model):
+    """The C host in an empty environment (no PATH to any python, no PYTHONHOME, no
+    LD_LIBRARY_PATH): 200 steps, every output finite."""
+    where, guid, xml = _unpacked(native_paths[model], tmp_path / model)
+    binary = where / "binaries" / "linux64" / f"{model}Native.so"
+    proc = subprocess.run(
+        [str(c_host), str(binary), (where / "resources").as_uri(), guid, "200", _output_vrs(xml)],
+        env={"PATH": "/nonexistent"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    values = [float(v) for v in re.search(r"^values (.+)$", proc.stdout, re.M)[1].split()]
+    assert len(values) == len(re.findall('causality="output"', xml)) and all(
+        map(math.isfinite, values)
+    )
+
+
+def _wine():
+    wine = shutil.which("wine64") or shutil.which("wine")
+    if wine is None and os.access("/usr/lib/wine/wine64", os.X_OK):  # Debian: not on PATH
+        wine = "/usr/lib/wine/wine64"
+    return wine
+
+
+def test_a_windows_host_under_wine_steps_both_like_linux64(native_paths, c_host, tmp_path):
+    """The win64 DLLs in a Windows C host under Wine (a prefix of its own, no Python):
+    200 steps of each FMU give linux64's outputs to 1e-12."""
+    from fmu import export_library
+
+    wine, cc = _wine(), export_library.windows_compiler()
+    if wine is None or cc is None:
+        pytest.skip("no Wine or no mingw-w64 here (./build.sh test installs both)")
+    exe = tmp_path / "c_host.exe"
+    subprocess.run(
+        [cc, "-O1", f"-I{export_library.EXPORT}", "-o", str(exe), str(HERE / "c_host.c")],
+        check=True,
+    )
+    for model in MODELS:
+        where, guid, xml = _unpacked(native_paths[model], tmp_path / model)
+        vrs = _output_vrs(xml)
+        linux = subprocess.run(
+            [str(c_host), str(where / "binaries" / "linux64" / f"{model}Native.so"), "x", guid, "200", vrs],
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        dll = "Z:" + str(where / "binaries" / "win64" / f"{model}Native.dll").replace("/", "\\")
+        env = {
+            "PATH": "/usr/bin:/bin",
+            "HOME": str(tmp_path),
+            "WINEPREFIX": str(tmp_path / "prefix"),
+            "WINEDEBUG": "-all",
+        }
+        windows = subprocess.run(
+            [wine, str(exe), dll, "x", guid, "200", vrs],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=300,
+        )
+        assert windows.returncode == 0, windows.stdout + windows.stderr
+        a = np.array([float(v) for v in re.search(r"^values (.+)$", linux.stdout, re.M)[1].split()])
+        b = np.array(
+            [float(v) for v in re.search(r"^values (.+)$", windows.stdout, re.M)[1].split()]
+        )
+        assert a.size == b.size > 10
+        assert np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-300)) <= 1e-12
+
+
+# --- FMI semantics -------------------------------------------------------------------------
+def test_states_round_trip_serialize_and_restore_into_a_fresh_instance(native_paths):
+    """A serialized state restored into a fresh instance (fmusim's
+    --initial-fmu-state-file workflow) continues exactly like the original."""
+    path = native_paths["PlanetaryGearTrain"]
+    a = Host(path, "a")
+    b = Host(path, "b")
+    try:
+        a.init()
+        for k in range(50):
+            a.fmu.doStep(k * 1e-5, 1e-5)
+        state = a.fmu.getFMUstate()
+        blob = a.fmu.serializeFMUstate(state)
+        a.fmu.freeFMUstate(state)
+        for k in range(50, 80):
+            a.fmu.doStep(k * 1e-5, 1e-5)
+        expected = a.get("x", "omega_sun", "work_sun")
+        restored = b.fmu.deSerializeFMUstate(blob)
+        b.fmu.setFMUstate(restored)  # b was never initialised: the state carries its mode
+        b.fmu.freeFMUstate(restored)
+        for k in range(50, 80):
+            b.fmu.doStep(k * 1e-5, 1e-5)
+        assert b.get("x", "omega_sun", "work_sun") == expected
+        with pytest.raises(FMICallException):
+            b.fmu.deSerializeFMUstate(blob[:-8])
+        assert "not a serialized state" in b.messages() or "bytes" in b.messages()
+    finally:
+        a.close()
+        b.close()
+
+
+def test_refusals_are_errors_with_a_reason_and_the_instance_stays_usable(native_paths):
+    h = Host(native_paths["PlanetaryGearTrain"], "bad")
+    try:
+        with pytest.raises(FMICallException):
+            h.set(zeta=-1.0)
+        assert "GearTrainParams.zeta must be in" in h.messages()
+        h.set(z_sun=19)  # breaks a consistency rule: refused at initialisation
+        with pytest.raises(FMICallException):
+            h.init()
+        assert "must be divisible by n_planets" in h.messages()
+        h.fmu.reset()  # back to Instantiated with the start values
+        h.init()
+        h.fmu.doStep(0.0, 1e-5)
+        for bad_call, reason in (
+            (lambda: h.fmu.doStep(0.0, 1e-5), "is not the instance's time"),
+            (lambda: h.fmu.doStep(1e-5, 10.0), "internal RK4 steps"),
+            (lambda: h.set(zeta=0.05), "fixed parameter"),
+            (lambda: h.set(tau_sun=math.nan), "tau_sun must be finite"),
+            (lambda: h.fmu.setRealInputDerivatives([h.vr["tau_sun"]], [2], [1.0]), "order 1"),
+            (lambda: h.fmu.setString([h.vr["zeta"]], ["0.1"]), "not a String"),
+            (lambda: h.fmu.setReal([h.vr["x"]], [0.0]), "cannot be set"),
+        ):
+            with pytest.raises(FMICallException):
+                bad_call()
+            assert reason in h.messages(), (reason, h.messages())
+        h.fmu.doStep(1e-5, 1e-5)  # still usable
+        assert all(map(math.isfinite, h.get("x", "omega_sun")))
+    finally:
+        h.close()
+
+
+def test_a_bad_start_state_is_an_error_at_initialisation_not_a_crash(native_paths):
+    h = Host(native_paths["TorqueConverter"], "flow")
+    try:
+        h.fmu.setupExperiment(startTime=0.0)
+        h.fmu.enterInitializationMode()
+        h.set(omega_pump_start=100.0, omega_turbine_start=200.0)  # turbine faster: no flow
+        with pytest.raises(FMICallException):
+            h.fmu.exitInitializationMode()
+        assert "omega_pump_start / omega_turbine_start: steady flow needs" in h.messages()
+    finally:
+        h.close()
+
+
+def test_calculated_parameters_equal_the_twins(fmu_paths, native_paths):
+    names = ("max_internal_step", "omega_n", "mesh_period")
+    a, b = (
+        Host(fmu_paths["PlanetaryGearTrain"], "py"),
+        Host(native_paths["PlanetaryGearTrain"], "n"),
+    )
+    try:
+        a.init(Omega=1.3, zeta=0.05)
+        b.init(Omega=1.3, zeta=0.05)
+        assert a.get(*names) == b.get(*names)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_memory_stays_flat_over_instantiate_free_cycles(native_paths, tmp_path):
+    """2000 instantiate / initialise / step / state / free cycles in a child: its peak
+    resident memory grows by less than 2 MB from the first 200 to the last."""
+    script = tmp_path / "cycles.py"
+    script.write_text(
+        f"""
+import resource, sys
+sys.path.insert(0, {str(HERE)!r})
+from fmu_host import Host
+peaks = []
+for i in range(2000):
+    h = Host({str(native_paths["TorqueConverter"])!r}, "m")
+    h.init()
+    h.fmu.doStep(0.0, 1e-4)
+    s = h.fmu.getFMUstate()
+    h.fmu.serializeFMUstate(s)
+    h.fmu.freeFMUstate(s)
+    h.close()
+    if i in (199, 1999):
+        peaks.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+print(peaks[1] - peaks[0])
+"""
+    )
+    proc = subprocess.run(
+        [os.sys.executable, str(script)], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert int(proc.stdout.split()[-1]) < 2048  # kB
