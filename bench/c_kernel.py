@@ -1,7 +1,10 @@
-"""Build and load the bench-only C transcription of the monolithic RK4 (bench/c/).
+"""Build and load the monolithic RK4 as C generated from the prhts equations.
 
-The index header is written from the Python modules' constants, so the C source
-indexes the same packed vectors; ``check()`` compares it with the Python source.
+``fmu/native/translate.py`` writes ``monolithic.advance`` (the reference step cut at
+every contact change, what the sweeps run) and ``system.rhs`` as C, operation by
+operation, from the same Python source numba compiles; compiled here with gcc -O2
+-ffp-contract=off it is the contender that shows what numba leaves on the table.  There is
+no hand-written transcription to drift: an edit of an equation changes both.
 """
 
 import ctypes
@@ -12,25 +15,22 @@ from pathlib import Path
 
 import numpy as np
 
-from prhts import contact as ct
-from prhts import gear_train as gt
-from prhts import torque_converter as tc
+from fmu.native.translate import DOUBLE, LONG, MAT, VEC, Translator
+from prhts import monolithic, system
 
-SOURCE = Path(__file__).resolve().parent / "c" / "prhts_rk4.c"
 CFLAGS = ("-O2", "-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC")
-_GT = ("C", "R", "S", "P1") + tuple(
-    name for name in dir(gt) if name.isupper() and name not in ("C", "R", "S", "P1")
-)
-_TC = tuple(name for name in dir(tc) if name.isupper())
-_CT = ("NO_CROSSING", "MAX_CUTS", "MIN_FRACTION", "_ROOT_ITERATIONS")
 
 
-def _header() -> str:
-    lines = ["/* written by bench/c_kernel.py from prhts.gear_train and prhts.torque_converter */"]
-    lines += [f"#define GT_{name} {getattr(gt, name)}" for name in _GT]
-    lines += [f"#define TC_{name} {getattr(tc, name)}" for name in _TC]
-    lines += [f"#define CT_{name.lstrip('_')} {getattr(ct, name)!r}" for name in _CT]
-    return "\n".join(lines) + "\n"
+def source() -> str:
+    """The generated C of the monolithic derivative and RK4 loop."""
+    tr = Translator("prhts")
+    tr.root(system.rhs, (DOUBLE, VEC, VEC, VEC, VEC), "prhts_rhs")
+    tr.root(
+        monolithic.advance,
+        (VEC, DOUBLE, DOUBLE, LONG, LONG, VEC, VEC, MAT, VEC, MAT),
+        "prhts_rk4",
+    )
+    return tr.source()
 
 
 class CKernel:
@@ -41,32 +41,32 @@ class CKernel:
             raise RuntimeError("gcc not found: the C comparison needs a C compiler")
         self._tmp = tempfile.TemporaryDirectory(prefix="prhts_c_")
         tmp = Path(self._tmp.name)
-        (tmp / "prhts_index.h").write_text(_header())
+        (tmp / "prhts_rk4.c").write_text(source())
         lib = tmp / "libprhts_rk4.so"
-        cmd = ["gcc", *CFLAGS, "-I", str(tmp), str(SOURCE), "-o", str(lib), "-lm"]
+        cmd = ["gcc", *CFLAGS, str(tmp / "prhts_rk4.c"), "-o", str(lib), "-lm"]
         subprocess.run(cmd, check=True)
         self.command = " ".join(cmd[: len(CFLAGS) + 1])
         self._lib = ctypes.CDLL(str(lib))
         dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-        self._lib.prhts_rhs.argtypes = [ctypes.c_double, dptr, dptr, dptr, dptr]
+        L, D = ctypes.c_long, ctypes.c_double
+        self._lib.prhts_rhs.argtypes = [D, dptr, L, dptr, L, dptr, L, dptr, L]
         self._lib.prhts_rhs.restype = None
-        self._lib.prhts_rk4.argtypes = [
-            dptr,
-            ctypes.c_int,
-            ctypes.c_double,
-            ctypes.c_double,
-            ctypes.c_long,
-            dptr,
-            dptr,
-            dptr,
-        ]
+        self._lib.prhts_rk4.argtypes = [dptr, L, D, D, L, L, dptr, L, dptr, L]
+        self._lib.prhts_rk4.argtypes += [dptr, L, L, dptr, L, dptr, L, L]
         self._lib.prhts_rk4.restype = None
+        self._row = np.empty(system.N_OUTPUTS)
+        self._out = np.empty((1, system.N_OUTPUTS))
 
     def rhs(self, t: float, y: np.ndarray, pg: np.ndarray, pc: np.ndarray) -> np.ndarray:
         dy = np.empty_like(y)
-        self._lib.prhts_rhs(t, y, pg, pc, dy)
+        self._lib.prhts_rhs(t, y, y.size, pg, pg.size, pc, pc.size, dy, dy.size)
         return dy
 
     def rk4(self, y, t0, dt, n_steps, pg, pc, work) -> None:
-        """Advance ``y`` in place (work: WORK_ROWS * y.size doubles)."""
-        self._lib.prhts_rk4(y, y.size, t0, dt, n_steps, pg, pc, work)
+        """Advance ``y`` in place (work: a (WORK_ROWS, y.size) array)."""
+        rows, cols = work.shape
+        row, out = self._row, self._out
+        self._lib.prhts_rk4(
+            y, y.size, t0, dt, n_steps, 0, pg, pg.size, pc, pc.size,
+            work, rows, cols, row, row.size, out, out.shape[0], out.shape[1],
+        )  # fmt: skip

@@ -157,10 +157,12 @@ def main() -> None:
                 return run
 
             contenders = {
+                # (jacobi: the trivial FMUs take no input derivatives, which extrapolation
+                # sets; the same exchange otherwise)
                 "floor: two trivial PythonFMU FMUs": lambda: floor.run(
                     stop,
                     period / M,
-                    algorithm="extrapolation",
+                    algorithm="jacobi",
                     recorder=Recorder(["gear.x"], every=M),
                 ),
                 "co-simulation, compiled RK4 in the FMUs": cosim(compiled_values),

@@ -7,7 +7,7 @@
 Over the same interval from the operating point, or from the state after ``--transient``
 periods (the reference step, T_m/128, cut at every contact change):
 * numba RK4 (prhts.monolithic.advance, what the reference and the sweeps run);
-* the same RK4 and derivative transcribed to C (bench/c/prhts_rk4.c), compiled here with
+* the same RK4 and derivative as C generated from the same source (bench/c_kernel.py), compiled with
   gcc -O2 -ffp-contract=off; before timing, its derivative is compared with the Python
   source at random states and its end state with numba's, so it cannot drift silently;
 * SciPy solve_ivp RK45 at rtol 1e-8 and 1e-6 (atol = rtol / 1000) with the plain-Python
@@ -69,7 +69,7 @@ def check_agreement(ck: CKernel, pg, pc, y0, dt, steps) -> str:
         raise SystemExit(f"C derivative departs from the Python source: relative {worst:.2e}")
     y_nb, y_c = y0.copy(), y0.copy()
     mono.advance(y_nb, 0.0, dt, steps, 0, pg, pc, mono.work_buffer(y0.size), *_no_record())
-    ck.rk4(y_c, 0.0, dt, steps, pg, pc, np.empty(mono.WORK_ROWS * y0.size))
+    ck.rk4(y_c, 0.0, dt, steps, pg, pc, mono.work_buffer(y0.size))
     end = float(np.max(np.abs(y_c - y_nb) / np.maximum(np.abs(y_nb), 1e-30)))
     if end > 1e-9:
         raise SystemExit(f"C and numba RK4 end states differ: relative {end:.2e}")
@@ -128,7 +128,7 @@ def main() -> None:
     def numba_run():
         mono.advance(y0.copy(), 0.0, dt, steps, 0, pg, pc, work, row, out)
 
-    c_work = np.empty(mono.WORK_ROWS * y0.size)
+    c_work = mono.work_buffer(y0.size)
 
     def c_run():
         ck.rk4(y0.copy(), 0.0, dt, steps, pg, pc, c_work)

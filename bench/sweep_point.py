@@ -6,7 +6,8 @@ A point as ``orchestration.sweep`` computes it on a worker (run to the attractor
 the Poincaré section, classify), at the main job's settings: 400 transient mesh periods
 and 100 recorded ones, co-simulation at the master's default (extrapolation,
 H = T_m/16, 8 RK4 sub-steps, the FMUs' RK4 compiled when numba is importable).  Also the
-co-simulation with the FMUs forced to their plain-Python RK4 (``PRHTS_FMU_PLAIN=1``).
+co-simulation with the FMUs forced to their plain-Python RK4 (``PRHTS_FMU_PLAIN=1``), and
+with the native pair (``--native-ssp``, C generated from the same equations).
 The floor is the same number of macro steps of the matched trivial FMUs of
 bench/cosim_step.py: what PythonFMU and the master cost with no model at all.
 What a worker pays once (FMU loading, numba compilation or cache loading, the first
@@ -39,9 +40,14 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--omega", type=float, default=1.3)
     parser.add_argument("--ssp", default=str(ROOT / "build" / "PRHTS.ssp"))
+    parser.add_argument(
+        "--native-ssp",
+        default=str(ROOT / "build" / "PRHTS-native.ssp"),
+        help="the native pair's SSP (prhts ssp --native); a contender if the file exists",
+    )
     args = parser.parse_args()
 
-    def spec(engine):
+    def spec(engine, ssp=None):
         return PointSpec(
             "Omega",
             args.omega,
@@ -52,7 +58,7 @@ def main() -> None:
             0,
             16,
             "extrapolation",
-            args.ssp,
+            ssp or args.ssp,
         )
 
     def plain():
@@ -75,7 +81,7 @@ def main() -> None:
         floor.run(
             (args.transient + args.record) * period,
             period / M,
-            algorithm="extrapolation",
+            algorithm="jacobi",  # (the trivial FMUs take no input derivatives)
             recorder=Recorder(["gear.x", "gear.x_dot"], every=M),
             final_states=False,
         )
@@ -85,8 +91,13 @@ def main() -> None:
         "monolithic (numba RK4)": lambda: compute_point(spec("monolithic")),
         "co-simulation, compiled RK4 in the FMUs": lambda: compute_point(spec("cosim")),
         "co-simulation, plain-Python RK4 in the FMUs": plain,
+        "co-simulation, native FMUs (no Python)": lambda: compute_point(
+            spec("cosim", args.native_ssp)
+        ),
         "floor: matched trivial FMUs, same macro steps": floor_run,
     }
+    if not Path(args.native_ssp).is_file():
+        del contenders["co-simulation, native FMUs (no Python)"]
     labels = {}
     for label, run in contenders.items():  # pay the per-worker start-up costs
         result = run()
