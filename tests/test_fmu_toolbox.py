@@ -1,6 +1,7 @@
 """fmu-manipulation-toolbox, an independent FMI tool: its conformity and semantic checks
-find no error in either FMU, and a container FMU it builds from our SSP (no input left
-unconnected: the FMUs have no extra slope inputs) runs in FMPy."""
+find no error in either FMU or their native twins, and a container FMU it builds from our
+SSP (no input left unconnected: the FMUs have no extra slope inputs) runs in FMPy, with
+either pair."""
 
 import shutil
 import subprocess
@@ -22,10 +23,12 @@ def _tool(name: str) -> str:
     return str(exe)
 
 
+@pytest.mark.parametrize("variant", ["python", "native"])
 @pytest.mark.parametrize("model", ["PlanetaryGearTrain", "TorqueConverter"])
-def test_fmutool_check_finds_no_error(fmu_paths, model):
+def test_fmutool_check_finds_no_error(fmu_paths, native_paths, model, variant):
+    path = (fmu_paths if variant == "python" else native_paths)[model]
     proc = subprocess.run(
-        [_tool("fmutool"), "-input", str(fmu_paths[model]), "-check"],
+        [_tool("fmutool"), "-input", str(path), "-check"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -37,10 +40,16 @@ def test_fmutool_check_finds_no_error(fmu_paths, model):
     assert "ERROR" not in out, out
 
 
-def test_a_container_of_the_ssp_builds_without_errors_and_runs(fmu_paths, tmp_path):
-    from orchestration.cosim.system import write_prhts_ssp
+@pytest.mark.parametrize("variant", ["python", "native"])
+def test_a_container_of_the_ssp_builds_without_errors_and_runs(
+    fmu_paths, native_paths, tmp_path, variant
+):
+    from orchestration.cosim.system import FMU_FILES, NATIVE_FMU_FILES, write_prhts_ssp
 
-    ssp = write_prhts_ssp(tmp_path / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
+    paths, files = (
+        (fmu_paths, FMU_FILES) if variant == "python" else (native_paths, NATIVE_FMU_FILES)
+    )
+    ssp = write_prhts_ssp(tmp_path / "PRHTS.ssp", paths["TorqueConverter"].parent, files=files)
     proc = subprocess.run(
         [_tool("fmucontainer"), "-container", ssp.name],
         capture_output=True,
@@ -56,7 +65,8 @@ def test_a_container_of_the_ssp_builds_without_errors_and_runs(fmu_paths, tmp_pa
     container = tmp_path / "PRHTS.fmu"
     assert container.exists(), out
     r = simulate_fmu(str(container), stop_time=0.006, output_interval=1e-3)
-    omega_sun = r["planetarygeartrain.omega_sun"]
+    gear = "planetarygeartrain" if variant == "python" else "planetarygeartrainnative"
+    omega_sun = r[f"{gear}.omega_sun"]
     assert np.all(np.isfinite(omega_sun))
     assert 380 < omega_sun[-1] < 480  # the operating point's sun speed, about 430 rad/s
     shutil.rmtree(tmp_path / "PRHTS.dir", ignore_errors=True)

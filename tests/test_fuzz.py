@@ -1,4 +1,4 @@
-"""Fuzzing both FMUs (tests/fuzz_fmus.py): no crash, no hang, every refused call an
+"""Fuzzing both FMUs and their native twins (tests/fuzz_fmus.py): no crash, no hang, every refused call an
 error status with an error-level log line, no non-finite value returned with OK, and
 the FMI 2.0 state machine enforced.
 
@@ -14,11 +14,23 @@ from hypothesis import strategies as st
 from tests import fuzz_fmus
 
 
-@pytest.fixture(scope="module")
-def child(fmu_paths):
-    fmu_dir = next(iter(fmu_paths.values())).parent.resolve()
+def _child(paths):
+    fmu_dir = next(iter(paths.values())).parent.resolve()
     runner = fuzz_fmus.Child(fmu_dir, timeout=30.0)
     runner.variables = fuzz_fmus.variables(fmu_dir)
+    return runner
+
+
+@pytest.fixture(scope="module")
+def child(fmu_paths):
+    runner = _child(fmu_paths)
+    yield runner
+    assert runner.close() == 0, f"the fuzz child crashed at exit: {runner.why}"
+
+
+@pytest.fixture(scope="module")
+def native_child(native_paths):
+    runner = _child(native_paths)
     yield runner
     assert runner.close() == 0, f"the fuzz child crashed at exit: {runner.why}"
 
@@ -35,3 +47,17 @@ def test_fuzzed_call_sequences(child, data):
     kind, payload = child.run(case)
     assert kind == "ok", f"{kind}: {payload}"
     assert fuzz_fmus.violations(case, payload, child.variables) == []
+
+
+@settings(
+    max_examples=150,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(data=st.data())
+def test_fuzzed_call_sequences_on_the_native_fmus(native_child, data):
+    case = fuzz_fmus.make_case(fuzz_fmus.HypothesisDraw(data), native_child.variables)
+    kind, payload = native_child.run(case)
+    assert kind == "ok", f"{kind}: {payload}"
+    assert fuzz_fmus.violations(case, payload, native_child.variables) == []

@@ -11,6 +11,7 @@ run time.
 from __future__ import annotations
 
 import hashlib
+import os
 import subprocess
 import sys
 import tempfile
@@ -30,6 +31,7 @@ HEADERS = {"model.h": HERE / "model.h", "prhts_fmi2.h": export_library.EXPORT / 
 FLAGS = ["-O2", "-std=gnu11", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra"]
 QUIET = ["-Wno-unused-variable", "-Wno-unused-but-set-variable", "-Wno-unused-parameter"]
 SUFFIX = {"linux64": ".so", "win64": ".dll"}
+EXTRA_FLAGS_ENV = "PRHTS_NATIVE_CFLAGS"  # more flags for the linux64 binary (sanitizers)
 GENERATOR = f"prhts {__version__} native C generated from the prhts equations (fmu/native)"
 
 
@@ -71,6 +73,8 @@ def compile_library(files: dict, out: Path, platform: str) -> Path:
         if platform == "linux64":
             cmd = [export_library.compiler(), *FLAGS, *QUIET, "-fPIC", "-shared"]
             cmd += ["-fvisibility=hidden", f"-I{tmp}", *c_files, "-o", str(out), "-lm"]
+            # e.g. "-fsanitize=address,undefined -fno-sanitize-recover=all" (docs/native.md)
+            cmd += os.environ.get(EXTRA_FLAGS_ENV, "").split()
         elif platform == "win64":
             cc = export_library.windows_compiler()
             if cc is None:
