@@ -130,22 +130,9 @@ def mesh_phase(z, n, n_planets):
 
 
 @kernel
-def mesh_mass(
-    module, z_sun, z_planet, pressure_angle, n_planets, J_sun, J_planet, m_planet, J_carrier, J_ring
-):
-    """Equivalent mass m_e of the in-phase sun-planet mesh mode, kg."""
-    m_c, m_r, m_s, m_p = equivalent_masses(
-        module,
-        z_sun,
-        z_planet,
-        pressure_angle,
-        n_planets,
-        J_sun,
-        J_planet,
-        m_planet,
-        J_carrier,
-        J_ring,
-    )
+def mesh_mass(m_c, m_s, m_p, pressure_angle, n_planets):
+    """Equivalent mass m_e (kg) of the in-phase sun-planet mesh mode from the equivalent
+    masses of carrier, sun and planet (:func:`equivalent_masses`)."""
     ca = math.cos(pressure_angle)
     n = n_planets
     return 1.0 / (n / m_s + 1.0 / m_p + n * ca * ca / m_c)
@@ -263,18 +250,7 @@ def pack_gear(
         J_carrier,
         J_ring,
     )
-    m_e = mesh_mass(
-        module,
-        z_sun,
-        z_planet,
-        pressure_angle,
-        n_planets,
-        J_sun,
-        J_planet,
-        m_planet,
-        J_carrier,
-        J_ring,
-    )
+    m_e = mesh_mass(m_c, m_s, m_p, pressure_angle, n_planets)
     w_n = math.sqrt(k_sp / m_e)
     for i in range(gt.N_PARAMS):
         p[i] = 0.0

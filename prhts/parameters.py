@@ -372,7 +372,8 @@ class GearTrainParams(_Validated):
         1/m_e = N/m_s + 1/m_p + N cos^2(alpha)/m_c: the acceleration of delta_s per unit
         mesh force when all N sun meshes carry it and the ring is held.
         """
-        return packing.mesh_mass(*self._masses())
+        m_c, m_r, m_s, m_p = self.equivalent_masses()
+        return packing.mesh_mass(m_c, m_s, m_p, self.pressure_angle, self.n_planets)
 
     @property
     def omega_n(self) -> float:
