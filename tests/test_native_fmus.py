@@ -24,6 +24,8 @@ from fmu.native import generate, translate
 from prhts import fmu_ode
 from prhts.operating_point import initial_state, solve_operating_point
 from prhts.parameters import SystemParams
+from tests import test_fmus_in_any_host as any_host
+from tests.test_fmus_in_any_host import fmpy_derivative_slots  # noqa: F401 (a fixture)
 
 HERE = Path(__file__).resolve().parent
 MODELS = ("PlanetaryGearTrain", "TorqueConverter")
@@ -490,3 +492,27 @@ print(peaks[1] - peaks[0])
     )
     assert proc.returncode == 0, proc.stderr
     assert int(proc.stdout.split()[-1]) < 2048  # kB
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_any_communication_step_gives_the_fine_answer(native_paths, model):
+    """As the PythonFMU pair (tests/test_fmus_in_any_host.py): at output intervals of 1e-5
+    to 1e-2 s and in one step of 0.05 s every output ends within 1 % (of its largest value)
+    of a 1 us run."""
+    from fmpy import simulate_fmu
+
+    path = str(native_paths[model])
+    names = any_host._outputs(path)
+    stop = any_host.STOP
+    ref = simulate_fmu(path, stop_time=stop, output_interval=1e-6, output=names)
+    for interval in (1e-5, 1e-4, 1e-3, 1e-2, stop):
+        r = simulate_fmu(path, stop_time=stop, output_interval=interval, output=names)
+        for n in names:
+            scale = max(np.max(np.abs(ref[n])), 1e-300)
+            assert abs(r[n][-1] - ref[n][-1]) <= 0.01 * scale, (interval, n)
+
+
+@pytest.mark.usefixtures("fmpy_derivative_slots")
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_sets_input_derivatives_on_them(native_paths, model):
+    any_host.test_set_input_derivatives_is_accepted_by_fmpy(native_paths, None, model)
