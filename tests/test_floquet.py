@@ -161,3 +161,23 @@ def test_bifurcation_points_do_not_move_with_the_step():
         located.append(fq.first_instability(make, branch, 1e-5))
     assert [b.kind for b in located] == ["PD", "PD"]
     assert abs(located[0].value - located[1].value) < 1e-4, [b.value for b in located]
+
+
+def test_an_unsettled_section_next_to_a_period_doubling_is_decided_by_its_orbit():
+    """5e-6 below P1's period doubling (Omega 1.135005) the section still alternates after
+    1500 periods (mu = -0.99998: e-fold decay in ~7e4 periods); the orbit it converges to
+    is P1 and stable, so the reference labels it P1.  Past the doubling (1.16) the same
+    search finds the stable P2, not the unstable P1."""
+    from prhts.analysis.floquet import attracting_orbit
+    from prhts.engine import MonolithicEngine
+
+    for omega, expected in ((1.135, 1), (1.16, 2)):
+        params = SystemParams().replace(Omega=omega)
+        engine = MonolithicEngine(params, 128)
+        engine.advance(1500, sample=False)
+        orbit = attracting_orbit(params, engine.get_state(), 2)
+        assert orbit is not None and orbit.periods == expected, omega
+        assert 0.99 < np.max(np.abs(orbit.multipliers)) < 1.0
+    # a state far from every orbit (the operating point, before any transient) is no answer
+    params = SystemParams().replace(Omega=1.135)
+    assert attracting_orbit(params, MonolithicEngine(params, 128).get_state(), 2) is None

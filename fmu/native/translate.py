@@ -25,7 +25,7 @@ import inspect
 import math
 import textwrap
 import types
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 DOUBLE, LONG, BOOL, VEC, MAT, VOID = "double", "long", "int", "vec", "mat", "void"
 _CODES = {DOUBLE: "d", LONG: "l", BOOL: "b", VEC: "v", MAT: "m"}
@@ -140,7 +140,6 @@ class _Function:
     params: list
     types: tuple
     ret: object = None
-    locals: dict = field(default_factory=dict)
     body: str = ""
 
 
@@ -163,7 +162,7 @@ class Translator:
         if isinstance(fn.ret, tuple) or fn.ret in (VEC, MAT):
             raise TranslationError(f"{export_name}: an exported function returns a scalar")
         params, args = [], []
-        for name, t in zip(fn.params, fn.types, strict=True):
+        for name, t in zip(map(_cname, fn.params), fn.types, strict=True):
             if t == VEC:
                 params += [f"double *{name}", f"long {name}_n"]
                 args.append(f"(vec){{{name}, {name}_n}}")
@@ -216,7 +215,7 @@ class Translator:
             return self._done[key]
         module = function.__module__.rpartition(".")[2]
         same = [k for k in self._done if k[0] is function]
-        name = f"{self.prefix}_{module}_{function.__name__}".replace("__", "_")
+        name = f"{self.prefix}_{module}_{function.__name__}"  # (_root: prhts_contact__root)
         if same:
             name += f"_{len(same)}"
         src_file = inspect.getsourcefile(function)

@@ -14,6 +14,7 @@ import numpy as np
 
 from prhts import SystemParams
 from prhts.analysis import classify
+from prhts.analysis.floquet import attracting_orbit
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.analysis.settle import settle
 from prhts.engine import Engine, MonolithicEngine
@@ -58,6 +59,9 @@ class PointResult:
     criteria_agree: bool = True
     transient: int = 0  # periods discarded before the section
     settled: bool = False  # whether the section settled within the maximum transient
+    # how the label was decided: "window" (the section settled), "floquet" (the reference's
+    # section had not, and a stable orbit it converges to was found: floquet.attracting_orbit)
+    settled_by: str = ""
     error: str = ""
     wall_time: float = 0.0
     guids: dict = field(default_factory=dict)
@@ -127,6 +131,17 @@ def compute_point(spec: PointSpec, start: dict | None = None) -> PointResult:
             # seeded by the point, so a redone point is bit-identical
             lle = largest_lyapunov(engine, periods=spec.lle_periods, seed=7).exponent
         c = classify(sec.x, sec.x_dot, lle)
+        settled, settled_by = run.settled, "window" if run.settled else ""
+        if not settled and spec.engine == "monolithic" and c.period > 0:
+            orbit = attracting_orbit(params, final, c.period)
+            if orbit is not None:
+                c = dataclasses.replace(
+                    c,
+                    label=f"P{orbit.periods}",
+                    period=orbit.periods,
+                    period_residual=orbit.residual,
+                )
+                settled, settled_by = True, "floquet"
         guids = (
             {u.name: u.guid for u in engine.sim.units.values()} if spec.engine == "cosim" else {}
         )
@@ -141,7 +156,8 @@ def compute_point(spec: PointSpec, start: dict | None = None) -> PointResult:
             c.lle,
             c.criteria_agree,
             run.transient,
-            run.settled,
+            settled,
+            settled_by,
             "",
             time.perf_counter() - began,
             guids,

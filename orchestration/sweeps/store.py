@@ -173,6 +173,10 @@ VARIABLE_ATTRS = {
     "criteria_agree": {"long_name": "1 if the exponent and the 0-1 test agree on chaos"},
     "transient": {"long_name": "mesh periods discarded before the section"},
     "settled": {"long_name": "1 if the section settled within the maximum transient"},
+    "settled_by": {
+        "long_name": "how the label was decided: window (the section settled) or floquet "
+        "(a stable orbit the unsettled reference converges to)"
+    },
     "error": {"long_name": "why the point failed"},
     "wall_time": {"units": "s"},
 }
@@ -206,7 +210,7 @@ def _write_netcdf(out: Path, rows: list, attrs: dict) -> None:
         if name in ("value", "guids"):
             continue
         column = [getattr(r, name) for r in results]
-        if name in ("label", "error"):
+        if name in ("label", "error", "settled_by"):
             array = np.array(column, dtype=str)
         elif name == "period":
             array = np.array(column, dtype=np.int32)

@@ -452,3 +452,44 @@ def attractor_state(
         record_every=transient * steps_per_period,
     )
     return tr.y_final
+
+
+# attracting_orbit: the state must lie this close to the orbit (scaled reduced coordinates:
+# mesh deflections in backlashes), where the linearisation that decides stability holds
+NEAR_ORBIT = 0.05
+
+
+def attracting_orbit(
+    params: SystemParams,
+    y: np.ndarray,
+    period: int,
+    steps_per_period: int = REFERENCE_STEPS,
+    near: float = NEAR_ORBIT,
+) -> Orbit | None:
+    """The stable periodic orbit that a section state ``y`` is converging to, found by
+    Newton shooting at the periods that divide ``period`` (smallest first), or None.
+
+    Near a bifurcation the last orbit before it attracts at a rate |mu|^n with |mu| close
+    to 1: a section 5e-6 below the P1 period doubling still alternates after 7500 periods
+    and reads as P2 that has not settled.  The orbit and its multipliers decide what a
+    longer transient would only approach: a converged orbit with every |mu| < 1 and the
+    state within ``near`` of it (scaled: backlashes) is the attractor, of minimal period
+    (no proper divisor closes it).
+    """
+    pmap = PRHTSMap(params, steps_per_period, y_template=y)
+    z = pmap.reduce(y)
+    for n in (d for d in range(1, period + 1) if period % d == 0):
+        try:
+            orbit = shoot(pmap, z, n, max_iter=12)
+            if not (orbit.stable and np.max(np.abs(z - orbit.z)) <= near):
+                continue
+            if any(
+                np.max(np.abs(pmap(orbit.z, d)[0] - orbit.z)) <= 1e-6
+                for d in range(1, n)
+                if n % d == 0
+            ):
+                continue  # a shorter period closes it: found (or refused) there
+            return orbit
+        except (FloquetError, np.linalg.LinAlgError):
+            continue
+    return None
