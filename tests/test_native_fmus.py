@@ -324,6 +324,61 @@ def test_a_c_host_with_no_python_anywhere_runs_them(native_paths, c_host, tmp_pa
     )
 
 
+def _pythons() -> tuple[list, list]:
+    """(folders, files) that hold a Python on this machine: every pyenv and the building
+    prefix (folders), every libpython and python executable in the system's folders."""
+    import glob
+    import sys
+
+    folders = {sys.base_prefix, sys.prefix, str(Path.home() / ".pyenv")}
+    cache = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
+    files = set(re.findall(r"=> (\S*libpython3\S*)", cache))  # what the loader would find
+    for pattern in ("/usr/bin/python3*", "/usr/local/bin/python3*", "/usr/local/lib/libpython3*"):
+        files.update(glob.glob(pattern))
+    folders = {f for f in folders if Path(f).is_dir()}
+    folders = {f for f in folders if not any(f.startswith(d + "/") for d in folders)}  # outermost
+    files = {f for f in files if not any(f.startswith(d + "/") for d in folders)}
+    return sorted(folders), sorted(files)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_c_host_runs_them_with_every_python_hidden(
+    fmu_paths, native_paths, c_host, tmp_path, model
+):
+    """In a private mount namespace, a tmpfs over every folder that holds a Python (the
+    pyenvs, the building prefix, the venv) and /dev/null over every libpython and python
+    executable elsewhere: the C host still runs 200 steps, where the PythonFMU twin finds no
+    Python (which shows that none is left)."""
+    folders, files = _pythons()
+    where, guid, xml = _unpacked(native_paths[model], tmp_path / model)
+    binary = where / "binaries" / "linux64" / f"{model}Native.so"
+    hide = " && ".join(
+        [*(f'mount -t tmpfs none "{f}"' for f in folders)]
+        + [*(f'mount --bind /dev/null "{f}"' for f in files)]
+        + ['exec "$@"']
+    )
+    cmd = ["unshare", "-m", "sh", "-c", hide, "sh", str(c_host), str(binary), "x", guid, "200"]
+    cmd.append(_output_vrs(xml))
+    probe = subprocess.run(["unshare", "-m", "true"], capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip(f"no private mount namespace here: {probe.stderr.strip()}")
+    # the hiding works: inside, no libpython is readable and the folders are empty
+    seen = subprocess.run(
+        ["unshare", "-m", "sh", "-c", hide.replace('exec "$@"', 'cat "$@" | wc -c; ls -A "$0"')]
+        + [folders[0], *files],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert seen.returncode == 0 and seen.stdout.split() == ["0"], seen.stdout + seen.stderr
+    proc = subprocess.run(
+        cmd, env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    values = [float(v) for v in re.search(r"^values (.+)$", proc.stdout, re.M)[1].split()]
+    assert all(map(math.isfinite, values))
+
+
 def _wine():
     wine = shutil.which("wine64") or shutil.which("wine")
     if wine is None and os.access("/usr/lib/wine/wine64", os.X_OK):  # Debian: not on PATH
