@@ -121,7 +121,7 @@ def main(argv=None) -> int:
         "--dest",
         dest="out",
         type=Path,
-        default=None,
+        default=argparse.SUPPRESS,  # (the help says both defaults)
         help="output folder (default: build/fmu, with --native build/fmu-native)",
     )
     parser.add_argument(
@@ -134,7 +134,7 @@ def main(argv=None) -> int:
     if args.native:
         from .native import build as native
 
-        out = args.out or Path("build/fmu-native")
+        out = getattr(args, "out", None) or Path("build/fmu-native")
         try:
             for path in native.build_all(out):
                 print(path)
@@ -145,7 +145,7 @@ def main(argv=None) -> int:
             print(f"error: cannot build the native FMUs into {out}: {err}", file=sys.stderr)
             return 1
         return 0
-    args.out = args.out or Path("build/fmu")
+    args.out = getattr(args, "out", None) or Path("build/fmu")
     try:
         with tempfile.TemporaryDirectory(prefix="prhts_export_") as tmp:
             libraries = {"linux64": export_library.build(Path(tmp) / "prhts_fmi2.so")}

@@ -18,7 +18,9 @@ class DefaultsOnce(argparse.ArgumentDefaultsHelpFormatter):
 
     def _get_help_string(self, action):
         text = action.help or ""
-        if "default" in text or action.default in (None, False, [], argparse.SUPPRESS):
+        unset = action.default is None or action.default is False or action.default == []
+        # (by identity: a default of 0 equals False, and is shown)
+        if "default" in text or unset or action.default is argparse.SUPPRESS:
             return text
         return super()._get_help_string(action)
 

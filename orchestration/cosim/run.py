@@ -79,7 +79,9 @@ def main(argv=None) -> int:
         default=DEFAULT_STEPS_PER_PERIOD,
         help="macro steps per mesh period",
     )
-    parser.add_argument("--algorithm", choices=ALGORITHMS, default=DEFAULT_ALGORITHM)
+    parser.add_argument(
+        "--algorithm", choices=ALGORITHMS, default=DEFAULT_ALGORITHM, help="master algorithm"
+    )
     parser.add_argument(
         "--record", default=",".join(DEFAULT_RECORD), help="comma-separated component.variable list"
     )

@@ -350,8 +350,8 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
 
 def main(argv=None) -> int:
     parser = Parser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results"))
-    parser.add_argument("--ssp", default="build/PRHTS.ssp")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="folder of the figures")
+    parser.add_argument("--ssp", default="build/PRHTS.ssp", help="SSP file of the two FMUs")
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="coarse grids and short runs")
     mode.add_argument("--smoke", action="store_true", help="a few points, shortest runs")

@@ -286,10 +286,14 @@ def main(argv=None) -> int:
     from ..cosim.system import run_values
 
     parser = Parser(description=__doc__.splitlines()[0])
-    parser.add_argument("--fmu-dir", type=Path, default=Path("build/fmu"))
+    parser.add_argument(
+        "--fmu-dir", type=Path, default=Path("build/fmu"), help="folder of the built FMUs"
+    )
     parser.add_argument("--ssp", type=Path, help="load this SSP with libcosim's SSP loader")
     parser.add_argument("--out", type=Path, required=True, help="result file (.npz)")
-    parser.add_argument("--algorithm", choices=("fixed-step", "ecco"), default="fixed-step")
+    parser.add_argument(
+        "--algorithm", choices=("fixed-step", "ecco"), default="fixed-step", help="master algorithm"
+    )
     parser.add_argument(
         "--steps-per-period",
         type=positive_int,
@@ -297,8 +301,18 @@ def main(argv=None) -> int:
         help="macro steps per mesh period",
     )
     parser.add_argument("--periods", type=positive_int, default=20, help="mesh periods to simulate")
-    parser.add_argument("--abs-tolerance", type=float, default=EccoSettings.abs_tolerance)
-    parser.add_argument("--rel-tolerance", type=float, default=EccoSettings.rel_tolerance)
+    parser.add_argument(
+        "--abs-tolerance",
+        type=float,
+        default=EccoSettings.abs_tolerance,
+        help="ECCO absolute tolerance",
+    )
+    parser.add_argument(
+        "--rel-tolerance",
+        type=float,
+        default=EccoSettings.rel_tolerance,
+        help="ECCO relative tolerance",
+    )
     parser.add_argument("--min-step", type=float, help="ECCO minimum step, s")
     parser.add_argument("--max-step", type=float, help="ECCO maximum step, s")
     args = parser.parse_args(argv)

@@ -169,7 +169,7 @@ def _rounded(obj):
 
 def main(argv=None) -> int:
     ap = Parser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/calibration")
+    ap.add_argument("--out", default="docs/calibration", help="folder of the record")
     add_parameter_options(ap)
     ap.add_argument("--figure-only", action="store_true", help="redraw from the JSON")
     ap.add_argument(

@@ -52,11 +52,21 @@ def boundary_curves(
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(prog="prhts boundary-curves", description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--zetas", nargs=3, type=float, default=[0.02, 0.08, 13], metavar=("FIRST", "LAST", "N")
+        "--zetas",
+        nargs=3,
+        type=float,
+        default=[0.02, 0.08, 13],
+        metavar=("FIRST", "LAST", "N"),
+        help="the zeta grid: first, last, number of values",
     )
     parser.add_argument("--tol", type=float, default=1e-3, help="location tolerance in Ω")
-    parser.add_argument("--workers", type=positive_int, default=2)
-    parser.add_argument("--out", type=Path, default=Path("results/boundary_curves.json"))
+    parser.add_argument("--workers", type=positive_int, default=2, help="parallel workers")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/boundary_curves.json"),
+        help="folder of the curves",
+    )
     args = parser.parse_args(argv)
     first, last, n = args.zetas
     if not (0 < first < last) or n < 2 or n != int(n):

@@ -50,11 +50,16 @@ def section_errors(
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--Omega", type=float, default=1.3)
-    parser.add_argument("--zeta", type=float, default=0.05)
+    parser.add_argument("--zeta", type=float, default=0.05, help="mesh damping ratio")
     add_parameter_options(parser, "other parameters")
     parser.add_argument("--periods", type=positive_int, default=20, help="periods compared")
     parser.add_argument("--transient", type=positive_int, default=1000, help="to the attractor")
-    parser.add_argument("--reference-steps", type=positive_int, default=8192)
+    parser.add_argument(
+        "--reference-steps",
+        type=positive_int,
+        default=8192,
+        help="RK4 steps per mesh period of the reference run",
+    )
     args = parser.parse_args(argv)
     try:
         changes = parameter_changes(args.set, args.params_file)

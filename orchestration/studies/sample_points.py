@@ -166,10 +166,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--lle", type=positive_int, default=3000, help="periods of Benettin's λ (after as many)"
     )
-    parser.add_argument("--steps-per-period", type=positive_int, default=DEFAULT_STEPS_PER_PERIOD)
-    parser.add_argument("--ssp", default=DEFAULT_SSP)
-    parser.add_argument("--workers", type=positive_int, default=2)
-    parser.add_argument("--out", type=Path, default=Path("results"))
+    parser.add_argument(
+        "--steps-per-period",
+        type=positive_int,
+        default=DEFAULT_STEPS_PER_PERIOD,
+        help="macro steps per mesh period (co-simulation)",
+    )
+    parser.add_argument("--ssp", default=DEFAULT_SSP, help="SSP file of the two FMUs")
+    parser.add_argument("--workers", type=positive_int, default=2, help="parallel workers")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="folder of the table")
     args = parser.parse_args(argv)
     try:
         changes = parameter_changes(args.set, args.params_file)
