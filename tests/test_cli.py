@@ -77,6 +77,9 @@ BAD = {
     "bifurcation-points-set-form": ["bifurcation-points", "--set", "Omega"],
     "bifurcation-points-params-file": ["bifurcation-points", "--params-file", "{tmp}/list.json"],
     "ssp-no-fmus": ["ssp", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/x.ssp"],
+    "ssp-native-no-fmus": ["ssp", "--native", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/x.ssp"],
+    "build-fmus-native-out-unwritable": ["build-fmus", "--native", "--out", "/proc/fmu"],
+    "build-fmus-unknown-flag": ["build-fmus", "--natve"],
 }
 # usage errors found before any work exit 2 (every case above exits nonzero)
 EXIT_2 = (
@@ -86,6 +89,8 @@ EXIT_2 = (
     "bifurcation-points-set-form",
     "bifurcation-points-params-file",
     "ssp-no-fmus",
+    "ssp-native-no-fmus",
+    "build-fmus-unknown-flag",
     "study-ssp-missing",
 )
 
