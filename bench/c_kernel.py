@@ -18,7 +18,7 @@ import numpy as np
 from fmu.native.translate import DOUBLE, LONG, MAT, VEC, Translator
 from prhts import monolithic, system
 
-CFLAGS = ("-O2", "-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC")
+CFLAGS = ("-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC")  # and an -O level
 
 
 def source() -> str:
@@ -36,16 +36,16 @@ def source() -> str:
 class CKernel:
     """The compiled C derivative and RK4 loop, called through ctypes."""
 
-    def __init__(self) -> None:
+    def __init__(self, optimization: str = "-O2") -> None:
         if shutil.which("gcc") is None:
             raise RuntimeError("gcc not found: the C comparison needs a C compiler")
         self._tmp = tempfile.TemporaryDirectory(prefix="prhts_c_")
         tmp = Path(self._tmp.name)
         (tmp / "prhts_rk4.c").write_text(source())
         lib = tmp / "libprhts_rk4.so"
-        cmd = ["gcc", *CFLAGS, str(tmp / "prhts_rk4.c"), "-o", str(lib), "-lm"]
+        cmd = ["gcc", optimization, *CFLAGS, str(tmp / "prhts_rk4.c"), "-o", str(lib), "-lm"]
         subprocess.run(cmd, check=True)
-        self.command = " ".join(cmd[: len(CFLAGS) + 1])
+        self.command = f"gcc {optimization} -ffp-contract=off"
         self._lib = ctypes.CDLL(str(lib))
         dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
         L, D = ctypes.c_long, ctypes.c_double

@@ -8,7 +8,7 @@ Over the same interval from the operating point, or from the state after ``--tra
 periods (the reference step, T_m/128, cut at every contact change):
 * numba RK4 (prhts.monolithic.advance, what the reference and the sweeps run);
 * the same RK4 and derivative as C generated from the same source (bench/c_kernel.py), compiled with
-  gcc -O2 -ffp-contract=off; before timing, its derivative is compared with the Python
+  gcc -O2 and -O3 -ffp-contract=off; before timing, its derivative is compared with the Python
   source at random states and its end state with numba's, so it cannot drift silently;
 * SciPy solve_ivp RK45 at rtol 1e-8 and 1e-6 (atol = rtol / 1000) with the plain-Python
   derivative (the equations as the FMUs run them, on lists; also on NumPy arrays, slower),
@@ -96,11 +96,13 @@ def main() -> None:
     steps = args.periods * spp
     t_end = steps * dt
     ck = CKernel()
+    ck3 = CKernel("-O3")
     work, (row, out) = mono.work_buffer(y0.size), _no_record()
     # on the attractor after the transient, the time reset to 0 (the clock's phase is
     # the same at every whole period)
     mono.advance(y0, 0.0, dt, args.transient * spp, 0, pg, pc, work, row, out)
     print(check_agreement(ck, pg, pc, y0, dt, steps))
+    print("-O3: " + check_agreement(ck3, pg, pc, y0, dt, steps))
 
     pg_l, pc_l = pg.tolist(), pc.tolist()
 
@@ -130,12 +132,13 @@ def main() -> None:
 
     c_work = mono.work_buffer(y0.size)
 
-    def c_run():
-        ck.rk4(y0.copy(), 0.0, dt, steps, pg, pc, c_work)
+    def c_run(kernel):
+        return lambda: kernel.rk4(y0.copy(), 0.0, dt, steps, pg, pc, c_work)
 
     contenders = {
         "numba RK4": (numba_run, args.repeats),
-        "C RK4 (gcc -O2 -ffp-contract=off)": (c_run, args.repeats),
+        f"C RK4 ({ck.command})": (c_run(ck), args.repeats),
+        f"C RK4 ({ck3.command})": (c_run(ck3), args.repeats),
         "solve_ivp RK45 rtol 1e-8, compiled rhs": (ivp(compiled_rhs, 1e-8), args.repeats),
         "solve_ivp RK45 rtol 1e-8, plain-Python rhs": (ivp(plain_rhs, 1e-8), args.scipy_repeats),
         "solve_ivp RK45 rtol 1e-6, plain-Python rhs": (ivp(plain_rhs, 1e-6), args.scipy_repeats),
@@ -166,7 +169,10 @@ def main() -> None:
             else f"{calls[label]} rhs calls"
         )
         print(f"  {label:52s} {t * 1e3:9.1f} ms  {extra:18s}  {t / nb:7.2f} x numba RK4")
-    print(f"numba RK4 / C speed: {med['C RK4 (gcc -O2 -ffp-contract=off)'] / nb:.2f}")
+    for kernel in (ck, ck3):
+        print(
+            f"numba RK4 / C speed ({kernel.command}): {med[f'C RK4 ({kernel.command})'] / nb:.2f}"
+        )
 
 
 if __name__ == "__main__":
