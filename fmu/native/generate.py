@@ -15,8 +15,10 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 
 from prhts import fmu_ode, packing
 from prhts import gear_train as gt
@@ -26,8 +28,33 @@ from prhts.parameters import GearTrainParams, TorqueConverterParams
 from ..runtime.slave import MAX_SUBSTEPS, TIME_TOLERANCE  # the limits both variants share
 from .translate import DOUBLE, LONG, MAT, VEC, Translator
 
-MAX_VALUES, MAX_INPUTS, MAX_OUTPUTS, MAX_P, MAX_Y = 64, 4, 32, 128, 64  # model.h
-MAX_PLANETS = 12  # GearTrainParams.n_planets < 13
+
+def limits() -> dict:
+    """The buffer sizes of model.h (PRHTS_MAX_VALUES, ...), by name without the prefix."""
+    text = (Path(__file__).resolve().parent / "model.h").read_text()
+    return {k: int(v) for k, v in re.findall(r"#define PRHTS_(\w+) (\d+)", text)}
+
+
+def _check_room(model: str, spec, n_values: int, n_inputs: int, n_outputs: int) -> None:
+    """The largest vectors the parameter ranges allow fit model.h's buffers."""
+    room = limits()
+    need = {"MAX_VALUES": n_values, "MAX_INPUTS": n_inputs, "MAX_OUTPUTS": n_outputs}
+    if spec.ode_model == fmu_ode.GEAR_TRAIN:
+        lo, hi = dict((f.name, f) for f in dataclasses.fields(GearTrainParams))[
+            "n_planets"
+        ].metadata["check"]
+        most = hi - 1
+        need["MAX_P"] = gt.n_params(most)
+        need["MAX_Y"] = gt.n_states(most) + fmu_ode.N_PORTS
+    else:
+        need["MAX_P"] = tc.N_PARAMS
+        need["MAX_Y"] = tc.N_STATES + fmu_ode.N_PORTS
+    need["WORK_ROWS"] = fmu_ode.WORK_ROWS
+    short = [k for k, v in need.items() if (v > room[k] if k != "WORK_ROWS" else v != room[k])]
+    if fmu_ode.MAX_STEP_WORK > room["WORK_ROWS"] * room["MAX_Y"]:
+        short.append("the step bound's scratch")
+    if short:
+        raise ValueError(f"{model}: model.h has no room for {short} (needs {need})")
 
 
 def _field_types(cls) -> dict:
@@ -211,8 +238,7 @@ def model_source(model: str, xml: bytes, guid: str, start_minimums: dict) -> str
             f"    {{{v.vr}u, {_c_string(v.name)}, {ctype}, {role}, {index}, {_c_double(v.start)}, "
             f"{check}, {_c_double(lo)}, {_c_double(hi)}, {integer}, {_c_string(label)}}},"
         )
-    if len(slot) > MAX_VALUES or n_inputs > MAX_INPUTS or len(outputs) > MAX_OUTPUTS:
-        raise ValueError(f"{model}: more variables than model.h has room for")
+    _check_room(model, spec, len(slot), n_inputs, len(outputs))
     if n_calc != len(spec.calculated):
         raise ValueError(f"{model}: calculated parameters {list(spec.calculated)} not all declared")
 
