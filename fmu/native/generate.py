@@ -40,9 +40,8 @@ def _check_room(model: str, spec, n_values: int, n_inputs: int, n_outputs: int) 
     room = limits()
     need = {"MAX_VALUES": n_values, "MAX_INPUTS": n_inputs, "MAX_OUTPUTS": n_outputs}
     if spec.ode_model == fmu_ode.GEAR_TRAIN:
-        lo, hi = dict((f.name, f) for f in dataclasses.fields(GearTrainParams))[
-            "n_planets"
-        ].metadata["check"]
+        fields = {f.name: f for f in dataclasses.fields(GearTrainParams)}
+        _, hi = fields["n_planets"].metadata["check"]
         most = hi - 1
         need["MAX_P"] = gt.n_params(most)
         need["MAX_Y"] = gt.n_states(most) + fmu_ode.N_PORTS
