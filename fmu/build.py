@@ -106,16 +106,12 @@ def build(model: str, dest: Path, libraries: dict) -> Path:
     return Path(fmu)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, as every command of the project
-        print(f"error: {self.prog}: {message}", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def main(argv=None) -> int:
-    parser = _Parser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    # the command line of `prhts build-fmus`: the project's one parser (one-line errors, exit
+    # 2, every default once), imported here so that building an FMU needs no orchestration
+    from orchestration.cliutil import Parser
+
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--out",
         "--dest",

@@ -137,6 +137,9 @@ def test_resume_refuses_a_different_sweep(tmp_path, scheduler):
 
 
 def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
+    """SIGKILL once 3 points are stored: they are kept as they are, the rest is computed on
+    the next run.  24 points of about 0.5 s each, one worker: the kill lands with some 20
+    points still to go, far more than the poll's latency (0.2 s) could let slip through."""
     out = tmp_path / "k.nc"
     cmd = [
         sys.executable,
@@ -148,7 +151,7 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
         "1.0",
         "1.3",
         "--points",
-        "12",
+        "24",
         "--transient",
         "1500",
         "--record",
@@ -169,12 +172,12 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     done = {p.name: p.stat().st_mtime_ns for p in parts.glob("fresh-*.npz")}
-    assert 3 <= len(done) < 12 and not out.exists()
+    assert 3 <= len(done) < 24 and not out.exists()
     finished = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert finished.returncode == 0, finished.stderr
     assert all((parts / name).stat().st_mtime_ns == t for name, t in done.items())
     with xr.open_dataset(out) as ds:
-        assert ds.sizes["point"] == 12 and "pending" not in set(ds["label"].values)
+        assert ds.sizes["point"] == 24 and "pending" not in set(ds["label"].values)
 
 
 @pytest.mark.parametrize(
