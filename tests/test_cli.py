@@ -1,13 +1,13 @@
-"""Every command rejects bad input with one line and a nonzero exit: never a traceback,
-never a hang, never status 0.  Each case runs ``prhts COMMAND ...`` in its own child
-process with a time limit."""
+"""Every command rejects bad input with one line and a nonzero exit within a minute: never a
+traceback, never a hang, never status 0, and the files in the folder it runs in stay as
+they were.  Each case runs ``prhts COMMAND ...`` in its own child process."""
 
 import subprocess
 import sys
 
 import pytest
 
-TIMEOUT = 120  # s; a case that takes longer is a hang
+TIMEOUT = 60  # s; a case that takes longer is a hang
 
 BAD = {
     # sweep: validated before any work starts
@@ -103,13 +103,19 @@ def files(tmp_path_factory):
     return tmp
 
 
+def _snapshot(folder):
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_input_is_one_line_and_a_nonzero_exit(case, files):
     args = [a.replace("{tmp}", str(files)) for a in BAD[case]]
     cmd = [sys.executable, "-m", "orchestration.cli", *args]
     if args[0] == "sweep":
         cmd += ["--no-progress", "--points", "3"] if "--points" not in args else ["--no-progress"]
+    before = _snapshot(files)
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, cwd=files)
+    assert _snapshot(files) == before, "the user's files changed"  # nothing written or touched
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode not in (0, None), proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr, proc.stderr

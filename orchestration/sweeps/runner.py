@@ -50,6 +50,17 @@ def connect(scheduler: str | None, workers: int | None):
     return Client(cluster), cluster
 
 
+def check_scheduler_address(address: str) -> None:
+    """Refuse a scheduler address of no known scheme (``tcp://host:8786``, ...)."""
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import get_backend
+
+    try:
+        get_backend(parse_address(address)[0])
+    except ValueError as err:
+        raise CoSimulationError(f"--scheduler {address}: {err}") from None
+
+
 def run_sweep(
     config: SweepConfig,
     out: Path,
@@ -64,6 +75,8 @@ def run_sweep(
     from dask.distributed import as_completed
 
     config.validate()
+    if scheduler:  # a malformed address is bad input: refused before anything is written
+        check_scheduler_address(scheduler)
     manifest = config.manifest()  # (hashes the SSP and the code: once)
     store = ResultStore(out, manifest, replace)
     branches = config.branches()

@@ -82,9 +82,10 @@ class ResultStore:
                 f"{self.out} exists and is not this sweep's NetCDF file: it is never "
                 "overwritten; choose another --out or move it away"
             )
-        if not manifest_file.exists():
-            self.parts.mkdir(parents=True, exist_ok=True)
-            _atomic_write(manifest_file, json.dumps(manifest, indent=1, sort_keys=True).encode())
+        # the manifest is written with the first part (or the file): a store that is only
+        # opened, to check --out before any work, or whose sweep then fails to start,
+        # leaves nothing behind
+        self._manifest_file = manifest_file
         for stale in self.parts.glob("*.tmp*"):  # left by a process killed mid-write
             log.info("removing %s, left by an interrupted write", stale)
             stale.unlink(missing_ok=True)
@@ -140,7 +141,15 @@ class ResultStore:
             if int(path.stem.split("-")[-1]) > index:
                 path.unlink()
 
+    def _write_manifest(self) -> None:
+        if not self._manifest_file.exists():
+            self.parts.mkdir(parents=True, exist_ok=True)
+            _atomic_write(
+                self._manifest_file, json.dumps(self.manifest, indent=1, sort_keys=True).encode()
+            )
+
     def save(self, branch: str, index: int, r: PointResult) -> None:
+        self._write_manifest()
         arrays = {"x": np.asarray(r.x, float), "x_dot": np.asarray(r.x_dot, float)}
         for key, value in r.final_state.items():
             arrays["state_" + key] = np.asarray(value, float)
@@ -154,6 +163,7 @@ class ResultStore:
 
     def assemble(self, branches: dict, attrs: dict) -> Path:
         """Write the NetCDF file from every part (failed and pending points included)."""
+        self._write_manifest()
         rows = [
             (branch, value, self._read(branch, index, value))
             for branch, values in branches.items()
