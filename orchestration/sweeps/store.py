@@ -84,8 +84,10 @@ class ResultStore:
             )
         # the manifest is written with the first part (or the file): a store that is only
         # opened, to check --out before any work, or whose sweep then fails to start,
-        # leaves nothing behind
+        # leaves nothing behind; that the parts folder can be made is known now
         self._manifest_file = manifest_file
+        if not self.parts.exists():
+            _probe_folder(self.parts)
         for stale in self.parts.glob("*.tmp*"):  # left by a process killed mid-write
             log.info("removing %s, left by an interrupted write", stale)
             stale.unlink(missing_ok=True)
@@ -171,6 +173,15 @@ class ResultStore:
         ]
         _write_netcdf(self.out, rows, attrs)
         return self.out
+
+
+def _probe_folder(folder: Path) -> None:
+    """Raise OSError (with the folder's name) if ``folder`` cannot be made; leaves nothing:
+    what was made to find out is removed again."""
+    made = [p for p in (folder, *folder.parents) if not p.exists()]
+    folder.mkdir(parents=True)
+    for p in made:  # deepest first
+        p.rmdir()
 
 
 # NetCDF attributes of the per-point variables; the variables themselves are META_FIELDS
