@@ -106,6 +106,22 @@ def build(model: str, dest: Path, libraries: dict) -> Path:
     return Path(fmu)
 
 
+def build_pair(out: Path) -> list[Path]:
+    """Both PythonFMU FMUs into ``out``, with our export library for linux64 and, when the
+    mingw-w64 cross compiler is there, win64."""
+    with tempfile.TemporaryDirectory(prefix="prhts_export_") as tmp:
+        libraries = {"linux64": export_library.build(Path(tmp) / "prhts_fmi2.so")}
+        if export_library.windows_compiler() is not None:
+            libraries["win64"] = export_library.build(Path(tmp) / "prhts_fmi2.dll", "win64")
+        else:
+            print(
+                f"warning: no {export_library.MINGW}: the FMUs get no win64 binary "
+                "(apt-get install gcc-mingw-w64-x86-64)",
+                file=sys.stderr,
+            )
+        return [build(model, out, libraries) for model in bundle.MODELS]
+
+
 def main(argv=None) -> int:
     # the command line of `prhts build-fmus`: the project's one parser (one-line errors, exit
     # 2, every default once), imported here so that building an FMU needs no orchestration
@@ -130,36 +146,20 @@ def main(argv=None) -> int:
     if args.native:
         from .native import build as native
 
-        out = getattr(args, "out", None) or Path("build/fmu-native")
-        try:
-            for path in native.build_all(out):
-                print(path)
-        except (native.NativeBuildError, export_library.ExportLibraryError) as err:
-            print(f"error: cannot build the native FMUs: {err}", file=sys.stderr)
-            return 1
-        except OSError as err:
-            print(f"error: cannot build the native FMUs into {out}: {err}", file=sys.stderr)
-            return 1
-        return 0
-    args.out = getattr(args, "out", None) or Path("build/fmu")
+        build_all, errors = native.build_all, (native.NativeBuildError,)
+        default, failed, target = "build/fmu-native", "the native FMUs", "the native FMUs"
+    else:
+        build_all, errors = build_pair, ()
+        default, failed, target = "build/fmu", "the FMUs' export library", "the FMUs"
+    out = getattr(args, "out", None) or Path(default)
     try:
-        with tempfile.TemporaryDirectory(prefix="prhts_export_") as tmp:
-            libraries = {"linux64": export_library.build(Path(tmp) / "prhts_fmi2.so")}
-            if export_library.windows_compiler() is not None:
-                libraries["win64"] = export_library.build(Path(tmp) / "prhts_fmi2.dll", "win64")
-            else:
-                print(
-                    f"warning: no {export_library.MINGW}: the FMUs get no win64 binary "
-                    "(apt-get install gcc-mingw-w64-x86-64)",
-                    file=sys.stderr,
-                )
-            for model in bundle.MODELS:
-                print(build(model, args.out, libraries))
-    except export_library.ExportLibraryError as err:
-        print(f"error: cannot build the FMUs' export library: {err}", file=sys.stderr)
+        for path in build_all(out):
+            print(path)
+    except (export_library.ExportLibraryError, *errors) as err:
+        print(f"error: cannot build {failed}: {err}", file=sys.stderr)
         return 1
     except OSError as err:
-        print(f"error: cannot build the FMUs into {args.out}: {err}", file=sys.stderr)
+        print(f"error: cannot build {target} into {out}: {err}", file=sys.stderr)
         return 1
     return 0
 

@@ -14,23 +14,13 @@ from hypothesis import strategies as st
 from tests import fuzz_fmus
 
 
-def _child(paths):
+@pytest.fixture(scope="module", params=["PythonFMU", "native"])
+def child(request):
+    """One fuzz child per variant: the PythonFMU pair, then its native twins."""
+    paths = request.getfixturevalue("fmu_paths" if request.param == "PythonFMU" else "native_paths")
     fmu_dir = next(iter(paths.values())).parent.resolve()
     runner = fuzz_fmus.Child(fmu_dir, timeout=30.0)
     runner.variables = fuzz_fmus.variables(fmu_dir)
-    return runner
-
-
-@pytest.fixture(scope="module")
-def child(fmu_paths):
-    runner = _child(fmu_paths)
-    yield runner
-    assert runner.close() == 0, f"the fuzz child crashed at exit: {runner.why}"
-
-
-@pytest.fixture(scope="module")
-def native_child(native_paths):
-    runner = _child(native_paths)
     yield runner
     assert runner.close() == 0, f"the fuzz child crashed at exit: {runner.why}"
 
@@ -47,17 +37,3 @@ def test_fuzzed_call_sequences(child, data):
     kind, payload = child.run(case)
     assert kind == "ok", f"{kind}: {payload}"
     assert fuzz_fmus.violations(case, payload, child.variables) == []
-
-
-@settings(
-    max_examples=150,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
-)
-@given(data=st.data())
-def test_fuzzed_call_sequences_on_the_native_fmus(native_child, data):
-    case = fuzz_fmus.make_case(fuzz_fmus.HypothesisDraw(data), native_child.variables)
-    kind, payload = native_child.run(case)
-    assert kind == "ok", f"{kind}: {payload}"
-    assert fuzz_fmus.violations(case, payload, native_child.variables) == []
