@@ -17,19 +17,6 @@ from . import torque_converter as tc
 from ._kernel import kernel
 
 STIFFNESS_SAMPLES = 256  # mesh angles at which a stiffness wave must be positive
-# the fields gear_consistency reads, in its order of arguments
-GEAR_CONSISTENCY_ARGS = (
-    "n_planets",
-    "z_sun",
-    "z_planet",
-    "module",
-    "k_sp",
-    "k_rp",
-    "epsilon",
-    "mesh_harmonics",
-    "clearance_damping",
-    "pressure_angle",
-)
 
 # gear_consistency's codes, and their messages (``str.format`` with the field values)
 GEAR_RULES = {

@@ -7,6 +7,7 @@ Plain Python (stdlib only) so that the FMUs can carry it.
 """
 
 import dataclasses
+import inspect
 import math
 from dataclasses import dataclass, field
 
@@ -284,7 +285,7 @@ class GearTrainParams(_Validated):
 
     def _check_consistency(self):
         code = packing.gear_consistency(
-            **{name: self._kernel_value(name) for name in packing.GEAR_CONSISTENCY_ARGS}
+            **{name: self._kernel_value(name) for name in _GEAR_RULE_ARGS}
         )
         if code:
             raise ValueError(packing.GEAR_RULES[code].format(**dataclasses.asdict(self)))
@@ -404,6 +405,8 @@ class GearTrainParams(_Validated):
         return p
 
 
+# the fields gear_consistency reads (its arguments are named as the fields)
+_GEAR_RULE_ARGS = tuple(inspect.signature(packing.gear_consistency).parameters)
 _INTEGER_FIELDS = {
     f.name for f in dataclasses.fields(GearTrainParams) if isinstance(f.default, int)
 }

@@ -211,24 +211,30 @@ static int check_value(Instance *c, const char *function, const prhts_variable *
     }
 }
 
-static int inputs_finite(Instance *c, const char *function)
+static const char *input_name(int i)
+{
+    for (int k = 0; k < M->n_variables; k++)
+        if (M->variables[k].role == ROLE_INPUT && M->variables[k].index == i)
+            return M->variables[k].name;
+    return "?";
+}
+
+/* the reason if an input's value or slope is not finite (into msg), else 0 */
+static int bad_input(const Instance *c, char *msg, size_t len)
 {
     for (int i = 0; i < M->n_inputs; i++) {
-        const char *name = "?";
-        for (int k = 0; k < M->n_variables; k++)
-            if (M->variables[k].role == ROLE_INPUT && M->variables[k].index == i)
-                name = M->variables[k].name;
-        if (!isfinite(c->inputs[3 * i])) {
-            fail(c, function, "input %s must be finite (got %.17g)", name, c->inputs[3 * i]);
-            return 0;
+        double value = c->inputs[3 * i], slope = c->inputs[3 * i + 1];
+        if (!isfinite(value)) {
+            snprintf(msg, len, "input %s must be finite (got %.17g)", input_name(i), value);
+            return 1;
         }
-        if (!isfinite(c->inputs[3 * i + 1])) {
-            fail(c, function, "the derivative of input %s must be finite (got %.17g)", name,
-                 c->inputs[3 * i + 1]);
-            return 0;
+        if (!isfinite(slope)) {
+            snprintf(msg, len, "the derivative of input %s must be finite (got %.17g)",
+                     input_name(i), slope);
+            return 1;
         }
     }
-    return 1;
+    return 0;
 }
 
 /* --- the start state ------------------------------------------------------------------------ */
@@ -242,11 +248,8 @@ static int start_state(Instance *c, double *p, long *n_p, double *y, long *n_y, 
         snprintf(msg, len, "substeps must be in [1, %d] (got %.17g)", M->max_substeps, substeps);
         return -1;
     }
-    for (int i = 0; i < M->n_inputs; i++)
-        if (!isfinite(c->inputs[3 * i]) || !isfinite(c->inputs[3 * i + 1])) {
-            snprintf(msg, len, "the inputs must be finite");
-            return -1;
-        }
+    if (bad_input(c, msg, len))
+        return -1;
     if (M->start(c->values, p, n_p, y, n_y, msg, len) != 0)
         return -1;
     for (long j = 0; j < *n_y; j++)
@@ -744,8 +747,9 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
                     "communication point t = %.17g s is not the instance's time %.17g s (the "
                     "end of the last step, or the time of the restored FMU state)",
                     t, c->time);
-    if (!inputs_finite(c, f))
-        return fmi2Error;
+    char why[300];
+    if (bad_input(c, why, sizeof why))
+        return fail(c, f, "%s", why);
     long substeps = (long)c->values[M->substeps_slot];
     double n = prhts_internal_steps(step, substeps, c->h_max);
     if (!(n <= M->max_internal_steps))

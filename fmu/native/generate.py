@@ -13,6 +13,7 @@ parameter range changes both variants.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import math
 import re
@@ -67,6 +68,7 @@ def _signature(function, named: dict) -> tuple:
     return tuple(named[a] for a in inspect.signature(function).parameters)
 
 
+@functools.cache
 def equations() -> tuple[str, str]:
     """(C source, header) of every equation the native FMUs call."""
     tr = Translator("prhts")
@@ -268,9 +270,7 @@ def model_source(model: str, xml: bytes, guid: str, start_minimums: dict) -> str
         )
 
     if spec.ode_model == fmu_ode.GEAR_TRAIN:
-        names = packing.GEAR_CONSISTENCY_ARGS
-        if names != tuple(inspect.signature(packing.gear_consistency).parameters):
-            raise ValueError("packing.GEAR_CONSISTENCY_ARGS is not gear_consistency's arguments")
+        names = tuple(inspect.signature(packing.gear_consistency).parameters)
         n = arg("n_planets")[0]
         body = (
             f"    long code = prhts_gear_consistency({', '.join(arg(a)[0] for a in names)});\n"
