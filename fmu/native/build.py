@@ -36,6 +36,9 @@ EXTRA_FLAGS_ENV = "PRHTS_NATIVE_CFLAGS"  # more flags for the linux64 binary (sa
 GENERATOR = f"prhts {__version__} native C generated from the prhts equations (fmu/native)"
 
 
+GUID_TOKEN = "@PRHTS_GUID@"
+
+
 class NativeBuildError(RuntimeError):
     """A native FMU cannot be built (no compiler, a compile error)."""
 
@@ -43,8 +46,8 @@ class NativeBuildError(RuntimeError):
 def sources(model: str, xml: bytes) -> tuple[dict, str]:
     """({file name: C text} of a native FMU, its GUID)."""
     equations, header = generate.equations()
-    minimums = _start_minimums(model)
-    draft = generate.model_source(model, xml, "{guid}", minimums)
+    # model.c with a placeholder for the GUID, which is a hash of everything (itself too)
+    model_c = generate.model_source(model, xml, GUID_TOKEN, _start_minimums(model))
     files = {
         "equations.c": equations,
         "equations.h": header,
@@ -52,10 +55,10 @@ def sources(model: str, xml: bytes) -> tuple[dict, str]:
         **{name: path.read_text() for name, path in HEADERS.items()},
     }
     digest = hashlib.sha256(xml)
-    for name, text in sorted({**files, "model.c": draft}.items()):
+    for name, text in sorted({**files, "model.c": model_c}.items()):
         digest.update(name.encode() + b"\0" + text.encode() + b"\0")
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "prhts-native:" + digest.hexdigest())) + "}"
-    files["model.c"] = generate.model_source(model, xml, guid, minimums)
+    files["model.c"] = model_c.replace(GUID_TOKEN, guid)
     return files, guid
 
 
