@@ -18,6 +18,12 @@
  *    this library file (the model identifier).  A second build of the same model runs its
  *    own code, and the host's imports stay as they were.  One slave instance per
  *    fmi2Instantiate, Class(instance_name=..., resources=..., visible=...).
+ *  - The FMI mode lives here, not in Python: one mode per instance and per function a
+ *    mask of the modes it is allowed in, checked before the slave is called
+ *    (fmi2_modes.h, shared with the native pair's layer).  The library moves the instance
+ *    from mode to mode when a call succeeds; a call that fails with the slave's
+ *    InstanceError (a failed step or initialisation) leaves it in Error.  FMU states
+ *    record their mode here too.
  *  - Errors: a Python exception is an fmi2Error, logged through the FMI logger (unless the
  *    slave has logged an error-level reason itself during the call); the instance stays
  *    usable.  fmi2Fatal only for an instance that is broken (fmi2Reset could not construct
@@ -36,6 +42,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fmi2_modes.h" /* the state machine: modes and allowed-mode masks */
 #include "prhts_fmi2.h"
 #include "prhts_native.h"
 #include "python_api.h" /* api: the Python C API, found at run time (python_runtime.c) */
@@ -53,11 +60,14 @@ static PyObject *incref(PyObject *o)
 }
 
 /* --- the component -------------------------------------------------------------------- */
-/* An FMU state: what the slave's _get_fmu_state returned.  Each instance keeps a list of
- * its live states, and a pointer a host hands back is checked against that list by its
- * value: never read through (it may be freed, or not a state at all). */
+/* An FMU state: what the slave's _get_fmu_state returned, and the mode it restores
+ * (fmi2_modes.h: state_mode; 0 for a deserialized state that names none it may have).
+ * Each instance keeps a list of its live states, and a pointer a host hands back is
+ * checked against that list by its value: never read through (it may be freed, or not a
+ * state at all). */
 typedef struct State {
     PyObject *obj;
+    int mode;
     struct State *next;
 } State;
 
@@ -84,10 +94,13 @@ typedef struct {
     char **categories; /* enabled by fmi2SetDebugLogging (none: all) */
     size_t n_categories;
     PyObject *cls;      /* the slave class */
+    PyObject *instance_error; /* its InstanceError: a failure that leaves the mode Error */
     PyObject *instance; /* the slave */
     PyObject *queue;    /* its log queue (a list of pythonfmu LogMsg) */
     char **strings;     /* what the last fmi2GetString returned */
     size_t n_strings;
+    int mode;             /* the FMI mode (fmi2_modes.h) */
+    int initialized;      /* the slave has its start state (ExitInitializationMode, a state) */
     fmi2Real last_time;   /* end of the last successful step */
     int wants_terminate;  /* do_step returned False */
     int broken;           /* no slave: every call is fmi2Fatal */
@@ -291,11 +304,14 @@ static PyObject *pack(int n, ...)
 }
 
 /* instance.method(*args): the new result, or NULL after the failure was logged.  args is
- * stolen; NULL means that building them failed (a Python error is pending). */
+ * stolen; NULL means that building them failed (a Python error is pending).  On success
+ * the instance moves to mode `next` (0: it stays); a failure with the slave's
+ * InstanceError leaves it in Error, any other failure where it was. */
 static void native_leave(Component *c);
 static void native_enter(Component *c);
 
-static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObject *args)
+static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObject *args,
+                        int next)
 {
     PyObject *result = NULL;
     c->reported = 0;
@@ -315,27 +331,34 @@ static PyObject *invoke(Component *c, const char *fmi, const char *method, PyObj
     }
     api.Py_DecRef(args);
     if (result == NULL) {
+        if (c->instance_error != NULL && api.PyErr_ExceptionMatches(c->instance_error))
+            c->mode = MODE_ERROR;
         python_failed(c, fmi);
         native_enter(c);
         return NULL;
     }
+    if (next != 0)
+        c->mode = next;
     drain(c);
     native_enter(c);
     return result;
 }
 
 /* Call a method whose result is only a success; returns the FMI status. */
-static fmi2Status invoke_status(Component *c, const char *fmi, const char *method, PyObject *args)
+static fmi2Status invoke_status(Component *c, const char *fmi, const char *method, PyObject *args,
+                                int next)
 {
-    PyObject *r = invoke(c, fmi, method, args);
+    PyObject *r = invoke(c, fmi, method, args, next);
     if (r == NULL)
         return fmi2Error;
     api.Py_DecRef(r);
     return fmi2OK;
 }
 
-/* Whether c can be called; logs why not.  Python must be usable too. */
-static fmi2Status usable(Component *c, const char *fmi)
+/* Whether c can be called in its mode (`allowed`: a mask of modes); logs why not, with
+ * the value references of a set (nvr > 0).  Python must be usable too. */
+static fmi2Status usable_for(Component *c, const char *fmi, int allowed,
+                             const fmi2ValueReference *vr, size_t nvr)
 {
     if (c == NULL)
         return fmi2Error;
@@ -348,7 +371,18 @@ static fmi2Status usable(Component *c, const char *fmi)
         logf_(c, fmi2Error, "%s: the Python interpreter has been finalized", fmi);
         return fmi2Error;
     }
+    if (!(c->mode & allowed)) {
+        char why[200];
+        mode_refusal(c->mode, allowed, vr, nvr, why, sizeof why);
+        logf_(c, fmi2Error, "%s: %s", fmi, why);
+        return fmi2Error;
+    }
     return fmi2OK;
+}
+
+static fmi2Status usable(Component *c, const char *fmi, int allowed)
+{
+    return usable_for(c, fmi, allowed, NULL, 0);
 }
 
 /* --- the native path (see Native) ------------------------------------------------------ */
@@ -388,10 +422,12 @@ static void native_leave(Component *c)
     native_drop(c);
 }
 
-/* Take the state from Python (GIL held) after a call into it, if the slave allows. */
+/* Take the state from Python (GIL held) after a call into it, in Step Complete, if the
+ * slave allows. */
 static void native_enter(Component *c)
 {
-    if (c->no_native || c->instance == NULL || c->native.handle != NULL)
+    if (c->mode != MODE_STEP_COMPLETE || c->no_native || c->instance == NULL ||
+        c->native.handle != NULL)
         return;
     if (api.PyErr_Occurred())
         api.PyErr_Clear();
@@ -796,6 +832,10 @@ static int find_class(Component *c, char *why, size_t n)
         snprintf(why, n, "%s.%s is not a class", model_name, class_name);
     } else if (cls != NULL) {
         c->cls = incref(cls);
+        /* (a slave without one: no failure of its moves the instance to Error) */
+        c->instance_error = api.PyObject_GetAttrString(cls, "InstanceError");
+        if (c->instance_error == NULL)
+            api.PyErr_Clear();
         rc = 0;
     } else {
         char *text = exception_text();
@@ -937,12 +977,14 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         logf_(c, fmi2Fatal, "fmi2Instantiate: %s", why);
         release_slave(c);
         xdecref(c->cls);
+        xdecref(c->instance_error);
     }
     api.PyGILState_Release(gil);
     if (!ok) {
         free_component(c);
         return NULL;
     }
+    c->mode = MODE_INSTANTIATED;
     return c;
 }
 
@@ -956,7 +998,8 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
         drain(c);
         release_slave(c);
         xdecref(c->cls);
-        c->cls = NULL;
+        xdecref(c->instance_error);
+        c->cls = c->instance_error = NULL;
         api.PyGILState_Release(gil);
     } /* else the interpreter is gone, and with it what the slave held */
     while (c->states != NULL) /* states the host did not free end with the instance */
@@ -969,40 +1012,49 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tole
                                             fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SetupExperiment");
+    fmi2Status st = usable(c, "fmi2SetupExperiment", MODE_INSTANTIATED);
     if (st != fmi2OK)
         return st;
     PyGILState_STATE gil = api.PyGILState_Ensure();
     PyObject *stop = stopTimeDefined ? api.PyFloat_FromDouble(stopTime) : incref(api.None);
     PyObject *tol = toleranceDefined ? api.PyFloat_FromDouble(tolerance) : incref(api.None);
     st = invoke_status(c, "fmi2SetupExperiment", "setup_experiment",
-                       pack(3, api.PyFloat_FromDouble(startTime), stop, tol));
+                       pack(3, api.PyFloat_FromDouble(startTime), stop, tol), 0);
     if (st == fmi2OK)
         c->last_time = startTime;
     api.PyGILState_Release(gil);
     return st;
 }
 
-static fmi2Status plain_call(fmi2Component comp, const char *fmi, const char *method)
+/* A call without arguments, allowed in the modes `allowed`, that moves the instance to
+ * `next` when it succeeds. */
+static fmi2Status transition(fmi2Component comp, const char *fmi, const char *method,
+                             int allowed, int next)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, fmi);
+    fmi2Status st = usable(c, fmi, allowed);
     if (st != fmi2OK)
         return st;
     PyGILState_STATE gil = api.PyGILState_Ensure();
-    st = invoke_status(c, fmi, method, api.PyTuple_New(0));
+    st = invoke_status(c, fmi, method, api.PyTuple_New(0), next);
     api.PyGILState_Release(gil);
     return st;
 }
 
 PRHTS_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    return plain_call(c, "fmi2EnterInitializationMode", "enter_initialization_mode");
+    return transition(c, "fmi2EnterInitializationMode", "enter_initialization_mode",
+                      MODE_INSTANTIATED, MODE_INITIALIZATION);
 }
 
-PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 {
-    return plain_call(c, "fmi2ExitInitializationMode", "exit_initialization_mode");
+    Component *c = comp;
+    fmi2Status st = transition(c, "fmi2ExitInitializationMode", "exit_initialization_mode",
+                               MODE_INITIALIZATION, MODE_STEP_COMPLETE);
+    if (st == fmi2OK)
+        c->initialized = 1;
+    return st;
 }
 
 PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component comp)
@@ -1014,18 +1066,21 @@ PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component comp)
         logf_(c, fmi2OK, "fmi2Terminate: the Python interpreter has ended, and the slave with it");
         return fmi2OK;
     }
-    return plain_call(c, "fmi2Terminate", "terminate");
+    return transition(c, "fmi2Terminate", "terminate", MODE_STEP_COMPLETE | MODE_ERROR,
+                      MODE_TERMINATED);
 }
 
 PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component comp)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2Reset");
+    fmi2Status st = usable(c, "fmi2Reset", MODE_ANY);
     if (st != fmi2OK)
         return st;
     PyGILState_STATE gil = api.PyGILState_Ensure();
     drain(c);
     release_slave(c);
+    c->mode = MODE_INSTANTIATED;
+    c->initialized = 0;
     c->last_time = 0.0;
     c->wants_terminate = 0;
     if (construct(c) != 0) {
@@ -1051,13 +1106,14 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunica
     if (c != NULL && c->native.handle != NULL && api.Py_IsInitialized() &&
         native_step(c, currentCommunicationPoint, communicationStepSize))
         return fmi2OK;
-    fmi2Status st = usable(c, "fmi2DoStep");
+    fmi2Status st = usable(c, "fmi2DoStep", MODE_STEP_COMPLETE);
     if (st != fmi2OK)
         return st;
     PyGILState_STATE gil = api.PyGILState_Ensure();
     PyObject *r = invoke(c, "fmi2DoStep", "do_step",
                          pack(2, api.PyFloat_FromDouble(currentCommunicationPoint),
-                              api.PyFloat_FromDouble(communicationStepSize)));
+                              api.PyFloat_FromDouble(communicationStepSize)),
+                         0);
     if (r == NULL) {
         st = fmi2Error;
     } else {
@@ -1174,7 +1230,7 @@ static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueRef
 {
     Component *c = comp;
     const char *fmi = GET_NAMES[k];
-    fmi2Status st = usable(c, fmi);
+    fmi2Status st = usable(c, fmi, MODE_ANY);
     if (st == fmi2OK)
         st = arrays_ok(c, fmi, nvr, vr, out);
     if (st != fmi2OK)
@@ -1186,7 +1242,7 @@ static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueRef
     }
     PyObject *r = (k == STRING && c->strings == NULL)
                       ? NULL
-                      : invoke(c, fmi, GETTERS[k], pack(1, vr_list(vr, nvr)));
+                      : invoke(c, fmi, GETTERS[k], pack(1, vr_list(vr, nvr)), 0);
     if (r == NULL) {
         st = fmi2Error;
     } else {
@@ -1250,7 +1306,7 @@ static fmi2Status set_values(fmi2Component comp, enum kind k, const fmi2ValueRef
 {
     Component *c = comp;
     const char *fmi = SET_NAMES[k];
-    fmi2Status st = usable(c, fmi);
+    fmi2Status st = usable_for(c, fmi, MODE_SETTABLE, vr, nvr);
     if (st == fmi2OK)
         st = arrays_ok(c, fmi, nvr, vr, values);
     if (st != fmi2OK)
@@ -1260,7 +1316,7 @@ static fmi2Status set_values(fmi2Component comp, enum kind k, const fmi2ValueRef
     if (list == NULL && !api.PyErr_Occurred()) {
         st = fmi2Error; /* logged by value_list */
     } else {
-        st = invoke_status(c, fmi, SETTERS[k], pack(2, vr_list(vr, nvr), list));
+        st = invoke_status(c, fmi, SETTERS[k], pack(2, vr_list(vr, nvr), list), 0);
     }
     api.PyGILState_Release(gil);
     return st;
@@ -1334,14 +1390,16 @@ static State *valid_state(Component *c, const char *fmi, fmi2FMUstate s)
     return NULL;
 }
 
-/* Store obj (stolen) in *slot: the state there is reused if it is one of c's, or a new
- * one made. */
-static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, PyObject *obj)
+/* Store obj (stolen), a state of `mode`, in *slot: the state there is reused if it is
+ * one of c's, or a new one made. */
+static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, PyObject *obj,
+                            int mode)
 {
     for (State *state = c->states; state != NULL; state = state->next) {
         if (state == *slot) {
             xdecref(state->obj);
             state->obj = obj;
+            state->mode = mode;
             return fmi2OK;
         }
     }
@@ -1352,6 +1410,7 @@ static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, P
         return fmi2Error;
     }
     state->obj = obj;
+    state->mode = mode;
     state->next = c->states;
     c->states = state;
     *slot = state;
@@ -1379,7 +1438,7 @@ static void drop_state(Component *c, State *state)
 PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2GetFMUstate");
+    fmi2Status st = usable(c, "fmi2GetFMUstate", MODE_ANY);
     if (st != fmi2OK)
         return st;
     if (FMUstate == NULL) {
@@ -1387,8 +1446,9 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUsta
         return fmi2Error;
     }
     PyGILState_STATE gil = api.PyGILState_Ensure();
-    PyObject *r = invoke(c, "fmi2GetFMUstate", "_get_fmu_state", api.PyTuple_New(0));
-    st = r ? put_state(c, "fmi2GetFMUstate", FMUstate, r) : fmi2Error;
+    int mode = state_mode(c->mode, c->initialized); /* (taken first: invoke may move it) */
+    PyObject *r = invoke(c, "fmi2GetFMUstate", "_get_fmu_state", api.PyTuple_New(0), 0);
+    st = r ? put_state(c, "fmi2GetFMUstate", FMUstate, r, mode) : fmi2Error;
     api.PyGILState_Release(gil);
     return st;
 }
@@ -1396,14 +1456,26 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUsta
 PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SetFMUstate");
+    fmi2Status st = usable(c, "fmi2SetFMUstate", MODE_ANY);
     if (st != fmi2OK)
         return st;
     State *state = valid_state(c, "fmi2SetFMUstate", FMUstate);
     if (state == NULL)
         return fmi2Error;
+    int taken_initialized = state->mode != MODE_INSTANTIATED;
+    if (c->initialized && !taken_initialized) {
+        logf_(c, fmi2Error, "fmi2SetFMUstate: the FMU state was taken before initialization: "
+                            "it holds no state");
+        return fmi2Error;
+    }
+    /* the slave restores the content (and, in an instance not yet initialised, first its
+     * start state from its own parameters), the library the mode */
     PyGILState_STATE gil = api.PyGILState_Ensure();
-    st = invoke_status(c, "fmi2SetFMUstate", "_set_fmu_state", pack(1, incref(state->obj)));
+    st = invoke_status(c, "fmi2SetFMUstate", "_set_fmu_state",
+                       pack(2, incref(state->obj), api.PyBool_FromLong(taken_initialized)),
+                       restored_mode(c->mode, state->mode));
+    if (st == fmi2OK && taken_initialized)
+        c->initialized = 1;
     api.PyGILState_Release(gil);
     return st;
 }
@@ -1426,7 +1498,9 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUst
 /* The serialized state (a new bytes object), or NULL after logging why. */
 static PyObject *serialized(Component *c, const char *fmi, State *state)
 {
-    PyObject *b = invoke(c, fmi, "_fmu_state_to_bytes", pack(1, incref(state->obj)));
+    PyObject *b = invoke(c, fmi, "_fmu_state_to_bytes",
+                         pack(2, incref(state->obj), api.PyUnicode_FromString(mode_name(state->mode))),
+                         0);
     if (b == NULL)
         return NULL;
     char *data;
@@ -1443,7 +1517,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUst
                                                    size_t *size)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SerializedFMUstateSize");
+    fmi2Status st = usable(c, "fmi2SerializedFMUstateSize", MODE_ANY);
     if (st != fmi2OK)
         return st;
     State *state = valid_state(c, "fmi2SerializedFMUstateSize", FMUstate);
@@ -1472,7 +1546,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate F
                                               fmi2Byte serializedState[], size_t size)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SerializeFMUstate");
+    fmi2Status st = usable(c, "fmi2SerializeFMUstate", MODE_ANY);
     if (st != fmi2OK)
         return st;
     State *state = valid_state(c, "fmi2SerializeFMUstate", FMUstate);
@@ -1505,12 +1579,37 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate F
     return st;
 }
 
+/* What _fmu_state_from_bytes returned (stolen): (state, the name of its mode), stored in
+ * *slot if the mode is one a state may have. */
+static fmi2Status deserialized(Component *c, fmi2FMUstate *slot, PyObject *r)
+{
+    static const char *fmi = "fmi2DeSerializeFMUstate";
+    PyObject *obj = api.PySequence_Size(r) == 2 ? api.PySequence_GetItem(r, 0) : NULL;
+    PyObject *name = obj ? api.PySequence_GetItem(r, 1) : NULL;
+    Py_ssize_t n;
+    const char *text = name && name != api.None ? api.PyUnicode_AsUTF8AndSize(name, &n) : NULL;
+    int mode = mode_of_name(text);
+    api.PyErr_Clear();
+    fmi2Status st = fmi2Error;
+    if (obj == NULL)
+        logf_(c, fmi2Error, "%s: _fmu_state_from_bytes returned no (state, mode)", fmi);
+    else if (!state_mode_valid(mode))
+        logf_(c, fmi2Error, "%s: the serialized state records the mode %s, which no state has",
+              fmi, text ? text : "(none)");
+    else
+        st = put_state(c, fmi, slot, incref(obj), mode);
+    xdecref(name);
+    xdecref(obj);
+    api.Py_DecRef(r);
+    return st;
+}
+
 PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp,
                                                 const fmi2Byte serializedState[], size_t size,
                                                 fmi2FMUstate *FMUstate)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2DeSerializeFMUstate");
+    fmi2Status st = usable(c, "fmi2DeSerializeFMUstate", MODE_ANY);
     if (st != fmi2OK)
         return st;
     if (FMUstate == NULL || (serializedState == NULL && size > 0)) {
@@ -1523,8 +1622,8 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp,
     }
     PyGILState_STATE gil = api.PyGILState_Ensure();
     PyObject *data = api.PyBytes_FromStringAndSize(size ? serializedState : "", (Py_ssize_t)size);
-    PyObject *r = invoke(c, "fmi2DeSerializeFMUstate", "_fmu_state_from_bytes", pack(1, data));
-    st = r ? put_state(c, "fmi2DeSerializeFMUstate", FMUstate, r) : fmi2Error;
+    PyObject *r = invoke(c, "fmi2DeSerializeFMUstate", "_fmu_state_from_bytes", pack(1, data), 0);
+    st = r ? deserialized(c, FMUstate, r) : fmi2Error;
     api.PyGILState_Release(gil);
     return st;
 }
@@ -1564,7 +1663,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
     if (c != NULL && c->native.handle != NULL && arrays && api.Py_IsInitialized() &&
         native_set_derivatives(c, vr, nvr, order, value))
         return fmi2OK;
-    fmi2Status st = usable(c, fmi);
+    fmi2Status st = usable_for(c, fmi, MODE_SETTABLE, arrays ? vr : NULL, nvr);
     if (st == fmi2OK && !arrays) {
         logf_(c, fmi2Error, "%s: %zu value references but a NULL array", fmi, nvr);
         st = fmi2Error;
@@ -1584,7 +1683,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
     }
     PyObject *args = orders ? pack(3, vr_list(vr, nvr), orders, value_list(c, REAL, value, nvr))
                             : NULL;
-    st = invoke_status(c, fmi, "set_real_input_derivatives", args);
+    st = invoke_status(c, fmi, "set_real_input_derivatives", args, 0);
     api.PyGILState_Release(gil);
     return st;
 }

@@ -31,6 +31,7 @@ typedef int PyGILState_STATE; /* an enum in CPython: passed as an int */
     X(void, PyErr_NormalizeException, (PyObject **, PyObject **, PyObject **))              \
     X(void, PyErr_Restore, (PyObject *, PyObject *, PyObject *))                            \
     X(PyObject *, PyErr_Occurred, (void))                                                   \
+    X(int, PyErr_ExceptionMatches, (PyObject *))                                            \
     X(void, PyErr_Clear, (void))                                                            \
     X(PyObject *, PyObject_Str, (PyObject *))                                               \
     X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                       \

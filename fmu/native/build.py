@@ -26,7 +26,10 @@ from .. import bundle, export_library, reproducible
 from . import generate
 
 HERE = Path(__file__).resolve().parent
-HEADERS = {"model.h": HERE / "model.h", "prhts_fmi2.h": export_library.EXPORT / "prhts_fmi2.h"}
+HEADERS = {
+    "model.h": HERE / "model.h",
+    **{name: export_library.EXPORT / name for name in ("prhts_fmi2.h", "fmi2_modes.h")},
+}
 # the arithmetic as numba's: no contraction into fused multiply-adds, no fast math (-O3
 # changes no result: bit-identical to -O2 and to numba, measured; 16 % faster than -O2)
 FLAGS = ["-O3", "-std=gnu11", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra"]

@@ -11,7 +11,8 @@
  * log message (never a crash, never a non-finite value with fmi2OK) for anything wrong.
  *
  * The FMI state machine is one mode per instance and, per function, a mask of the modes
- * it is allowed in (ALLOWED below), checked on entry.
+ * it is allowed in (ENTER below), checked on entry: fmu/export/fmi2_modes.h, which the
+ * PythonFMU pair's export library shares.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -21,31 +22,8 @@
 #include <string.h>
 
 #include "prhts_fmi2.h"
+#include "fmi2_modes.h" /* the state machine: modes and allowed-mode masks */
 #include "model.h"
-
-/* --- the state machine ------------------------------------------------------------------ */
-enum {
-    INSTANTIATED = 1 << 0,
-    INITIALIZATION = 1 << 1,
-    STEP_COMPLETE = 1 << 2,
-    TERMINATED = 1 << 3,
-    ERROR = 1 << 4,
-    FATAL = 1 << 5
-};
-#define ANY_MODE (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | TERMINATED | ERROR)
-#define SETTABLE (INSTANTIATED | INITIALIZATION | STEP_COMPLETE)
-
-static const char *mode_name(int mode)
-{
-    switch (mode) {
-    case INSTANTIATED: return "Instantiated";
-    case INITIALIZATION: return "Initialization Mode";
-    case STEP_COMPLETE: return "Step Complete";
-    case TERMINATED: return "Terminated";
-    case ERROR: return "Error";
-    default: return "Fatal";
-    }
-}
 
 /* --- the instance ----------------------------------------------------------------------- */
 typedef struct State {
@@ -114,7 +92,9 @@ static int allowed(Instance *c, const char *function, int modes)
     if (c == NULL)
         return 0;
     if (!(c->mode & modes)) {
-        logf_(c, fmi2Error, "%s: not allowed in %s", function, mode_name(c->mode));
+        char why[200];
+        mode_refusal(c->mode, modes, NULL, 0, why, sizeof why);
+        logf_(c, fmi2Error, "%s: %s", function, why);
         return 0;
     }
     return 1;
@@ -282,7 +262,7 @@ static int initialize(Instance *c, const char *function)
     for (int i = 0; i < M->n_inputs; i++)
         c->inputs[3 * i + 2] = c->time;
     c->initialized = 1;
-    c->mode = STEP_COMPLETE;
+    c->mode = MODE_STEP_COMPLETE;
     return 1;
 }
 
@@ -380,7 +360,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         else if (v->role == ROLE_INPUT)
             c->inputs[3 * v->index] = v->start;
     }
-    c->mode = INSTANTIATED;
+    c->mode = MODE_INSTANTIATED;
     logf_(c, fmi2OK, "%s (native C, generated from the prhts equations)", M->identifier);
     return c;
 }
@@ -407,7 +387,7 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component component)
 PRHTS_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn,
                                             size_t nCategories, const fmi2String categories[])
 {
-    ENTER("fmi2SetDebugLogging", ANY_MODE)
+    ENTER("fmi2SetDebugLogging", MODE_ANY)
     static const char *known[] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
                                   "logStatusFatal", "logAll"};
     if (nCategories > 0 && categories == NULL)
@@ -428,7 +408,7 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean
                                             fmi2Real tolerance, fmi2Real startTime,
                                             fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    ENTER("fmi2SetupExperiment", INSTANTIATED)
+    ENTER("fmi2SetupExperiment", MODE_INSTANTIATED)
     (void)toleranceDefined;
     (void)tolerance;
     if (!isfinite(startTime))
@@ -443,16 +423,16 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean
 
 PRHTS_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component component)
 {
-    ENTER("fmi2EnterInitializationMode", INSTANTIATED)
-    c->mode = INITIALIZATION;
+    ENTER("fmi2EnterInitializationMode", MODE_INSTANTIATED)
+    c->mode = MODE_INITIALIZATION;
     return fmi2OK;
 }
 
 PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component component)
 {
-    ENTER("fmi2ExitInitializationMode", INITIALIZATION)
+    ENTER("fmi2ExitInitializationMode", MODE_INITIALIZATION)
     if (!initialize(c, "fmi2ExitInitializationMode")) {
-        c->mode = ERROR;
+        c->mode = MODE_ERROR;
         return fmi2Error;
     }
     return fmi2OK;
@@ -460,14 +440,14 @@ PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component component)
 
 PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component component)
 {
-    ENTER("fmi2Terminate", STEP_COMPLETE | ERROR)
-    c->mode = TERMINATED;
+    ENTER("fmi2Terminate", MODE_STEP_COMPLETE | MODE_ERROR)
+    c->mode = MODE_TERMINATED;
     return fmi2OK;
 }
 
 PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
 {
-    ENTER("fmi2Reset", ANY_MODE)
+    ENTER("fmi2Reset", MODE_ANY)
     State *states = c->states;
     char *name = c->name;
     fmi2CallbackLogger logger = c->logger;
@@ -486,7 +466,7 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
         else if (v->role == ROLE_INPUT)
             c->inputs[3 * v->index] = v->start;
     }
-    c->mode = INSTANTIATED;
+    c->mode = MODE_INSTANTIATED;
     return fmi2OK;
 }
 
@@ -540,22 +520,33 @@ static fmi2Status get_values(Instance *c, const char *function, const fmi2ValueR
     return fmi2OK;
 }
 
+/* Whether values may be set now (checked here, not by ENTER: the refusal names them). */
+static int settable(Instance *c, const char *function, const fmi2ValueReference vr[], size_t nvr)
+{
+    if (c->mode & MODE_SETTABLE)
+        return 1;
+    char why[300];
+    mode_refusal(c->mode, MODE_SETTABLE, vr, nvr, why, sizeof why);
+    fail(c, function, "%s", why);
+    return 0;
+}
+
 static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueReference vr[],
                              size_t nvr, prhts_type type, const double *values)
 {
     if (nvr > 0 && (vr == NULL || values == NULL))
         return fail(c, function, "%zu value references but no array", nvr);
+    if (!settable(c, function, vr, nvr))
+        return fmi2Error;
     for (size_t i = 0; i < nvr; i++) {
         const prhts_variable *v = variable(c, function, vr[i], type);
         double x = values[i];
         if (v == NULL)
             return fmi2Error;
-        if (!(c->mode & SETTABLE))
-            return fail(c, function, "%s cannot be set in %s", v->name, mode_name(c->mode));
         if (v->role == ROLE_OUTPUT || v->role == ROLE_CALCULATED)
             return fail(c, function, "%s is an %s: it cannot be set", v->name,
                         v->role == ROLE_OUTPUT ? "output" : "calculatedParameter");
-        if (v->role == ROLE_PARAMETER && !(c->mode & (INSTANTIATED | INITIALIZATION)))
+        if (v->role == ROLE_PARAMETER && !(c->mode & (MODE_INSTANTIATED | MODE_INITIALIZATION)))
             return fail(c, function,
                         "%s is a fixed parameter: it can be set only before "
                         "fmi2ExitInitializationMode (instance is in %s)",
@@ -575,14 +566,14 @@ static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[],
                                     size_t nvr, fmi2Real value[])
 {
-    ENTER("fmi2GetReal", ANY_MODE)
+    ENTER("fmi2GetReal", MODE_ANY)
     return get_values(c, "fmi2GetReal", vr, nvr, VAR_REAL, value);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, fmi2Integer value[])
 {
-    ENTER("fmi2GetInteger", ANY_MODE)
+    ENTER("fmi2GetInteger", MODE_ANY)
     for (size_t i = 0; i < nvr; i++) {
         double x;
         if (vr == NULL || value == NULL)
@@ -597,7 +588,7 @@ PRHTS_EXPORT fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, fmi2Boolean value[])
 {
-    ENTER("fmi2GetBoolean", ANY_MODE)
+    ENTER("fmi2GetBoolean", MODE_ANY)
     for (size_t i = 0; i < nvr; i++) {
         double x;
         if (vr == NULL || value == NULL)
@@ -612,7 +603,7 @@ PRHTS_EXPORT fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[],
                                       size_t nvr, fmi2String value[])
 {
-    ENTER("fmi2GetString", ANY_MODE)
+    ENTER("fmi2GetString", MODE_ANY)
     (void)value;
     if (nvr > 0 && vr == NULL)
         return fail(c, "fmi2GetString", "%zu value references but no array", nvr);
@@ -628,14 +619,14 @@ PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueRe
 PRHTS_EXPORT fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[],
                                     size_t nvr, const fmi2Real value[])
 {
-    ENTER("fmi2SetReal", ANY_MODE) /* (the mode is checked per variable: set_values) */
+    ENTER("fmi2SetReal", MODE_ANY) /* (the mode: settable, in set_values) */
     return set_values(c, "fmi2SetReal", vr, nvr, VAR_REAL, value);
 }
 
 PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer value[])
 {
-    ENTER("fmi2SetInteger", ANY_MODE) /* (the mode is checked per variable: set_values) */
+    ENTER("fmi2SetInteger", MODE_ANY) /* (the mode: settable, in set_values) */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return fail(c, "fmi2SetInteger", "%zu value references but no array", nvr);
     for (size_t i = 0; i < nvr; i++) {
@@ -656,7 +647,7 @@ PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Boolean value[])
 {
-    ENTER("fmi2SetBoolean", ANY_MODE) /* (the mode is checked per variable: set_values) */
+    ENTER("fmi2SetBoolean", MODE_ANY) /* (the mode: settable, in set_values) */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return fail(c, "fmi2SetBoolean", "%zu value references but no array", nvr);
     for (size_t i = 0; i < nvr; i++) {
@@ -670,7 +661,7 @@ PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
                                       size_t nvr, const fmi2String value[])
 {
-    ENTER("fmi2SetString", ANY_MODE) /* (refused whatever the mode: no String variables) */
+    ENTER("fmi2SetString", MODE_ANY) /* (refused whatever the mode: no String variables) */
     (void)value;
     if (nvr > 0 && vr == NULL)
         return fail(c, "fmi2SetString", "%zu value references but no array", nvr);
@@ -689,11 +680,13 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component component,
                                                     const fmi2Integer order[],
                                                     const fmi2Real value[])
 {
-    ENTER("fmi2SetRealInputDerivatives", SETTABLE)
+    ENTER("fmi2SetRealInputDerivatives", MODE_ANY) /* (the mode: settable, below) */
     const char *f = "fmi2SetRealInputDerivatives";
     int index[PRHTS_MAX_INPUTS * 4];
     if (nvr > 0 && (vr == NULL || order == NULL || value == NULL))
         return fail(c, f, "%zu value references but no array", nvr);
+    if (!settable(c, f, vr, nvr))
+        return fmi2Error;
     if (nvr > sizeof index / sizeof *index)
         return fail(c, f, "%zu value references: more than the inputs", nvr);
     for (size_t i = 0; i < nvr; i++) { /* all or nothing */
@@ -719,7 +712,7 @@ PRHTS_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component component,
                                                      const fmi2ValueReference vr[], size_t nvr,
                                                      const fmi2Integer order[], fmi2Real value[])
 {
-    ENTER("fmi2GetRealOutputDerivatives", ANY_MODE)
+    ENTER("fmi2GetRealOutputDerivatives", MODE_ANY)
     (void)vr;
     (void)nvr;
     (void)order;
@@ -732,7 +725,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
                                    fmi2Real communicationStepSize,
                                    fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    ENTER("fmi2DoStep", STEP_COMPLETE)
+    ENTER("fmi2DoStep", MODE_STEP_COMPLETE)
     const char *f = "fmi2DoStep";
     double t = currentCommunicationPoint, step = communicationStepSize;
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -768,12 +761,12 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
                               c->inputs, 3 * M->n_inputs, c->p, c->n_p, c->work, PRHTS_WORK_ROWS,
                               c->n_y);
     if (code != 0) {
-        c->mode = ERROR;
+        c->mode = MODE_ERROR;
         return fail(c, f, "step from t = %.17g s failed (code %ld)", t, code);
     }
     for (long j = 0; j < c->n_y; j++)
         if (!isfinite(c->y_next[j])) {
-            c->mode = ERROR;
+            c->mode = MODE_ERROR;
             return fail(c, f, "state became non-finite at t = %.17g s", t + step);
         }
     memcpy(c->y, c->y_next, sizeof(double) * (size_t)c->n_y);
@@ -783,14 +776,14 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
 
 PRHTS_EXPORT fmi2Status fmi2CancelStep(fmi2Component component)
 {
-    ENTER("fmi2CancelStep", ANY_MODE)
+    ENTER("fmi2CancelStep", MODE_ANY)
     return fail(c, "fmi2CancelStep", "fmi2DoStep never runs asynchronously: nothing to cancel");
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s,
                                       fmi2Status *value)
 {
-    ENTER("fmi2GetStatus", ANY_MODE)
+    ENTER("fmi2GetStatus", MODE_ANY)
     (void)s;
     (void)value;
     return fail(c, "fmi2GetStatus", "fmi2DoStep never returns fmi2Pending: no status to ask");
@@ -799,7 +792,7 @@ PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusK
 PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s,
                                           fmi2Real *value)
 {
-    ENTER("fmi2GetRealStatus", ANY_MODE)
+    ENTER("fmi2GetRealStatus", MODE_ANY)
     if (s != fmi2LastSuccessfulTime || value == NULL)
         return fail(c, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is provided");
     *value = c->time;
@@ -809,7 +802,7 @@ PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2Sta
 PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s,
                                              fmi2Integer *value)
 {
-    ENTER("fmi2GetIntegerStatus", ANY_MODE)
+    ENTER("fmi2GetIntegerStatus", MODE_ANY)
     (void)s;
     (void)value;
     return fail(c, "fmi2GetIntegerStatus", "no integer status is provided");
@@ -818,7 +811,7 @@ PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2
 PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s,
                                              fmi2Boolean *value)
 {
-    ENTER("fmi2GetBooleanStatus", ANY_MODE)
+    ENTER("fmi2GetBooleanStatus", MODE_ANY)
     if (s != fmi2Terminated || value == NULL)
         return fail(c, "fmi2GetBooleanStatus", "only fmi2Terminated is provided");
     *value = fmi2False; /* the FMU never asks to end the simulation */
@@ -828,7 +821,7 @@ PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2
 PRHTS_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s,
                                             fmi2String *value)
 {
-    ENTER("fmi2GetStringStatus", ANY_MODE)
+    ENTER("fmi2GetStringStatus", MODE_ANY)
     (void)s;
     (void)value;
     return fail(c, "fmi2GetStringStatus", "no string status is provided");
@@ -839,7 +832,7 @@ PRHTS_EXPORT fmi2Status fmi2GetDirectionalDerivative(
     const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
     fmi2Real dvUnknown[])
 {
-    ENTER("fmi2GetDirectionalDerivative", ANY_MODE)
+    ENTER("fmi2GetDirectionalDerivative", MODE_ANY)
     (void)vUnknown_ref;
     (void)nUnknown;
     (void)vKnown_ref;
@@ -863,7 +856,7 @@ static State *live_state(Instance *c, fmi2FMUstate s)
 
 PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
 {
-    ENTER("fmi2GetFMUstate", ANY_MODE)
+    ENTER("fmi2GetFMUstate", MODE_ANY)
     if (FMUstate == NULL)
         return fail(c, "fmi2GetFMUstate", "no place for the state (NULL)");
     State *s = live_state(c, *FMUstate); /* FMI: a state given back is overwritten */
@@ -874,9 +867,7 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *F
         s->next = c->states;
         c->states = s;
     }
-    s->mode = c->initialized ? (c->mode == ERROR ? STEP_COMPLETE : c->mode) : INSTANTIATED;
-    if (s->mode == INITIALIZATION)
-        s->mode = INSTANTIATED;
+    s->mode = state_mode(c->mode, c->initialized);
     s->time = c->time;
     memcpy(s->inputs, c->inputs, sizeof s->inputs);
     s->n_y = c->initialized ? c->n_y : 0;
@@ -887,7 +878,7 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *F
 
 PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
 {
-    ENTER("fmi2SetFMUstate", ANY_MODE)
+    ENTER("fmi2SetFMUstate", MODE_ANY)
     const char *f = "fmi2SetFMUstate";
     State *s = live_state(c, FMUstate);
     if (s == NULL)
@@ -909,14 +900,13 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     c->time = s->time;
     memcpy(c->inputs, s->inputs, sizeof c->inputs);
     memcpy(c->y, s->y, sizeof(double) * (size_t)s->n_y);
-    if (c->initialized)
-        c->mode = s->mode == TERMINATED ? TERMINATED : STEP_COMPLETE;
+    c->mode = restored_mode(c->mode, s->mode);
     return fmi2OK;
 }
 
 PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
 {
-    ENTER("fmi2FreeFMUstate", ANY_MODE)
+    ENTER("fmi2FreeFMUstate", MODE_ANY)
     if (FMUstate == NULL)
         return fail(c, "fmi2FreeFMUstate", "no state (NULL)");
     if (*FMUstate == NULL)
@@ -957,7 +947,7 @@ static size_t serialized_size(const State *s)
 PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate,
                                                    size_t *size)
 {
-    ENTER("fmi2SerializedFMUstateSize", ANY_MODE)
+    ENTER("fmi2SerializedFMUstateSize", MODE_ANY)
     State *s = live_state(c, FMUstate);
     if (s == NULL || size == NULL)
         return fail(c, "fmi2SerializedFMUstateSize", "not a live FMU state of this instance");
@@ -968,7 +958,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2
 PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate FMUstate,
                                               fmi2Byte serializedState[], size_t size)
 {
-    ENTER("fmi2SerializeFMUstate", ANY_MODE)
+    ENTER("fmi2SerializeFMUstate", MODE_ANY)
     State *s = live_state(c, FMUstate);
     if (s == NULL)
         return fail(c, "fmi2SerializeFMUstate", "not a live FMU state of this instance");
@@ -997,7 +987,7 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component,
                                                 const fmi2Byte serializedState[], size_t size,
                                                 fmi2FMUstate *FMUstate)
 {
-    ENTER("fmi2DeSerializeFMUstate", ANY_MODE)
+    ENTER("fmi2DeSerializeFMUstate", MODE_ANY)
     const char *f = "fmi2DeSerializeFMUstate";
     Header h;
     if (serializedState == NULL || FMUstate == NULL)
@@ -1008,8 +998,7 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component,
     if (memcmp(h.magic, MAGIC, 8) != 0 || h.guid != guid_hash())
         return fail(c, f, "not a serialized state of this build of %s", M->identifier);
     if (h.n_inputs != M->n_inputs || h.n_y < 0 || h.n_y > PRHTS_MAX_Y ||
-        !(h.mode == INSTANTIATED || h.mode == STEP_COMPLETE || h.mode == TERMINATED) ||
-        (h.mode == INSTANTIATED) != (h.n_y == 0))
+        !state_mode_valid(h.mode) || (h.mode == MODE_INSTANTIATED) != (h.n_y == 0))
         return fail(c, f, "the serialized state is inconsistent (mode %d, %d states)", h.mode,
                     h.n_y);
     State tmp;

@@ -1,8 +1,12 @@
 """What both PythonFMU slaves share: parameters from the dataclasses, RK4 steps bounded by
 the dynamics (fmu_ode.advance, compiled when numba is importable: compiled.py), input
 checks and their first-order hold (fmi2SetRealInputDerivatives), outputs
-(fmu_ode.outputs) computed when read, FMU states with their mode, and the hand-over of
-state, time and inputs to the export library's native path and back.
+(fmu_ode.outputs) computed when read, FMU states, and the hand-over of state, time and
+inputs to the export library's native path and back.  The FMI mode is the export
+library's (fmu/export/prhts_fmi2.c): it checks on entry that a call is allowed in the
+instance's mode and moves the instance from mode to mode; the slave knows only whether it
+has been initialised, and says which failures leave the instance in FMI's Error mode
+(InstanceError).
 
 Bundled into each FMU as ``<core package>/slave.py`` next to the physics core.
 """
@@ -30,22 +34,20 @@ MAX_SUBSTEPS = 1000  # the least RK4 steps per doStep a host may ask for (bounde
 # is that time (a host that counts t = n h rather than adding h rounds differently)
 TIME_TOLERANCE = 1e-9
 
-# the life cycle of FMI 2.0 co-simulation (section 4.2.4 of the standard)
-INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, ERROR = (
-    "Instantiated",
-    "Initialization Mode",
-    "Step Complete",
-    "Terminated",
-    "Error",
-)
-
 
 def _accept(value):
     """Validator of a variable that needs none."""
 
 
 class FmuError(ValueError):
-    """A refused FMI call; its text is logged at error level and reaches the host."""
+    """A refused FMI call; its text is logged at error level and reaches the host.  The
+    instance stays as it was."""
+
+
+class InstanceError(FmuError):
+    """A failed FMI call that leaves the instance in FMI's Error mode (a step or an
+    initialisation that could not be completed): the export library then allows only
+    what FMI 2.0 allows in Error (fmi2Terminate, fmi2Reset, reading, FMU states)."""
 
 
 def guarded(method):
@@ -64,7 +66,7 @@ def guarded(method):
                 raise
             message = str(err) if isinstance(err, FmuError) else f"{type(err).__name__}: {err}"
             self.log(f"{FMI_NAMES.get(fmi_name, fmi_name)}: {message}", Fmi2Status.error)
-            raise FmuError(message) from None
+            raise (type(err) if isinstance(err, FmuError) else FmuError)(message) from None
         finally:
             if outer:
                 self._in_call = False
@@ -107,6 +109,7 @@ class ModelSlave(Fmi2Slave):
 
     params_class = None
     ode_model = None
+    InstanceError = InstanceError  # (the export library looks it up on the class)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -115,7 +118,6 @@ class ModelSlave(Fmi2Slave):
         self._native = None  # compiled.Native, when the export library may step in C
         self._step_inputs = {}  # value reference -> (validator, setter) of each Real input
         self._step_outputs = {}  # value reference -> each Real output (set at initialisation)
-        self.mode = INSTANTIATED
         self.author = "prhts developers"
         self.license = "MIT"
         self.version = __version__
@@ -312,10 +314,6 @@ class ModelSlave(Fmi2Slave):
                 "four model evaluations; use a smaller communication step instead"
             )
 
-    def require_mode(self, *modes):
-        if self.mode not in modes:
-            self.fail(f"not allowed in {self.mode} (allowed in: {', '.join(modes)})")
-
     def parameters(self):
         """The validated parameter set from the current parameter values."""
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self.params_class)}
@@ -368,8 +366,9 @@ class ModelSlave(Fmi2Slave):
         if len(vrs) != len(values):
             self.fail(f"{len(vrs)} value references but {len(values)} values")
         # the hot path of a co-simulation step: Real inputs between steps, each still
-        # validated, without the general checks that cannot fail for them
-        hot = self._step_inputs if kind is Real and self.mode == STEP_COMPLETE else {}
+        # validated, without the general checks that cannot fail for them.  (The export
+        # library calls this only where FMI allows a set: before Terminated or Error.)
+        hot = self._step_inputs if kind is Real and self.initialized else {}
         for vr, value in zip(vrs, values, strict=True):
             entry = hot.get(vr)
             if entry is not None:
@@ -384,16 +383,11 @@ class ModelSlave(Fmi2Slave):
             name = var.name
             if var.causality in (Fmi2Causality.output, Fmi2Causality.calculatedParameter):
                 self.fail(f"{name} is an {var.causality.name}: it cannot be set")
-            if var.causality == Fmi2Causality.parameter and self.mode not in (
-                INSTANTIATED,
-                INITIALIZATION,
-            ):
+            if var.causality == Fmi2Causality.parameter and self.initialized:
                 self.fail(
                     f"{name} is a fixed parameter: it can be set only before "
-                    f"fmi2ExitInitializationMode (instance is in {self.mode})"
+                    "fmi2ExitInitializationMode (the instance is initialised)"
                 )
-            if self.mode in (TERMINATED, ERROR):
-                self.fail(f"{name} cannot be set in {self.mode}")
             validate = self.validators.get(name)
             if validate is not None:
                 try:
@@ -436,9 +430,7 @@ class ModelSlave(Fmi2Slave):
 
     @guarded
     def set_real_input_derivatives(self, vrs, orders, values):
-        """fmi2SetRealInputDerivatives: the slope of each input's first-order hold (in
-        the modes where fmi2SetReal may set an input)."""
-        self.require_mode(INSTANTIATED, INITIALIZATION, STEP_COMPLETE)
+        """fmi2SetRealInputDerivatives: the slope of each input's first-order hold."""
         if not len(vrs) == len(orders) == len(values):
             self.fail(f"{len(vrs)} value references, {len(orders)} orders, {len(values)} values")
         slopes = []
@@ -459,7 +451,6 @@ class ModelSlave(Fmi2Slave):
     # --- life cycle --------------------------------------------------------------------
     @guarded
     def setup_experiment(self, start_time, stop_time, tolerance):
-        self.require_mode(INSTANTIATED)
         if not _finite(start_time):
             self.fail(f"start time must be finite (got {start_time})")
         if stop_time is not None and not (_finite(stop_time) and stop_time >= start_time):
@@ -469,8 +460,7 @@ class ModelSlave(Fmi2Slave):
 
     @guarded
     def enter_initialization_mode(self):
-        self.require_mode(INSTANTIATED)
-        self.mode = INITIALIZATION
+        pass  # (parameters are taken at fmi2ExitInitializationMode)
 
     def _choose_stepper(self):
         self._rk4, message, warn = compiled_rk4.stepper(bool(self.compiled), len(self.y))
@@ -509,7 +499,7 @@ class ModelSlave(Fmi2Slave):
     def _native_enter(self):
         """The handle of the native path if it may run now (else None), loaded with the
         current state."""
-        if self.mode != STEP_COMPLETE or self.y is None:
+        if not self.initialized or self.y is None:
             return None
         if self._rk4 is None:
             self._choose_stepper()
@@ -530,39 +520,37 @@ class ModelSlave(Fmi2Slave):
     # time and the input holds.  Parameters are configuration, fixed at initialisation:
     # restoring a state into an instance initialised with other parameter values (a
     # continuation sweep does this) keeps that instance's parameters.
-    # A state records the mode it was taken in and restores it (as the Reference-FMUs
-    # do): a state of Step Complete restored into an instance not yet initialised (a
-    # fresh one, as fmusim's --initial-fmu-state-file makes) initialises it from its own
-    # parameter values first.
+    # The mode a state was taken in is the export library's, which records it with the
+    # state and restores it (as the Reference-FMUs do).  A state taken after
+    # initialisation restored into an instance not yet initialised (a fresh one, as
+    # fmusim's --initial-fmu-state-file makes) initialises it from its own parameter
+    # values first.
     @guarded
     def _get_fmu_state(self):
         return {
-            "y": None if self.y is None else list(self.y),
+            "y": list(self.y) if self.initialized else None,
             "time": self.time,
             "inputs": {k: list(v) for k, v in self.inputs.items()},
-            "mode": self.mode if self.initialized else INSTANTIATED,
         }
 
     @guarded
-    def _set_fmu_state(self, state):
+    def _set_fmu_state(self, state, taken_initialized):
+        """Restore ``state``, taken after initialisation if ``taken_initialized``."""
         if not isinstance(state, dict):
             self.fail(f"not an FMU state of this FMU ({type(state).__name__})")
-        if "invalid" in state:
-            self.fail(f"the FMU state is invalid: {state['invalid']}")
         y, t, inputs = state.get("y"), state.get("time"), state.get("inputs")
-        # (a state without a mode, from before modes were recorded: initialised if it has y)
-        mode = state.get("mode", INSTANTIATED if y is None else STEP_COMPLETE)
-        if mode not in (INSTANTIATED, STEP_COMPLETE, TERMINATED, ERROR):
-            self.fail(f"FMU state: unknown mode {mode!r}")
-        if (mode == INSTANTIATED) != (y is None):
-            self.fail(f"FMU state: a state of {mode} must {'not ' * (y is None)}hold y")
+        if taken_initialized != (y is not None):
+            when = "after" if taken_initialized else "before"
+            self.fail(
+                f"FMU state: one taken {when} initialization must "
+                f"{'' if taken_initialized else 'not '}hold y"
+            )
         if y is not None and not (isinstance(y, list) and all(_finite(v) for v in y)):
             self.fail("FMU state: y must be a list of finite numbers")
-        if self.initialized:  # the size of its state is fixed (its parameters fix it)
-            if y is None:
-                self.fail("FMU state: taken before initialization, it holds no state")
-            if len(y) != self.state_size:
-                self.fail(f"FMU state has {len(y)} states, this instance {self.state_size}")
+        # (one taken before initialisation is not restored into an initialised instance:
+        # the export library refuses it)
+        if self.initialized and len(y) != self.state_size:  # (its parameters fix the size)
+            self.fail(f"FMU state has {len(y)} states, this instance {self.state_size}")
         if not _finite(t):
             self.fail(f"FMU state: time must be finite (got {t!r})")
         if not (
@@ -580,30 +568,26 @@ class ModelSlave(Fmi2Slave):
         self.time = float(t)
         # in this instance's order of inputs (the model's), whatever the state's order
         self.inputs = {k: [float(x) for x in inputs[k]] for k in self.inputs}
-        if self.initialized:
-            # FMI 2.0: the mode the state was taken in (a stored state is also the way out
-            # of Error); an Error state resumes as Step Complete (its step was not taken)
-            self.mode = TERMINATED if mode == TERMINATED else STEP_COMPLETE
 
-    # Static (PythonFMU's interface; the export library calls them on the instance).  They
-    # never raise: bytes that do not hold a state deserialize to a marker that
-    # fmi2SetFMUstate refuses with the reason, so fmi2DeSerializeFMUstate itself returns OK.
+    # Static (PythonFMU's interface, with the mode the export library keeps beside each
+    # state): a JSON object of the state and the name of its mode.  Bytes that do not hold
+    # a state are refused by fmi2DeSerializeFMUstate with the reason; the mode's name is
+    # checked there too.
     @staticmethod
-    def _fmu_state_to_bytes(state):
-        try:
-            return json.dumps(state).encode("utf-8")
-        except Exception as err:  # noqa: BLE001
-            return json.dumps({"invalid": f"could not serialize: {err}"}).encode("utf-8")
+    def _fmu_state_to_bytes(state, mode):
+        return json.dumps({**state, "mode": mode}).encode("utf-8")
 
     @staticmethod
     def _fmu_state_from_bytes(data):
+        """(state, the name of its mode) from the bytes of _fmu_state_to_bytes."""
         try:
-            state = json.loads(bytes(data).decode("utf-8"))
-            if not (isinstance(state, dict) and {"y", "time", "inputs"} <= set(state)):
-                raise ValueError("not an FMU state of prhts")
-            return state
-        except Exception as err:  # noqa: BLE001
-            return {"invalid": f"deserialization failed: {type(err).__name__}: {err}"}
+            doc = json.loads(bytes(data).decode("utf-8"))
+        except (ValueError, RecursionError) as err:  # (not UTF-8, not JSON, too deep)
+            raise FmuError(f"the FMU state is invalid: deserialization failed: {err}") from None
+        if not (isinstance(doc, dict) and {"y", "time", "inputs"} <= set(doc)):
+            raise FmuError("the FMU state is invalid: not a serialized state of a prhts FMU")
+        mode = doc.pop("mode", None)
+        return doc, mode if isinstance(mode, str) else None
 
     def start(self, params):
         """Put the instance on its start state for ``params`` and the start parameters."""
@@ -633,13 +617,13 @@ class ModelSlave(Fmi2Slave):
 
     @guarded
     def exit_initialization_mode(self):
-        self.require_mode(INITIALIZATION)
         self._initialize()
 
     def _initialize(self, check_size=None):
-        """The start state from the parameters, and Step Complete (or Error, and why).
+        """The start state from the parameters (or InstanceError, and why: FMI's Error).
 
-        ``check_size``: the state size a restored FMU state needs (checked first)."""
+        ``check_size``: the state size a restored FMU state needs (checked first); its
+        failure is an FmuError (the instance stays as it was)."""
         try:
             self.check_substeps(self.substeps)
             self.check_inputs()
@@ -650,13 +634,10 @@ class ModelSlave(Fmi2Slave):
                 self.fail("the start state is not finite")
             self.h_max = self._max_step()
         except (ValueError, ArithmeticError) as err:
-            if check_size is None:
-                self.mode = ERROR
             self.y = None
-            self.fail(str(err))
+            raise (FmuError if check_size is not None else InstanceError)(str(err)) from None
         self.initialized = True
         self.state_size = len(self.y)
-        self.mode = STEP_COMPLETE
         self._step_inputs = {
             vr: (self.validators.get(var.name, _accept), var.setter)
             for vr, var in self.vars.items()
@@ -679,7 +660,6 @@ class ModelSlave(Fmi2Slave):
 
     @guarded
     def do_step(self, current_time, step_size):
-        self.require_mode(STEP_COMPLETE)
         if not (_finite(step_size) and step_size > 0):
             self.fail(f"communication step size must be finite and > 0 (got {step_size})")
         if not _finite(current_time):
@@ -709,17 +689,16 @@ class ModelSlave(Fmi2Slave):
         try:
             y = self._advance(current_time, step_size)
         except (ArithmeticError, ValueError) as err:
-            self.mode = ERROR
-            self.fail(f"step from t = {current_time} s failed: {type(err).__name__}: {err}")
+            raise InstanceError(
+                f"step from t = {current_time} s failed: {type(err).__name__}: {err}"
+            ) from None
         # the sum is finite unless an entry is NaN or inf (or all are huge): one cheap test
         if not math.isfinite(sum(y)) and not all(math.isfinite(v) for v in y):
-            self.mode = ERROR
-            self.fail(f"state became non-finite at t = {current_time + step_size} s")
+            raise InstanceError(f"state became non-finite at t = {current_time + step_size} s")
         self.y = y
         self.time = current_time + step_size
         return True
 
     @guarded
     def terminate(self):
-        self.require_mode(STEP_COMPLETE, ERROR)
-        self.mode = TERMINATED
+        pass  # (nothing to release: the export library moves the mode)

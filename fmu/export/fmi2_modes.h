@@ -1,0 +1,103 @@
+/* fmi2_modes.h -- the FMI 2.0 co-simulation state machine of the prhts FMUs.
+ *
+ * Shared by both FMI layers: the PythonFMU pair's export library (prhts_fmi2.c) and the
+ * native pair's (fmu/native/fmi2Functions.c).  As in the Modelica Reference-FMUs, each
+ * instance is in one mode and each function has a mask of the modes it is allowed in,
+ * checked on entry; the layer, never the model code behind it, moves the instance from
+ * mode to mode.  The rules of FMU states are here too: the mode a state records and the
+ * mode its restore leaves (FMI 2.0: a state restores the mode it was taken in).
+ */
+#ifndef PRHTS_FMI2_MODES_H
+#define PRHTS_FMI2_MODES_H
+
+#include <stdio.h>
+#include <string.h>
+
+enum {
+    MODE_INSTANTIATED = 1 << 0,
+    MODE_INITIALIZATION = 1 << 1,
+    MODE_STEP_COMPLETE = 1 << 2,
+    MODE_TERMINATED = 1 << 3,
+    MODE_ERROR = 1 << 4
+};
+#define MODE_ANY                                                                               \
+    (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
+/* where fmi2SetXXX and fmi2SetRealInputDerivatives may set a variable */
+#define MODE_SETTABLE (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
+
+static inline const char *mode_name(int mode)
+{
+    switch (mode) {
+    case MODE_INSTANTIATED: return "Instantiated";
+    case MODE_INITIALIZATION: return "Initialization Mode";
+    case MODE_STEP_COMPLETE: return "Step Complete";
+    case MODE_TERMINATED: return "Terminated";
+    case MODE_ERROR: return "Error";
+    default: return "no mode";
+    }
+}
+
+/* The mode of that name (as mode_name gives it), or 0. */
+static inline int mode_of_name(const char *name)
+{
+    for (int mode = MODE_INSTANTIATED; mode <= MODE_ERROR; mode <<= 1)
+        if (name != NULL && strcmp(name, mode_name(mode)) == 0)
+            return mode;
+    return 0;
+}
+
+/* Why a call is refused in `mode`: "not allowed in Terminated (allowed in: Step Complete,
+ * Error)", and for a call with value references (nvr > 0) which: ": value reference 3"
+ * (the first eight of more). */
+static inline void mode_refusal(int mode, int allowed, const unsigned int *vr, size_t nvr,
+                                char *out, size_t n)
+{
+    size_t used = 0;
+#define PRHTS_APPEND(...)                                                                      \
+    do {                                                                                       \
+        int k_ = used < n ? snprintf(out + used, n - used, __VA_ARGS__) : 0;                   \
+        used += k_ > 0 ? (size_t)k_ : 0;                                                       \
+    } while (0)
+    PRHTS_APPEND("not allowed in %s (allowed in:", mode_name(mode));
+    const char *sep = " ";
+    for (int m = MODE_INSTANTIATED; m <= MODE_ERROR; m <<= 1)
+        if (allowed & m) {
+            PRHTS_APPEND("%s%s", sep, mode_name(m));
+            sep = ", ";
+        }
+    PRHTS_APPEND(")");
+    if (vr != NULL && nvr > 0) {
+        PRHTS_APPEND(": value reference%s", nvr > 1 ? "s" : "");
+        for (size_t i = 0; i < nvr && i < 8; i++)
+            PRHTS_APPEND("%s%u", i ? ", " : " ", vr[i]);
+        if (nvr > 8)
+            PRHTS_APPEND(", ...");
+    }
+#undef PRHTS_APPEND
+}
+
+/* The mode a state taken now records.  Before initialisation a state holds no integrated
+ * state: Instantiated.  In Error (a failed step, which left the state as it was before
+ * the step) it resumes as Step Complete. */
+static inline int state_mode(int mode, int initialized)
+{
+    if (!initialized)
+        return MODE_INSTANTIATED;
+    return mode == MODE_ERROR ? MODE_STEP_COMPLETE : mode;
+}
+
+/* Whether a state (a deserialized one) may record `mode`. */
+static inline int state_mode_valid(int mode)
+{
+    return mode == MODE_INSTANTIATED || mode == MODE_STEP_COMPLETE || mode == MODE_TERMINATED;
+}
+
+/* The mode after a state of `recorded` was restored into an instance in `mode`: the
+ * state's own, except that a state of Instantiated (restored only into an instance not
+ * yet initialised) leaves the mode as it was. */
+static inline int restored_mode(int mode, int recorded)
+{
+    return recorded == MODE_INSTANTIATED ? mode : recorded;
+}
+
+#endif

@@ -1,0 +1,184 @@
+"""One FMI 2.0 state machine for both variants (fmu/export/fmi2_modes.h): in every mode
+each function is allowed exactly where the standard's co-simulation state machine allows
+it, the PythonFMU pair and the native pair refuse the same calls with the same words, and
+FMU states restore the mode they were taken in."""
+
+import json
+
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmu_host import Host
+
+GEAR = "PlanetaryGearTrain"
+H = 1e-5
+NAMES = {
+    "instantiated": "Instantiated",
+    "initialization": "Initialization Mode",
+    "stepComplete": "Step Complete",
+    "terminated": "Terminated",
+    "error": "Error",
+}
+SETTABLE = {"instantiated", "initialization", "stepComplete"}
+# FMI 2.0, section 4.2.4 (co-simulation): where each call is allowed
+ALLOWED = {
+    "setupExperiment": {"instantiated"},
+    "enterInitializationMode": {"instantiated"},
+    "exitInitializationMode": {"initialization"},
+    "doStep": {"stepComplete"},
+    "terminate": {"stepComplete", "error"},
+    "setReal": SETTABLE,
+    "setRealInputDerivatives": SETTABLE,
+    "getReal": set(NAMES),
+    "reset": set(NAMES),
+}
+
+
+def _into(host, mode):
+    """Put a fresh instance in ``mode``; the time a step would start from."""
+    if mode == "instantiated":
+        return 0.0
+    host.fmu.setupExperiment(startTime=0.0)
+    host.fmu.enterInitializationMode()
+    if mode == "initialization":
+        return 0.0
+    host.fmu.exitInitializationMode()
+    if mode == "error":
+        host.set(tau_sun=1e300)  # finite, but the state overflows: the step fails
+        with pytest.raises(FMICallException):
+            host.fmu.doStep(0.0, 20 * H)
+        return 0.0
+    host.fmu.doStep(0.0, H)
+    if mode == "terminated":
+        host.fmu.terminate()
+    return H
+
+
+def _call(host, name, t):
+    vr = host.vr["tau_sun"]
+    {
+        "setupExperiment": lambda: host.fmu.setupExperiment(startTime=0.0),
+        "enterInitializationMode": host.fmu.enterInitializationMode,
+        "exitInitializationMode": host.fmu.exitInitializationMode,
+        "doStep": lambda: host.fmu.doStep(t, H),
+        "terminate": host.fmu.terminate,
+        "setReal": lambda: host.fmu.setReal([vr], [1.0]),
+        "setRealInputDerivatives": lambda: host.fmu.setRealInputDerivatives([vr], [1], [0.0]),
+        "getReal": lambda: host.fmu.getReal([host.vr["J_sun"]]),
+        "reset": host.fmu.reset,
+    }[name]()
+
+
+def _probe(path, mode, name):
+    """(status, the refusal's log line or None) of call ``name`` in ``mode``."""
+    host = Host(path)
+    t = _into(host, mode)
+    n = len(host.log)
+    try:
+        _call(host, name, t)
+        status, text = 0, None
+    except FMICallException as err:
+        status = err.status
+        refusals = [m for s, m in host.log[n:] if s == 3]
+        text = refusals[0] if refusals else ""
+    host.fmu.freeInstance()
+    return status, text
+
+
+@pytest.mark.parametrize("mode", list(NAMES))
+@pytest.mark.parametrize("name", list(ALLOWED))
+def test_each_call_is_allowed_where_fmi_allows_it_in_both_variants(
+    fmu_paths, native_paths, mode, name
+):
+    python = _probe(fmu_paths[GEAR], mode, name)
+    native = _probe(native_paths[GEAR], mode, name)
+    if mode in ALLOWED[name]:
+        assert python == native == (0, None), (python, native)
+        return
+    allowed = ", ".join(NAMES[m] for m in NAMES if m in ALLOWED[name])
+    refusal = (
+        f"fmi2{name[0].upper()}{name[1:]}: not allowed in {NAMES[mode]} (allowed in: {allowed})"
+    )
+    if name.startswith("set") and name != "setupExperiment":
+        refusal += f": value reference {Host(fmu_paths[GEAR]).vr['tau_sun']}"
+    assert python == native == (3, refusal), (python, native)
+
+
+@pytest.fixture(params=["python", "native"])
+def gear(request, fmu_paths, native_paths):
+    return (fmu_paths if request.param == "python" else native_paths)[GEAR]
+
+
+def test_a_state_of_terminated_restores_terminated_into_a_fresh_instance(gear):
+    host = Host(gear, "original")
+    _into(host, "terminated")
+    outputs = host.get("x", "omega_sun")
+    blob = host.fmu.serializeFMUstate(host.fmu.getFMUstate())
+    host.fmu.freeInstance()
+    fresh = Host(gear, "fresh")
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(blob))
+    assert fresh.get("x", "omega_sun") == outputs  # the state's outputs, readable
+    for refused in (lambda: fresh.fmu.doStep(H, H), fresh.fmu.terminate):
+        with pytest.raises(FMICallException):
+            refused()
+    assert "fmi2DoStep: not allowed in Terminated" in fresh.messages()
+    fresh.fmu.reset()  # and Reset leaves Terminated, as always
+    _into(fresh, "stepComplete")
+    fresh.close()
+
+
+def test_a_state_of_initialization_mode_restores_after_an_output_was_read(gear):
+    """Hosts read outputs in Initialization Mode (libcosim, ecos); a state taken then
+    holds no integrated state and restores into that mode."""
+    host = Host(gear)
+    _into(host, "initialization")
+    host.get("x")  # (the start state the parameters so far imply)
+    state = host.fmu.getFMUstate()
+    host.fmu.setFMUstate(state)
+    host.fmu.exitInitializationMode()
+    host.fmu.doStep(0.0, H)
+    host.close()
+
+
+def test_a_state_taken_in_error_resumes_as_step_complete(gear):
+    """A failed step leaves the state before the step: a state taken in Error restores
+    it as Step Complete (the way out of Error other than Reset)."""
+    host = Host(gear)
+    _into(host, "error")
+    state = host.fmu.getFMUstate()
+    host.fmu.setFMUstate(state)
+    host.set(tau_sun=0.0)  # settable again: Step Complete
+    host.fmu.doStep(0.0, H)
+    assert all(abs(v) < 1e6 for v in host.get("x", "omega_sun"))
+    host.close()
+
+
+@pytest.mark.parametrize(
+    "mode,refused_at,reason",
+    [
+        ("Error", "deserialize", "records the mode Error, which no state has"),
+        ("Step Incomplete", "deserialize", "records the mode Step Incomplete, which no state"),
+        (None, "deserialize", "records the mode (none), which no state has"),
+        ("Instantiated", "set", "one taken before initialization must not hold y"),
+    ],
+)
+def test_a_serialized_state_with_a_mode_it_cannot_have_is_refused(
+    fmu_paths, mode, refused_at, reason
+):
+    host = Host(fmu_paths[GEAR], "original")
+    _into(host, "stepComplete")
+    doc = json.loads(host.fmu.serializeFMUstate(host.fmu.getFMUstate()))
+    assert doc["mode"] == "Step Complete"
+    host.fmu.freeInstance()
+    if mode is None:
+        del doc["mode"]
+    else:
+        doc["mode"] = mode
+    fresh = Host(fmu_paths[GEAR], "fresh")
+    with pytest.raises(FMICallException) as err:
+        state = fresh.fmu.deSerializeFMUstate(json.dumps(doc).encode())
+        assert refused_at == "set"
+        fresh.fmu.setFMUstate(state)
+    assert err.value.status == 3
+    assert reason in fresh.messages(), fresh.messages()
+    _into(fresh, "stepComplete")  # refused: the fresh instance is as it was
+    fresh.close()
