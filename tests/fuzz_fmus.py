@@ -108,9 +108,10 @@ def variables(fmu_dir: Path) -> dict:
 
 
 def _value(draw, typ: str, start):
-    if typ == "Integer":
-        if start not in (None, "") and draw.integer(0, 1):
-            return int(float(start)) + draw.choice([-2, -1, 0, 1, 2, 3])
+    if typ == "Integer":  # (an Integer access to any variable: a Boolean's start is "true")
+        number = {"true": 1, "false": 0}.get(start, start)
+        if number not in (None, "") and draw.integer(0, 1):
+            return int(float(number)) + draw.choice([-2, -1, 0, 1, 2, 3])
         return draw.choice(SPECIAL_INTS)
     if typ == "Boolean":
         return draw.choice([0, 1])
