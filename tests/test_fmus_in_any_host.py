@@ -9,45 +9,30 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
+from orchestration.interop import host_steps
 from prhts import SystemParams, fmu_ode
 
 from .fmu_host import Host
 
 MODELS = ("PlanetaryGearTrain", "TorqueConverter")
-STOP = 0.05  # s: about 420 mesh periods
 H = SystemParams().gear.mesh_period / 16
-
-
-def _outputs(path):
-    return [
-        v.name for v in read_model_description(str(path)).modelVariables if v.causality == "output"
-    ]
 
 
 @pytest.fixture(scope="module")
 def fine(fmu_paths):
-    """Each FMU standalone to STOP at a communication step of 1 us (internal steps finer
-    still), and the largest |value| of each output on the way."""
-    runs = {}
-    for model in MODELS:
-        names = _outputs(fmu_paths[model])
-        r = simulate_fmu(str(fmu_paths[model]), stop_time=STOP, output_interval=1e-6, output=names)
-        runs[model] = (r, {n: max(np.max(np.abs(r[n])), 1e-300) for n in names})
-    return runs
+    """Each FMU standalone to 0.05 s at a communication step of 1 us (internal steps
+    finer still), and the largest |value| of each output on the way."""
+    return {model: host_steps.fine_run(fmu_paths[model]) for model in MODELS}
 
 
 @pytest.mark.parametrize("model", MODELS)
-@pytest.mark.parametrize("interval", [1e-5, 1e-4, 1e-3, 1e-2, STOP])
+@pytest.mark.parametrize("interval", host_steps.INTERVALS)
 def test_any_communication_step_gives_the_fine_answer(fmu_paths, fine, model, interval):
     """The internal step is bounded by the dynamics, not by the host's step: at every
-    output interval, and in one step of 0.05 s, every output ends within 1 % (of its
-    largest value) of the fine-step run."""
-    ref, scale = fine[model]
-    names = list(scale)
-    r = simulate_fmu(str(fmu_paths[model]), stop_time=STOP, output_interval=interval, output=names)
-    assert r["time"][-1] == pytest.approx(STOP)
-    for n in names:
-        assert abs(r[n][-1] - ref[n][-1]) <= 0.01 * scale[n], (n, r[n][-1], ref[n][-1])
+    output interval from 1e-5 s, and in one step of 0.05 s, every output ends within 1 %
+    (of its largest value) of the fine-step run."""
+    errors = host_steps.end_errors(fmu_paths[model], interval, fine[model])
+    assert max(errors.values()) <= 0.01, errors
 
 
 @pytest.fixture
@@ -97,7 +82,7 @@ def test_set_input_derivatives_is_accepted_by_fmpy(fmu_paths, fmpy_derivative_sl
         )
         for ramp in (True, False)
     ]
-    out = _outputs(fmu_paths[model])[0]
+    out = host_steps.outputs(fmu_paths[model])[0]
     assert np.all(np.isfinite(runs[0][out]))
     assert runs[0][out][-1] != runs[1][out][-1]
 
