@@ -177,7 +177,8 @@ static const char *bind_api(lib_t lib)
 
 /* The standard library's prefix of the libpython at lib_file (minor version known):
  * Linux <prefix>/lib/python3.<minor>/encodings above the library's folder, Windows the
- * library's folder with Lib\encodings.  0 and `home` set, or -1. */
+ * library's folder with Lib\encodings, or with python3<minor>.zip (the embeddable
+ * distribution: the standard library zipped beside the DLL).  0 and `home` set, or -1. */
 static int find_home(const char *lib_file)
 {
     char dir[sizeof home];
@@ -186,11 +187,15 @@ static int find_home(const char *lib_file)
     for (char *cut = strrchr(dir, SEP); cut != NULL && cut != dir; cut = strrchr(dir, SEP)) {
         *cut = '\0'; /* one folder up */
 #ifdef _WIN32
+        snprintf(probe, sizeof probe, "%s\\python3%d.zip", dir, api.minor);
+        int found = is_file(probe);
         snprintf(probe, sizeof probe, "%s\\Lib\\encodings\\__init__.py", dir);
+        found = found || is_file(probe);
 #else
         snprintf(probe, sizeof probe, "%s/lib/python3.%d/encodings/__init__.py", dir, api.minor);
+        int found = is_file(probe);
 #endif
-        if (is_file(probe)) {
+        if (found) {
             snprintf(home, sizeof home, "%s", dir);
             return 0;
         }
