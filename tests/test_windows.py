@@ -103,7 +103,9 @@ def wine_host(fmu_paths, tmp_path_factory):
         check=True,
     )
 
-    def run(model, env=None, steps=5, vrs=None):
+    def run(model, env=None, steps=5, vrs=None, python_host=None):
+        """c_host.exe on the model's DLL; with ``python_host`` (a Windows python.exe, as
+        Wine names it) tests/ctypes_host.py in that Python instead."""
         unpacked = tmp / model
         if not unpacked.exists():
             with zipfile.ZipFile(fmu_paths[model]) as z:
@@ -120,8 +122,10 @@ def wine_host(fmu_paths, tmp_path_factory):
             "C_HOST_LOGGING": "1",
             **(env or {}),
         }
+        script = "Z:" + str(HERE / "ctypes_host.py").replace("/", "\\")
+        host = [python_host, script] if python_host else [str(exe)]
         return subprocess.run(
-            [wine, str(exe), dll, uri, guid, str(steps), *([vrs] if vrs else [])],
+            [wine, *host, dll, uri, guid, str(steps), *([vrs] if vrs else [])],
             capture_output=True,
             text=True,
             env=clean,
@@ -169,24 +173,29 @@ def _linux64(path, vrs, steps, h=1.5e-5):
     return np.array(values)
 
 
-@pytest.mark.parametrize("found", ["PATH", "PRHTS_FMU_LIBPYTHON"])
+@pytest.mark.parametrize("found", ["PATH", "PRHTS_FMU_LIBPYTHON", "the host's"])
 @pytest.mark.parametrize("model", MODELS)
 def test_a_windows_host_runs_each_fmu_in_a_windows_python_like_linux64(
     wine_host, windows_python, fmu_paths, model, found
 ):
-    """200 steps in a Windows C host under Wine, the slave in a Windows CPython found on
-    the DLL search path or named: every output as linux64 gives it, to 1e-12."""
+    """200 steps under Wine, the slave in a Windows CPython: a C host's, found on the DLL
+    search path or named, or a Python host's own (ctypes, as FMPy calls an FMU): every
+    output as linux64 gives it, to 1e-12."""
     md = Host(fmu_paths[model]).md
     vrs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-    env = (
-        {"WINEPATH": windows_python}
-        if found == "PATH"
-        else {"PRHTS_FMU_LIBPYTHON": windows_python + "\\python311.dll"}
-    )
-    proc = wine_host(model, env, steps=200, vrs=",".join(map(str, vrs)))
+    env = {
+        "PATH": {"WINEPATH": windows_python},
+        "PRHTS_FMU_LIBPYTHON": {"PRHTS_FMU_LIBPYTHON": windows_python + "\\python311.dll"},
+        "the host's": {},
+    }[found]
+    python_host = windows_python + "\\python.exe" if found == "the host's" else None
+    proc = wine_host(model, env, steps=200, vrs=",".join(map(str, vrs)), python_host=python_host)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "the slave runs in Python 3.11." in proc.stdout, proc.stdout
-    assert windows_python in proc.stdout.split("the slave runs in")[1].splitlines()[0]
+    origin = proc.stdout.split("the slave runs in ")[1].splitlines()[0]
+    if python_host:
+        assert origin.startswith("the host's Python 3.11."), origin
+    else:
+        assert origin.startswith("Python 3.11.") and windows_python in origin, origin
     windows = np.array(
         [float(v) for v in re.search(r"^values (.+)$", proc.stdout, re.M)[1].split()]
     )
