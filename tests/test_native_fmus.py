@@ -19,6 +19,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from fmu_host import Host
+from wine import windows_c_host
 
 from fmu.native import generate, translate
 from prhts import fmu_ode
@@ -379,26 +380,10 @@ def test_a_c_host_runs_them_with_every_python_hidden(
     assert all(map(math.isfinite, values))
 
 
-def _wine():
-    wine = shutil.which("wine64") or shutil.which("wine")
-    if wine is None and os.access("/usr/lib/wine/wine64", os.X_OK):  # Debian: not on PATH
-        wine = "/usr/lib/wine/wine64"
-    return wine
-
-
 def test_a_windows_host_under_wine_steps_both_like_linux64(native_paths, c_host, tmp_path):
     """The win64 DLLs in a Windows C host under Wine (a prefix of its own, no Python):
     200 steps of each FMU give linux64's outputs to 1e-12."""
-    from fmu import export_library
-
-    wine, cc = _wine(), export_library.windows_compiler()
-    if wine is None or cc is None:
-        pytest.skip("no Wine or no mingw-w64 here (./build.sh test installs both)")
-    exe = tmp_path / "c_host.exe"
-    subprocess.run(
-        [cc, "-O1", f"-I{export_library.EXPORT}", "-o", str(exe), str(HERE / "c_host.c")],
-        check=True,
-    )
+    wine, exe = windows_c_host(tmp_path)
     for model in MODELS:
         where, guid, xml = _unpacked(native_paths[model], tmp_path / model)
         vrs = _output_vrs(xml)

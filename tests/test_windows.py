@@ -6,7 +6,6 @@ DLL search path or named by PRHTS_FMU_LIBPYTHON, it runs each FMU like linux64."
 
 import os
 import re
-import shutil
 import struct
 import subprocess
 import zipfile
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmu_host import Host
+from wine import windows_c_host
 
 HERE = Path(__file__).resolve().parent
 # the Windows CPython of the Wine runs (./build.sh puts it there)
@@ -86,22 +86,8 @@ def test_the_dll_exports_every_fmi2_function_and_needs_only_windows(fmu_paths, m
 def wine_host(fmu_paths, tmp_path_factory):
     """run(model, env) of a Windows C host (mingw-built tests/c_host.c) under Wine, in a
     Wine prefix of its own, on the unpacked FMU."""
-    from fmu import export_library
-
-    wine = shutil.which("wine64") or shutil.which("wine")
-    for candidate in ("/usr/lib/wine/wine64",):  # Debian's wine64 package: not on PATH
-        if wine is None and os.access(candidate, os.X_OK):
-            wine = candidate
-    cc = export_library.windows_compiler()
-    if wine is None or cc is None:
-        pytest.skip("no Wine or no mingw-w64 here (./build.sh test installs both)")
     tmp = tmp_path_factory.mktemp("wine")
-    exe = tmp / "c_host.exe"
-    subprocess.run(
-        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.EXPORT}", "-o", str(exe)]
-        + [str(HERE / "c_host.c")],
-        check=True,
-    )
+    wine, exe = windows_c_host(tmp)
 
     def run(model, env=None, steps=5, vrs=None, python_host=None):
         """c_host.exe on the model's DLL; with ``python_host`` (a Windows python.exe, as
