@@ -61,7 +61,13 @@ def test_paper_figures_smoke(fmu_paths, tmp_path):
         for ext in ("png", "pdf"):
             assert (out / f"{name}_smoke.{ext}").stat().st_size > 1000, name
             assert not (out / f"{name}.{ext}").exists(), name
-    table = json.loads((out / "sample_points.json").read_text())
+    # and so do its data: a full run's sweeps, labels and table are never replaced
+    for data in ("fig04_bifurcation_Omega.nc", "Omega_sweep_cosim.nc", "sample_points.json"):
+        smoke = data.replace(".", "_smoke.", 1)
+        assert (out / smoke).is_file() and not (out / data).exists(), data
+    assert (out / "regime_map_smoke" / "labels.npy").is_file()
+    assert not (out / "regime_map").exists()
+    table = json.loads((out / "sample_points_smoke.json").read_text())
     titles = [f"Ω = {w}" for w in OMEGA_POINTS] + [f"ζ = {z}" for z in ZETA_POINTS]
     assert sorted(table) == sorted(titles)
     for title in titles:

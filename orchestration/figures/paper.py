@@ -127,12 +127,20 @@ PRESETS = {
 PRESET = {"name": "full"}  # the preset being drawn: marks the figures of the short ones
 
 
+def data_name(name: str) -> str:
+    """The name of a figure, data file or folder of the preset being drawn: a --quick or
+    --smoke run's carry the preset (``<name>_smoke``), so they never replace (or are taken
+    for) a full run's."""
+    preset = PRESET["name"]
+    return name if preset == "full" else f"{name}_{preset}"
+
+
 def save(fig, out: Path, name: str) -> list:
     """PNG and PDF of ``fig``; a --quick or --smoke figure carries the preset in its file
     name (``<name>_smoke.png``) and a note on the figure, so it is never taken for a result."""
     preset = PRESET["name"]
+    name = data_name(name)
     if preset != "full":
-        name = f"{name}_{preset}"
         fig.text(
             0.995,
             0.995,
@@ -272,6 +280,8 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
     ``boundary_curves``) drawn over it."""
     import xarray as xr
 
+    folder = out / data_name("regime_map")  # its sweeps, labels and curves
+
     labels = np.empty((len(zetas), len(omegas)), dtype=object)
     for i, z in enumerate(zetas):
         cfg = SweepConfig(
@@ -287,7 +297,7 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
         )
         path = run_sweep(
             cfg,
-            out / "regime_map" / f"zeta_{z:.4f}.nc",
+            folder / f"zeta_{z:.4f}.nc",
             scheduler=scheduler,
             progress=False,
             replace=True,
@@ -342,9 +352,9 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
     )
     fig.text(0.01, 0.0, "labels: " + criterion_text(lle), fontsize=7, color="0.3", va="bottom")
     fig.get_layout_engine().set(h_pad=0.2)
-    np.save(out / "regime_map" / "labels.npy", labels.astype(str))
+    np.save(folder / "labels.npy", labels.astype(str))
     if curves is not None:
-        (out / "regime_map" / "boundary_curves.json").write_text(json.dumps(curves, indent=1))
+        (folder / "boundary_curves.json").write_text(json.dumps(curves, indent=1))
     return save(fig, out, "regime_map")
 
 
@@ -415,7 +425,7 @@ def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> in
     for name, cfg in sweeps.items():
         # replace: the figures' own sweeps, recomputed when the model or the preset changed
         nc = run_sweep(
-            cfg, out / f"{name}.nc", scheduler=scheduler, progress=progress, replace=True
+            cfg, out / f"{data_name(name)}.nc", scheduler=scheduler, progress=progress, replace=True
         )
         written += save(bifurcation_figure(nc), out, name)
     # sample points (Fig. 5-9, 11-15)
@@ -468,12 +478,15 @@ def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> in
             lle_periods=s.cosim_lle,
             ssp=args.ssp,
         )
-        name = "Omega_sweep_cosim.nc" if preset == "full" else f"Omega_sweep_cosim_{preset}.nc"
         cosim_nc = run_sweep(
-            cosim, out / name, scheduler=scheduler, progress=progress, replace=True
+            cosim,
+            out / f"{data_name('Omega_sweep_cosim')}.nc",
+            scheduler=scheduler,
+            progress=progress,
+            replace=True,
         )
         written += save(
-            overlay_diagram(out / "fig04_bifurcation_Omega.nc", cosim_nc),
+            overlay_diagram(out / f"{data_name('fig04_bifurcation_Omega')}.nc", cosim_nc),
             out,
             "overlay_bifurcation_Omega",
         )
@@ -487,7 +500,7 @@ def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> in
         written += regime_map(
             out, omegas, zetas, s.map_transient, s.map_record, s.map_lle, scheduler, curves
         )
-    (out / "sample_points.json").write_text(json.dumps(table, indent=1))
+    (out / f"{data_name('sample_points')}.json").write_text(json.dumps(table, indent=1))
     for title, row in table.items():
         print(
             f"{title:10s} {row['label']:6s} period {row['period']} residual {row['period_residual']:.1e} K {row['k01']:.2f} LLE {row['lle']:+.2e}/tau"
