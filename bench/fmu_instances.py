@@ -1,4 +1,6 @@
-"""Resident memory over many instantiate / initialise / step / free cycles of each FMU.
+"""Resident memory over many instantiate / initialise / step / FMU state / free cycles of
+each FMU (the state taken, serialized, deserialized, restored and freed; bytes that are not
+a state refused).
 
     python bench/fmu_instances.py [--cycles 1000] [--fmu-dir build/fmu] [--every 100]
 
@@ -42,6 +44,15 @@ def cycle(md, directory, model: str, fail: bool) -> None:
         fmu.exitInitializationMode()
         fmu.doStep(0.0, 1.5e-5)
         fmu.getReal([v.valueReference for v in md.modelVariables if v.causality == "output"])
+        state = fmu.getFMUstate()
+        restored = fmu.deSerializeFMUstate(fmu.serializeFMUstate(state))
+        fmu.setFMUstate(restored)
+        fmu.freeFMUstate(state)
+        fmu.freeFMUstate(restored)
+        try:
+            fmu.deSerializeFMUstate(b"not a state")
+        except FMICallException:
+            pass
         fmu.terminate()
     except FMICallException:
         try:

@@ -22,6 +22,7 @@ from fmu_host import Host
 from wine import windows_c_host
 
 from fmu.native import generate, translate
+from orchestration.interop import host_steps
 from prhts import fmu_ode
 from prhts.operating_point import initial_state, solve_operating_point
 from prhts.parameters import SystemParams
@@ -539,17 +540,10 @@ def test_any_communication_step_gives_the_fine_answer(native_paths, model):
     """As the PythonFMU pair (tests/test_fmus_in_any_host.py): at output intervals of 1e-5
     to 1e-2 s and in one step of 0.05 s every output ends within 1 % (of its largest value)
     of a 1 us run."""
-    from fmpy import simulate_fmu
-
-    path = str(native_paths[model])
-    names = any_host._outputs(path)
-    stop = any_host.STOP
-    ref = simulate_fmu(path, stop_time=stop, output_interval=1e-6, output=names)
-    for interval in (1e-5, 1e-4, 1e-3, 1e-2, stop):
-        r = simulate_fmu(path, stop_time=stop, output_interval=interval, output=names)
-        for n in names:
-            scale = max(np.max(np.abs(ref[n])), 1e-300)
-            assert abs(r[n][-1] - ref[n][-1]) <= 0.01 * scale, (interval, n)
+    fine = host_steps.fine_run(native_paths[model])
+    for interval in host_steps.INTERVALS:
+        errors = host_steps.end_errors(native_paths[model], interval, fine)
+        assert max(errors.values()) <= 0.01, (interval, errors)
 
 
 @pytest.mark.usefixtures("fmpy_derivative_slots")

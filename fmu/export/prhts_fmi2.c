@@ -61,7 +61,7 @@ static PyObject *incref(PyObject *o)
 
 /* --- the component -------------------------------------------------------------------- */
 /* An FMU state: what the slave's _get_fmu_state returned, and the mode it restores
- * (fmi2_modes.h: state_mode; 0 for a deserialized state that names none it may have).
+ * (fmi2_modes.h: state_mode; a deserialized state's is checked by state_mode_valid).
  * Each instance keeps a list of its live states, and a pointer a host hands back is
  * checked against that list by its value: never read through (it may be freed, or not a
  * state at all). */
@@ -372,7 +372,7 @@ static fmi2Status usable_for(Component *c, const char *fmi, int allowed,
         return fmi2Error;
     }
     if (!(c->mode & allowed)) {
-        char why[200];
+        char why[300];
         mode_refusal(c->mode, allowed, vr, nvr, why, sizeof why);
         logf_(c, fmi2Error, "%s: %s", fmi, why);
         return fmi2Error;

@@ -92,7 +92,7 @@ static int allowed(Instance *c, const char *function, int modes)
     if (c == NULL)
         return 0;
     if (!(c->mode & modes)) {
-        char why[200];
+        char why[300];
         mode_refusal(c->mode, modes, NULL, 0, why, sizeof why);
         logf_(c, fmi2Error, "%s: %s", function, why);
         return 0;
