@@ -18,6 +18,7 @@ EXPORT = Path(__file__).resolve().parent / "export"
 SOURCE = EXPORT / "prhts_fmi2.c"
 SOURCES = [SOURCE, EXPORT / "python_runtime.c"]
 FLAGS = ["-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-fvisibility=hidden", "-std=gnu11"]
+EXTRA_FLAGS_ENV = "PRHTS_EXPORT_CFLAGS"  # more flags for the linux64 library (sanitizers)
 
 
 class ExportLibraryError(RuntimeError):
@@ -66,7 +67,9 @@ def command(out: Path, platform: str = "linux64") -> list[str]:
             "-Wl,--disable-auto-image-base",
             "-ladvapi32",
         ]
-    return [compiler(), *FLAGS, *sources, "-ldl", "-lpthread"]
+    # e.g. "-fsanitize=address,undefined -fno-sanitize-recover=all" (docs/pythonfmu_faults.md)
+    extra = os.environ.get(EXTRA_FLAGS_ENV, "").split()
+    return [compiler(), *FLAGS, *extra, *sources, "-ldl", "-lpthread"]
 
 
 def build(out: Path, platform: str = "linux64") -> Path:

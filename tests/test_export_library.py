@@ -27,6 +27,16 @@ def test_compiles_without_warnings(tmp_path):
     assert proc.stderr.strip() == "", proc.stderr
 
 
+def test_extra_flags_reach_the_linux64_compile(tmp_path, monkeypatch):
+    """PRHTS_EXPORT_CFLAGS (a sanitizer build for the fuzzer, docs/pythonfmu_faults.md)."""
+    if shutil.which("nm") is None:
+        pytest.skip("no nm")
+    monkeypatch.setenv(export_library.EXTRA_FLAGS_ENV, "-fsanitize=address -fno-omit-frame-pointer")
+    lib = export_library.build(tmp_path / "lib.so")
+    symbols = subprocess.run(["nm", "-D", str(lib)], capture_output=True, text=True).stdout
+    assert "__asan_init" in symbols
+
+
 @pytest.mark.parametrize("model", ["PlanetaryGearTrain", "TorqueConverter"])
 def test_fmu_carries_our_linux64_and_win64_binaries(fmu_paths, model, tmp_path):
     """Our library for both platforms, and nothing of the building machine in it (no
