@@ -182,3 +182,24 @@ def test_a_serialized_state_with_a_mode_it_cannot_have_is_refused(
     assert reason in fresh.messages(), fresh.messages()
     _into(fresh, "stepComplete")  # refused: the fresh instance is as it was
     fresh.close()
+
+
+@pytest.mark.parametrize("mode", ["terminated", "error"])
+def test_a_set_after_the_end_is_refused_for_the_mode_before_the_value(
+    fmu_paths, native_paths, mode
+):
+    """An out-of-range substeps in Terminated or Error: both variants say that nothing can
+    be set now (not that the value is out of range), in the same words."""
+    results = []
+    for path in (fmu_paths[GEAR], native_paths[GEAR]):
+        host = Host(path)
+        _into(host, mode)
+        n = len(host.log)
+        with pytest.raises(FMICallException):
+            host.fmu.setInteger([host.vr["substeps"]], [0])
+        results.append([m for s, m in host.log[n:] if s == 3])
+        host.fmu.freeInstance()
+    vr = Host(fmu_paths[GEAR]).vr["substeps"]
+    allowed = "Instantiated, Initialization Mode, Step Complete"
+    expected = f"fmi2SetInteger: not allowed in {NAMES[mode]} (allowed in: {allowed})"
+    assert results[0] == results[1] == [f"{expected}: value reference {vr}"], results

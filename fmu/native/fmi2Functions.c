@@ -626,9 +626,11 @@ PRHTS_EXPORT fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueRefe
 PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer value[])
 {
-    ENTER("fmi2SetInteger", MODE_ANY) /* (the mode: settable, in set_values) */
+    ENTER("fmi2SetInteger", MODE_ANY) /* (the mode: settable, below) */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return fail(c, "fmi2SetInteger", "%zu value references but no array", nvr);
+    if (!settable(c, "fmi2SetInteger", vr, nvr)) /* (before substeps' own range) */
+        return fmi2Error;
     for (size_t i = 0; i < nvr; i++) {
         double x = (double)value[i];
         const prhts_variable *v = find(vr[i]);
