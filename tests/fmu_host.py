@@ -16,12 +16,22 @@ def _unpacked(path):
     return _cache[key]
 
 
+def model_description(path):
+    """The FMU's model description (read and unpacked once per path, no instance made)."""
+    return _unpacked(path)[0]
+
+
+def value_references(path) -> dict:
+    """name -> value reference of every variable of the FMU at ``path``."""
+    return {v.name: v.valueReference for v in model_description(path).modelVariables}
+
+
 class Host:
     """One FMU instance whose log messages land in ``self.log`` as (status, text)."""
 
     def __init__(self, path, name="instance"):
         self.md, directory = _unpacked(path)
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.vr = value_references(path)
         self.log = []
 
         self._callbacks = make_callbacks(self.log)

@@ -7,7 +7,7 @@ import json
 
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmu_host import Host
+from fmu_host import Host, value_references
 
 GEAR = "PlanetaryGearTrain"
 H = 1e-5
@@ -99,7 +99,7 @@ def test_each_call_is_allowed_where_fmi_allows_it_in_both_variants(
         f"fmi2{name[0].upper()}{name[1:]}: not allowed in {NAMES[mode]} (allowed in: {allowed})"
     )
     if name.startswith("set") and name != "setupExperiment":
-        refusal += f": value reference {Host(fmu_paths[GEAR]).vr['tau_sun']}"
+        refusal += f": value reference {value_references(fmu_paths[GEAR])['tau_sun']}"
     assert python == native == (3, refusal), (python, native)
 
 
@@ -199,7 +199,7 @@ def test_a_set_after_the_end_is_refused_for_the_mode_before_the_value(
             host.fmu.setInteger([host.vr["substeps"]], [0])
         results.append([m for s, m in host.log[n:] if s == 3])
         host.fmu.freeInstance()
-    vr = Host(fmu_paths[GEAR]).vr["substeps"]
+    vr = value_references(fmu_paths[GEAR])["substeps"]
     allowed = "Instantiated, Initialization Mode, Step Complete"
     expected = f"fmi2SetInteger: not allowed in {NAMES[mode]} (allowed in: {allowed})"
     assert results[0] == results[1] == [f"{expected}: value reference {vr}"], results

@@ -5,7 +5,7 @@ stays usable afterwards."""
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2FMUstate
-from fmu_host import Host
+from fmu_host import Host, model_description
 
 GEAR, CONV = "PlanetaryGearTrain", "TorqueConverter"
 
@@ -97,7 +97,8 @@ def test_error_state_refuses_steps_until_reset(fmu_paths):
 def test_start_state_ignores_the_inputs_at_initialization(fmu_paths, model, inputs):
     """Hosts that set every connector to 0 before fmi2ExitInitializationMode (FMPy's
     simulate_ssp) get the same start state as hosts that set the operating point."""
-    outputs = [v.name for v in Host(fmu_paths[model]).md.modelVariables if v.causality == "output"]
+    variables = model_description(fmu_paths[model]).modelVariables
+    outputs = [v.name for v in variables if v.causality == "output"]
     states = []
     for values in ({}, dict.fromkeys(inputs, 0.0)):
         host = Host(fmu_paths[model])

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_host import Host
+from fmu_host import Host, model_description
 from wine import windows_c_host
 
 HERE = Path(__file__).resolve().parent
@@ -175,8 +175,8 @@ def test_a_windows_host_runs_each_fmu_in_a_windows_python_like_linux64(
     by PRHTS_FMU_LIBPYTHON or found on the DLL search path, or a Python host's own
     (ctypes, as FMPy calls an FMU): every output as linux64 gives it, to 1e-12."""
     windows_python, dll = _windows_python(minor)
-    md = Host(fmu_paths[model]).md
-    vrs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    variables = model_description(fmu_paths[model]).modelVariables
+    vrs = [v.valueReference for v in variables if v.causality == "output"]
     env = {
         "PATH": {"WINEPATH": windows_python},
         "named": {"PRHTS_FMU_LIBPYTHON": windows_python + "\\" + dll},

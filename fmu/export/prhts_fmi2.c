@@ -1498,9 +1498,8 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUst
 /* The serialized state (a new bytes object), or NULL after logging why. */
 static PyObject *serialized(Component *c, const char *fmi, State *state)
 {
-    PyObject *b = invoke(c, fmi, "_fmu_state_to_bytes",
-                         pack(2, incref(state->obj), api.PyUnicode_FromString(mode_name(state->mode))),
-                         0);
+    PyObject *mode = api.PyUnicode_FromString(mode_name(state->mode));
+    PyObject *b = invoke(c, fmi, "_fmu_state_to_bytes", pack(2, incref(state->obj), mode), 0);
     if (b == NULL)
         return NULL;
     char *data;
