@@ -54,12 +54,12 @@ def warm(client, cfg) -> float:
 
 def timed_sweeps(cfg, workers: int, repeats: int, tmp) -> tuple[list, float]:
     """Wall times of ``repeats`` identical sweeps on an already started, warmed cluster."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
+
+    from orchestration.sweeps.runner import local_cluster
 
     with (
-        LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-        ) as cluster,
+        local_cluster(workers) as cluster,
         Client(cluster) as client,
     ):
         startup = warm(client, cfg)

@@ -152,6 +152,10 @@ def main(argv=None) -> int:
         build_all, errors = build_pair, ()
         default, failed, target = "build/fmu", "the FMUs' export library", "the FMUs"
     out = getattr(args, "out", None) or Path(default)
+    try:  # an output folder that cannot be made is bad input, refused before any work
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        parser.error(f"--out {out}: cannot make {err.filename}: {err.strerror}")
     try:
         for path in build_all(out):
             print(path)

@@ -1,4 +1,4 @@
-"""Every command rejects bad input with one line and a nonzero exit within a minute: never a
+"""Every command rejects bad input with one line and exit status 2 within a minute: never a
 traceback, never a hang, never status 0, and the files in the folder it runs in stay as
 they were.  Each case runs ``prhts COMMAND ...`` in its own child process."""
 
@@ -81,7 +81,6 @@ BAD = {
     "build-fmus-native-out-unwritable": ["build-fmus", "--native", "--out", "/proc/fmu"],
     "build-fmus-unknown-flag": ["build-fmus", "--natve"],
 }
-# usage errors found before any work exit 2 (every case above exits nonzero)
 EXIT_2 = (
     "sweep-max-transient-below",
     "sample-points-max-transient",
@@ -120,8 +119,7 @@ def test_bad_input_is_one_line_and_a_nonzero_exit(case, files):
     assert proc.returncode not in (0, None), proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr, proc.stderr
     assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
-    if case in EXIT_2:
-        assert proc.returncode == 2, proc.stderr
+    assert proc.returncode == 2, proc.stderr  # every case is bad input found before any work
 
 
 def test_the_table_covers_every_command():

@@ -170,21 +170,26 @@ def test_a_string_that_is_not_utf8_is_an_error_and_the_instance_stays(
     host.close()
 
 
-def test_state_pointers_are_checked_without_reading_through_them(fmu_paths):
-    """A freed state, and a state passed where its address belongs (as fmusim 0.0.39 does
-    to fmi2FreeFMUstate), are errors, not reads of freed or foreign memory."""
-    host = Host(fmu_paths["TorqueConverter"], "pointers")
+@pytest.mark.parametrize("variant", ["pythonfmu", "native"])
+def test_state_pointers_are_checked_without_reading_through_them(request, variant):
+    """A freed state is an error, not a read of freed memory; a live state passed where its
+    address belongs (as fmusim 0.0.39 does to fmi2FreeFMUstate) is recognised by its value
+    alone and freed, with a warning, so that fmusim's FMU-state workflow runs."""
+    paths = request.getfixturevalue("fmu_paths" if variant == "pythonfmu" else "native_paths")
+    host = Host(paths["TorqueConverter"])
     host.init()
     freed = host.fmu.getFMUstate()
     host.fmu.freeFMUstate(freed)
     with pytest.raises(FMICallException):
         host.fmu.setFMUstate(freed)
-    live = host.fmu.getFMUstate()
-    misused = ctypes.cast(live, ctypes.POINTER(ctypes.c_void_p))
-    assert host.fmu.dll.fmi2FreeFMUstate(host.fmu.component, misused) == 3
-    assert "not a live FMU state" in host.messages()
-    host.fmu.setFMUstate(live)  # still live and usable
-    host.fmu.freeFMUstate(live)
+    kept, misused = host.fmu.getFMUstate(), host.fmu.getFMUstate()
+    as_address = ctypes.cast(misused, ctypes.POINTER(ctypes.c_void_p))
+    assert host.fmu.dll.fmi2FreeFMUstate(host.fmu.component, as_address) == 0  # fmi2OK
+    assert any(s == 1 and "instead of its address" in text for s, text in host.log), host.log
+    with pytest.raises(FMICallException):  # freed: no longer a live state
+        host.fmu.setFMUstate(misused)
+    host.fmu.setFMUstate(kept)  # the other state is untouched
+    host.fmu.freeFMUstate(kept)
     host.fmu.doStep(0.0, H)
     host.close()
 

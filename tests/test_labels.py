@@ -14,13 +14,13 @@ def sweeps(fmu_paths, tmp_path_factory):
     """Both engines at one point of each regime of the Ω sweep at ζ = 0.035, with the main
     job's settings (fresh starts, at least 1500 transient periods until settled, 200
     recorded) and λ."""
-    from dask.distributed import LocalCluster
+    from orchestration.sweeps.runner import local_cluster
 
     tmp = tmp_path_factory.mktemp("labels")
     ssp = write_prhts_ssp(tmp / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
     # Ω = 1.10, 1.19, 1.28, 1.37, 1.46: P1, P2, QP, chaos, chaos (docs/sweep.md)
     out = {}
-    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+    with local_cluster(2) as cluster:
         for engine in ("monolithic", "cosim"):
             cfg = SweepConfig(
                 parameter="Omega",

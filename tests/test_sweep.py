@@ -15,6 +15,7 @@ import xarray as xr
 from orchestration.cosim import write_prhts_ssp
 from orchestration.errors import CoSimulationError
 from orchestration.sweep import SweepConfig, main, run_sweep
+from orchestration.sweeps.runner import local_cluster
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -22,11 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def scheduler():
     """An existing Dask cluster, reached by address like a user's --scheduler."""
-    from dask.distributed import LocalCluster
-
-    cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    )
+    cluster = local_cluster(2)
     yield cluster.scheduler_address
     cluster.close()
 
@@ -250,13 +247,9 @@ def test_unreachable_scheduler(capsys, tmp_path):
 def test_cosim_points_on_a_threaded_worker_match_a_single_threaded_run(ssp, tmp_path, scheduler):
     """Two threads of one worker never share FMU instances: their points are bit-identical
     to those of single-threaded workers (``dask worker`` starts several threads)."""
-    from dask.distributed import LocalCluster
-
     cfg = small(engine="cosim", points=4, transient=20, ssp=str(ssp))
     reference = run_sweep(cfg, tmp_path / "reference.nc", scheduler=scheduler, progress=False)
-    with LocalCluster(
-        n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None
-    ) as cluster:
+    with local_cluster(1, threads_per_worker=2) as cluster:
         threaded = run_sweep(
             cfg, tmp_path / "threaded.nc", scheduler=cluster.scheduler_address, progress=False
         )
@@ -316,15 +309,11 @@ def test_a_sweep_whose_workers_are_all_gone_says_so(tmp_path, monkeypatch):
     """All workers lost mid-sweep: after WORKER_TIMEOUT a one-line error, not a silent wait."""
     import threading
 
-    from dask.distributed import LocalCluster
-
     from orchestration.sweeps import runner
 
     monkeypatch.setattr(runner, "WORKER_TIMEOUT", 3)
     cfg = small(points=6, transient=1_000_000)  # ~40 s per point: still running at the loss
-    with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
+    with local_cluster(1) as cluster:
         threading.Timer(4.0, lambda: cluster.scale(0)).start()
         began = time.monotonic()
         with pytest.raises(CoSimulationError, match="no Dask worker for 3 s"):

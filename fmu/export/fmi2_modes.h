@@ -100,4 +100,14 @@ static inline int restored_mode(int mode, int recorded)
     return recorded == MODE_INSTANTIATED ? mode : recorded;
 }
 
+/* fmi2FreeFMUstate takes the address of the host's state variable.  fmusim 0.0.39 (the
+ * Reference-FMUs' simulator) passes the state itself; a host's variable can never lie at
+ * the address of one of the instance's live states, so that call is recognised by the
+ * pointer's value alone, the state freed, and the fault said at warning level.  The call
+ * returns fmi2OK: fmusim stops at any status above OK, and its FMU-state workflow would
+ * fail on a state it did get right. */
+#define STATE_NOT_ITS_ADDRESS                                                                  \
+    "given a live FMU state itself instead of its address (a host fault, as in fmusim "       \
+    "0.0.39); that state is freed"
+
 #endif

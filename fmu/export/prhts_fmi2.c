@@ -1380,11 +1380,19 @@ PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference 
 
 /* --- FMU states ------------------------------------------------------------------------- */
 /* The live state of c that s points to, or NULL (then logged): s is compared, not read. */
-static State *valid_state(Component *c, const char *fmi, fmi2FMUstate s)
+static State *live_state(Component *c, fmi2FMUstate s)
 {
     for (State *state = c->states; state != NULL; state = state->next)
         if (state == s)
             return state;
+    return NULL;
+}
+
+static State *valid_state(Component *c, const char *fmi, fmi2FMUstate s)
+{
+    State *state = live_state(c, s);
+    if (state != NULL)
+        return state;
     logf_(c, fmi2Error, "%s: not a live FMU state of this instance (NULL, freed or foreign)",
           fmi);
     return NULL;
@@ -1485,7 +1493,15 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUst
     Component *c = comp;
     if (c == NULL)
         return fmi2Error;
-    if (FMUstate == NULL || *FMUstate == NULL)
+    if (FMUstate == NULL)
+        return fmi2OK;
+    State *given = live_state(c, (fmi2FMUstate)FMUstate);
+    if (given != NULL) { /* see STATE_NOT_ITS_ADDRESS */
+        logf_(c, fmi2Warning, "fmi2FreeFMUstate: %s", STATE_NOT_ITS_ADDRESS);
+        drop_state(c, given);
+        return fmi2OK;
+    }
+    if (*FMUstate == NULL)
         return fmi2OK;
     State *state = valid_state(c, "fmi2FreeFMUstate", *FMUstate);
     if (state == NULL)

@@ -906,22 +906,35 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     return fmi2OK;
 }
 
+/* Unlink and free one of c's live states. */
+static void free_state(Instance *c, fmi2FMUstate s)
+{
+    for (State **k = &c->states; *k != NULL; k = &(*k)->next)
+        if ((void *)*k == s) {
+            State *dead = *k;
+            *k = dead->next;
+            free(dead);
+            return;
+        }
+}
+
 PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
 {
     ENTER("fmi2FreeFMUstate", MODE_ANY)
     if (FMUstate == NULL)
-        return fail(c, "fmi2FreeFMUstate", "no state (NULL)");
+        return fmi2OK;
+    if (live_state(c, (fmi2FMUstate)FMUstate) != NULL) { /* see STATE_NOT_ITS_ADDRESS */
+        logf_(c, fmi2Warning, "fmi2FreeFMUstate: %s", STATE_NOT_ITS_ADDRESS);
+        free_state(c, (fmi2FMUstate)FMUstate);
+        return fmi2OK;
+    }
     if (*FMUstate == NULL)
         return fmi2OK;
-    for (State **k = &c->states; *k != NULL; k = &(*k)->next)
-        if ((void *)*k == *FMUstate) {
-            State *dead = *k;
-            *k = dead->next;
-            free(dead);
-            *FMUstate = NULL;
-            return fmi2OK;
-        }
-    return fail(c, "fmi2FreeFMUstate", "not a live FMU state of this instance");
+    if (live_state(c, *FMUstate) == NULL)
+        return fail(c, "fmi2FreeFMUstate", "not a live FMU state of this instance");
+    free_state(c, *FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
 }
 
 /* serialized: magic, the GUID's hash, mode, n_y, n_inputs, then time, inputs and y as

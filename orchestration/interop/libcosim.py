@@ -103,6 +103,12 @@ class LibcosimResult:
             )
 
 
+def _missing_input(fmu_dir: str | Path, ssp: str | Path | None) -> Path | None:
+    """The first FMU (or the SSP) that a run on ``fmu_dir`` (or ``ssp``) needs and is not there."""
+    paths = [ssp] if ssp is not None else [Path(fmu_dir) / f for f in FMU_FILES.values()]
+    return next((Path(p) for p in paths if not Path(p).is_file()), None)
+
+
 def run_libcosim(
     fmu_dir: str | Path,
     values: dict,
@@ -132,9 +138,9 @@ def run_libcosim(
     from libcosimpy.CosimSlave import CosimLocalSlave
 
     # libcosim crashes (SIGSEGV) on a missing FMU or SSP file: check them first
-    for path in [ssp] if ssp is not None else [Path(fmu_dir) / f for f in FMU_FILES.values()]:
-        if not Path(path).is_file():
-            raise FileNotFoundError(f"libcosim: no such file: {path}")
+    missing = _missing_input(fmu_dir, ssp)
+    if missing is not None:
+        raise FileNotFoundError(f"libcosim: no such file: {missing}")
     if not step_size > 0:
         raise ValueError(f"libcosim: step size must be > 0 (got {step_size})")
     log_output_level(CosimLogLevel.WARNING)
@@ -316,6 +322,9 @@ def main(argv=None) -> int:
     parser.add_argument("--min-step", type=float, help="ECCO minimum step, s")
     parser.add_argument("--max-step", type=float, help="ECCO maximum step, s")
     args = parser.parse_args(argv)
+    missing = _missing_input(args.fmu_dir, args.ssp)
+    if missing is not None:
+        parser.error(f"no such file: {missing} (give --fmu-dir or --ssp)")
     try:
         params = SystemParams()
         m = args.steps_per_period

@@ -23,7 +23,7 @@ from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes
 from .config import CONTINUATION, SweepConfig
 from .point import ENGINES
-from .runner import run_sweep, summary
+from .runner import check_scheduler_address, run_sweep, summary
 from .store import ResultStore
 
 
@@ -159,6 +159,13 @@ def _prepare(args) -> tuple[SweepConfig, Path]:
     if args.figure:
         check_output_file(args.figure, "--figure", FIGURE_SUFFIXES)
     config.validate()
+    if args.scheduler:
+        check_scheduler_address(args.scheduler)
     if not args.replace:  # another sweep's or a foreign file: refused now
-        ResultStore(out, config.manifest())
+        try:
+            ResultStore(out, config.manifest())
+        except OSError as err:  # its parts folder cannot be made
+            raise CoSimulationError(
+                f"--out {out}: cannot make {err.filename}: {err.strerror}"
+            ) from None
     return config, out

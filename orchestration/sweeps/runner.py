@@ -17,7 +17,7 @@ WORKER_TIMEOUT = 60  # s to wait for a first worker of an existing cluster
 
 def connect(scheduler: str | None, workers: int | None):
     """A Dask client: to ``scheduler`` if given, else to a new local cluster."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     if scheduler:
         try:
@@ -36,18 +36,24 @@ def connect(scheduler: str | None, workers: int | None):
         return client, None
     if workers is not None and workers < 1:
         raise CoSimulationError(f"workers must be >= 1 (got {workers})")
-    n = workers or os.cpu_count() or 1
-    # no dashboard; and the scheduler's HTTP server (health, metrics), which distributed
-    # starts even without one, on a free local port instead of 8787, so that a second
-    # sweep or another Dask user on the machine gives no "Port 8787 is already in use"
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
+    cluster = local_cluster(workers or os.cpu_count() or 1)
+    return Client(cluster), cluster
+
+
+def local_cluster(workers: int, threads_per_worker: int = 1):
+    """A local Dask cluster of ``workers`` processes, quiet on the network: no dashboard,
+    and the scheduler's HTTP server (health, metrics), which distributed starts even without
+    one, on a free local port instead of 8787, so that a second sweep or another Dask user
+    on the machine gives no "Port 8787 is already in use"."""
+    from dask.distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=workers,
+        threads_per_worker=threads_per_worker,
         processes=True,
         dashboard_address=None,
         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
     )
-    return Client(cluster), cluster
 
 
 def check_scheduler_address(address: str) -> None:
