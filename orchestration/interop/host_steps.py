@@ -49,15 +49,21 @@ def end_errors(path: Path, interval: float, fine, stop: float = STOP) -> dict[st
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    paths = [Path(a) for a in args] or sorted(Path("build/fmu").glob("*.fmu"))
+    from ..cliutil import Parser
+
+    parser = Parser(
+        description="each FMU in FMPy's simulate_fmu at host communication steps from 1e-5 s "
+        "to 0.05 s, against a run at 1 us"
+    )
+    parser.add_argument(
+        "fmus", nargs="*", type=Path, help="FMUs to step (default: build/fmu/*.fmu)"
+    )
+    paths = parser.parse_args(argv).fmus or sorted(Path("build/fmu").glob("*.fmu"))
     if not paths:
-        print("error: no FMU given and none in build/fmu (prhts build-fmus)", file=sys.stderr)
-        return 2
+        parser.error("no FMU given and none in build/fmu (prhts build-fmus)")
     for path in paths:
         if not path.is_file():
-            print(f"error: no FMU at {path}", file=sys.stderr)
-            return 2
+            parser.error(f"no FMU at {path}")
     for path in paths:
         fine = fine_run(path)
         cells = [f"{h:g} s: {max(end_errors(path, h, fine).values()):.1e}" for h in INTERVALS]

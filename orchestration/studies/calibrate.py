@@ -275,7 +275,12 @@ def search(structure: str, rng, budget: float, log, spread: float = 0.12) -> dic
 def main(argv=None) -> int:
     ap = Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0, help="random seed")
-    ap.add_argument("--structures", nargs="*", default=list(DEFAULT_STRUCTURES))
+    ap.add_argument(
+        "--structures",
+        nargs="*",
+        default=list(DEFAULT_STRUCTURES),
+        help="model structures to search (planet phasing, stiffness waveform)",
+    )
     ap.add_argument("--out", default="docs/calibration", help="folder of the calibration record")
     ap.add_argument("--budget", type=float, default=540.0, help="stop after this many seconds")
     ap.add_argument("--evaluate", help="JSON of parameter changes: evaluate this one set")

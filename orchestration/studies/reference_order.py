@@ -49,7 +49,7 @@ def section_errors(
 
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(description=__doc__.splitlines()[0])
-    parser.add_argument("--Omega", type=float, default=1.3)
+    parser.add_argument("--Omega", type=float, default=1.3, help="mesh frequency ratio")
     parser.add_argument("--zeta", type=float, default=0.05, help="mesh damping ratio")
     add_parameter_options(parser, "other parameters")
     parser.add_argument("--periods", type=positive_int, default=20, help="periods compared")

@@ -150,7 +150,11 @@ def table_markdown(rows: list[dict], engines: tuple) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(prog="prhts sample-points", description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--engines", nargs="+", choices=tuple(ENGINE_TITLES), default=["monolithic", "cosim"]
+        "--engines",
+        nargs="+",
+        choices=tuple(ENGINE_TITLES),
+        default=["monolithic", "cosim"],
+        help="engines to label the points with",
     )
     add_parameter_options(parser)
     parser.add_argument(
