@@ -195,7 +195,13 @@ def test_wrong_guid_is_refused(fmu_paths):
     log = []
     with pytest.raises(Exception, match="Failed to instantiate"):
         fmu.instantiate(callbacks=make_callbacks(log))
-    assert log == [(3, f"fmi2Instantiate: GUID {{not-this-fmu}} is not this FMU's ({md.guid})")]
+    assert log == [
+        (
+            3,
+            f"fmi2Instantiate: GUID {{not-this-fmu}} is not this FMU's {md.guid} "
+            "(a model description of another build?)",
+        )
+    ]
 
 
 def test_a_python_host_runs_the_slave_in_its_own_interpreter(fmu_paths):

@@ -203,3 +203,135 @@ def test_a_set_after_the_end_is_refused_for_the_mode_before_the_value(
     allowed = "Instantiated, Initialization Mode, Step Complete"
     expected = f"fmi2SetInteger: not allowed in {NAMES[mode]} (allowed in: {allowed})"
     assert results[0] == results[1] == [f"{expected}: value reference {vr}"], results
+
+
+def _raw(host, call):
+    """(status, log lines of the call) of a raw call on the instance: ``call(dll, c)``."""
+    n = len(host.log)
+    status = call(host.fmu.dll, host.fmu.component)
+    return status, [m for s, m in host.log[n:] if s != 0]
+
+
+def _status_kind(dll, c, getter, kind):
+    import ctypes
+
+    value = {
+        "fmi2GetStatus": ctypes.c_int(),
+        "fmi2GetRealStatus": ctypes.c_double(),
+        "fmi2GetIntegerStatus": ctypes.c_int(),
+        "fmi2GetBooleanStatus": ctypes.c_int(),
+        "fmi2GetStringStatus": ctypes.c_char_p(),
+    }[getter]
+    return getattr(dll, getter)(c, kind, ctypes.byref(value))
+
+
+def _categories(*names):
+    import ctypes
+
+    return (ctypes.c_char_p * len(names))(*[n.encode() for n in names])
+
+
+MISUSE = {
+    # status inquiries the FMU has no answer to: fmi2Discard (FMI 2.0)
+    "status": lambda d, c: _status_kind(d, c, "fmi2GetStatus", 0),
+    "real-status-do-step": lambda d, c: _status_kind(d, c, "fmi2GetRealStatus", 0),
+    "integer-status": lambda d, c: _status_kind(d, c, "fmi2GetIntegerStatus", 0),
+    "boolean-status-pending": lambda d, c: _status_kind(d, c, "fmi2GetBooleanStatus", 1),
+    "string-status": lambda d, c: _status_kind(d, c, "fmi2GetStringStatus", 3),
+    "cancel-step": lambda d, c: d.fmi2CancelStep(c),
+    "unknown-log-category": lambda d, c: d.fmi2SetDebugLogging(c, 1, 1, _categories("nope")),
+    "known-log-categories": lambda d, c: d.fmi2SetDebugLogging(
+        c, 1, 2, _categories("logAll", "logStatusError")
+    ),
+    "state-size-of-no-state": lambda d, c: d.fmi2SerializedFMUstateSize(c, None, None),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MISUSE))
+def test_both_variants_answer_a_misuse_alike(fmu_paths, native_paths, case):
+    """Status, and log lines in the same words, of the same call in the same mode."""
+    answers = []
+    for path in (fmu_paths[GEAR], native_paths[GEAR]):
+        host = Host(path)
+        _into(host, "stepComplete")
+        answers.append(_raw(host, MISUSE[case]))
+        host.close()
+    assert answers[0] == answers[1], answers
+    expected = {"cancel-step": 3, "unknown-log-category": 3, "known-log-categories": 0}
+    assert answers[0][0] == expected.get(case, 3 if case.startswith("state") else 2)
+
+
+@pytest.mark.parametrize(
+    "name,value,kind",
+    [("zeta", -1.0, "real"), ("zeta", 1e300, "real"), ("n_planets", 0, "integer")],
+)
+def test_both_variants_refuse_a_parameter_in_the_same_words(
+    fmu_paths, native_paths, name, value, kind
+):
+    """The value in the message as Python writes it (the PythonFMU pair's is Python's):
+    -1.0, 1e+300, and an Integer's 0."""
+    lines = []
+    for path in (fmu_paths[GEAR], native_paths[GEAR]):
+        host = Host(path)
+        n = len(host.log)
+        with pytest.raises(FMICallException):
+            host.set(**{name: value})
+        lines.append([m for s, m in host.log[n:] if s == 3])
+        host.close()
+    assert lines[0] == lines[1], lines
+    assert f"(got {value!r})" in lines[0][0]
+
+
+def test_both_variants_refuse_a_state_size_without_a_place_for_it(fmu_paths, native_paths):
+    answers = []
+    for path in (fmu_paths[GEAR], native_paths[GEAR]):
+        host = Host(path)
+        _into(host, "stepComplete")
+        state = host.fmu.getFMUstate()
+        answers.append(_raw(host, lambda d, c, s=state: d.fmi2SerializedFMUstateSize(c, s, None)))
+        host.close()
+    assert answers[0] == answers[1] == (3, ["fmi2SerializedFMUstateSize: NULL pointer to the size"])
+
+
+@pytest.mark.parametrize("name,guid", [(b"", "own"), (None, "own"), (b"x", None), (b"x", "other")])
+def test_both_variants_refuse_an_instance_without_a_name_or_its_guid(
+    fmu_paths, native_paths, name, guid
+):
+    """FMI 2.0: instanceName is a non-empty string, the GUID the model description's."""
+    import ctypes
+    from pathlib import Path
+
+    from orchestration.cosim.fmu_unit import make_callbacks
+
+    for path in (fmu_paths[GEAR], native_paths[GEAR]):
+        host = Host(path)  # (its library loaded, its folder unpacked)
+        log = []
+        callbacks = make_callbacks(log)
+        given = {"own": host.md.guid.encode(), "other": b"{not-this-one}", None: None}[guid]
+        uri = Path(host.fmu.unzipDirectory, "resources").as_uri().encode()
+        c = host.fmu.dll.fmi2Instantiate(name, 1, given, uri, ctypes.byref(callbacks), 0, 1)
+        assert c is None, (path.name, name, guid)
+        assert [s for s, _ in log] == [3], log
+        host.close()
+
+
+@pytest.mark.parametrize("native", [False, True])
+def test_a_repeated_or_skipped_step_is_refused_at_any_time(fmu_paths, native_paths, native):
+    """At t = 1e5 s with steps of 1e-5 s (t/h = 1e10) a repeated step and one that skips
+    six are refused (the round-off allowance is at most half a step), in both variants;
+    a host's t = n h, off by round-off, is taken."""
+    host = Host((native_paths if native else fmu_paths)[GEAR])
+    start = 1e5
+    host.fmu.setupExperiment(startTime=start)
+    host.fmu.enterInitializationMode()
+    host.fmu.exitInitializationMode()
+    host.fmu.doStep(start, H)
+    for wrong in (start, start + 7 * H):
+        with pytest.raises(FMICallException):
+            host.fmu.doStep(wrong, H)
+        assert f"communication point t = {wrong!r} s is not the instance's time" in (
+            host.messages()
+        )
+    host.fmu.doStep(start + 1 * H, H)  # t = n h as a host counts it
+    host.fmu.doStep(start + 2 * H, H)
+    host.close()

@@ -10,7 +10,9 @@
 #ifndef PRHTS_FMI2_MODES_H
 #define PRHTS_FMI2_MODES_H
 
+#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 enum {
@@ -109,5 +111,73 @@ static inline int restored_mode(int mode, int recorded)
 #define STATE_NOT_ITS_ADDRESS                                                                  \
     "given a live FMU state itself instead of its address (a host fault, as in fmusim "       \
     "0.0.39); that state is freed"
+
+/* The status inquiries: fmi2DoStep is synchronous, so only these exist; any other is
+ * fmi2Discard (FMI 2.0: a status the slave cannot give), with these words in both layers. */
+#define NO_CANCEL "no step is pending (fmi2DoStep is synchronous)"
+#define NO_STATUS "no asynchronous step, no status to report"
+#define ONLY_REAL_STATUS "only fmi2LastSuccessfulTime is reported"
+#define NO_INTEGER_STATUS "no integer status to report"
+#define ONLY_BOOLEAN_STATUS "only fmi2Terminated is reported"
+
+/* The log categories of the model description (both variants declare these five):
+ * fmi2SetDebugLogging refuses any other, in both layers with these words.  Warnings and
+ * errors are always reported; messages of status OK only with logging on and, if
+ * categories are given, "logAll" among them. */
+static const char *const LOG_CATEGORIES[] = {"logStatusWarning", "logStatusDiscard",
+                                             "logStatusError", "logStatusFatal", "logAll"};
+#define LOG_CATEGORIES_LISTED                                                                  \
+    "logStatusWarning, logStatusDiscard, logStatusError, logStatusFatal, logAll"
+
+/* Whether every one of the n categories is known; if not, *unknown is the first that is not. */
+static inline int log_categories_known(const char *const categories[], size_t n,
+                                       const char **unknown)
+{
+    for (size_t i = 0; i < n; i++) {
+        int ok = 0;
+        for (size_t k = 0; k < sizeof LOG_CATEGORIES / sizeof *LOG_CATEGORIES; k++)
+            ok |= categories[i] != NULL && strcmp(categories[i], LOG_CATEGORIES[k]) == 0;
+        if (!ok) {
+            *unknown = categories[i] != NULL ? categories[i] : "(null)";
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* fmi2Instantiate's refusals, in both layers with these words (FMI 2.0: instanceName is
+ * a non-empty string; the GUID is the model description's) */
+#define NEEDS_A_NAME "the instance needs a name"
+#define GUID_MISMATCH "GUID %s is not this FMU's %s (a model description of another build?)"
+
+/* x as Python's repr writes a float (the shortest digits that read back as x; positional
+ * for exponents -4..15, with ".0" if integral), so that a value in a message reads the
+ * same in both layers: the PythonFMU pair's messages are written by Python. */
+static inline void repr_double(char *out, size_t n, double x)
+{
+    if (isnan(x) || isinf(x)) {
+        snprintf(out, n, "%s", isnan(x) ? "nan" : x < 0 ? "-inf" : "inf");
+        return;
+    }
+    char e[40];
+    int digits = 1;
+    for (; digits < 17; digits++) {
+        snprintf(e, sizeof e, "%.*e", digits - 1, x);
+        if (strtod(e, NULL) == x)
+            break;
+    }
+    snprintf(e, sizeof e, "%.*e", digits - 1, x);
+    int exp10 = atoi(strchr(e, 'e') + 1);
+    if (exp10 < -4 || exp10 >= 16) {
+        snprintf(out, n, "%s", e);
+        return;
+    }
+    int decimals = digits - 1 - exp10;
+    snprintf(out, n, "%.*f%s", decimals > 0 ? decimals : 0, x, decimals > 0 ? "" : ".0");
+}
+
+/* a state pointer that is none of the instance's live states, in both layers */
+#define NOT_LIVE "not a live FMU state of this instance (NULL, freed or foreign)"
+#define NO_SIZE_POINTER "NULL pointer to the size"
 
 #endif

@@ -553,7 +553,10 @@ static int native_step(Component *c, fmi2Real t, fmi2Real h)
     if (!(isfinite(t) && isfinite(h) && h > 0.0))
         return 0;
     double scale = fabs(now) > h ? fabs(now) : h; /* (no libm: the library links none) */
-    if (fabs(t - now) > k->time_tolerance * scale)
+    double tolerance = k->time_tolerance * scale; /* slave.time_tolerance */
+    if (tolerance > 0.5 * h)
+        tolerance = 0.5 * h;
+    if (fabs(t - now) > tolerance)
         return 0;
     if (t != now) { /* the host's time, within round-off: each input hold stays put */
         for (int64_t i = 0; i < k->n_inputs; i++)
@@ -672,32 +675,32 @@ static char *model_identifier(void)
  * else -1 with the expected GUID in `expected`. */
 static int check_guid(const char *resources, const char *guid, char *expected, size_t n)
 {
-    if (guid == NULL)
-        return 0;
+    /* no GUID never matches; an unreadable model description (a host that unpacked only
+     * binaries and resources) cannot be compared with, and is let pass */
+    int missing = guid == NULL ? -1 : 0;
+    snprintf(expected, n, "(no readable model description)");
     size_t len = strlen(resources) + 32;
     char *path = malloc(len);
     if (path == NULL)
-        return 0;
+        return missing;
     snprintf(path, len, "%s/../modelDescription.xml", resources);
     FILE *f = fopen(path, "rb");
     free(path);
     if (f == NULL)
-        return 0;
+        return missing;
     char head[8192];
     size_t got = fread(head, 1, sizeof head - 1, f);
     fclose(f);
     head[got] = '\0';
     const char *g = strstr(head, " guid=\"");
-    if (g == NULL)
-        return 0;
-    g += 7;
-    const char *end = strchr(g, '"');
+    const char *end = g != NULL ? strchr(g + 7, '"') : NULL;
     if (end == NULL)
-        return 0;
+        return missing;
+    g += 7;
     size_t glen = (size_t)(end - g);
-    if (strlen(guid) == glen && strncmp(guid, g, glen) == 0)
-        return 0;
     snprintf(expected, n, "%.*s", (int)glen, g);
+    if (guid != NULL && strlen(guid) == glen && strncmp(guid, g, glen) == 0)
+        return 0;
     return -1;
 }
 
@@ -904,6 +907,12 @@ PRHTS_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean logg
         logf_(c, fmi2Error, "fmi2SetDebugLogging: %zu categories but no array", nCategories);
         return fmi2Error;
     }
+    const char *unknown = NULL;
+    if (!log_categories_known(categories, nCategories, &unknown)) {
+        logf_(c, fmi2Error, "fmi2SetDebugLogging: unknown log category %s (known: %s)", unknown,
+              LOG_CATEGORIES_LISTED);
+        return fmi2Error;
+    }
     free_categories(c);
     c->logging_on = loggingOn != fmi2False;
     if (nCategories > 0) {
@@ -939,6 +948,11 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         free_component(c);
         return NULL;
     }
+    if (instanceName == NULL || instanceName[0] == '\0') {
+        logf_(c, fmi2Error, "fmi2Instantiate: " NEEDS_A_NAME);
+        free_component(c);
+        return NULL;
+    }
     if (fmuType != fmi2CoSimulation) {
         logf_(c, fmi2Error, "fmi2Instantiate: this FMU is for co-simulation only");
         free_component(c);
@@ -952,7 +966,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         return NULL;
     }
     if (check_guid(c->resources, guid, expected, sizeof expected) != 0) {
-        logf_(c, fmi2Error, "fmi2Instantiate: GUID %s is not this FMU's (%s)", guid, expected);
+        logf_(c, fmi2Error, "fmi2Instantiate: " GUID_MISMATCH, guid ? guid : "(none)", expected);
         free_component(c);
         return NULL;
     }
@@ -1140,7 +1154,7 @@ PRHTS_EXPORT fmi2Status fmi2CancelStep(fmi2Component comp)
     Component *c = comp;
     if (c == NULL)
         return fmi2Error;
-    logf_(c, fmi2Error, "fmi2CancelStep: no step is pending (fmi2DoStep is synchronous)");
+    logf_(c, fmi2Error, "fmi2CancelStep: %s", NO_CANCEL);
     return fmi2Error;
 }
 
@@ -1393,8 +1407,7 @@ static State *valid_state(Component *c, const char *fmi, fmi2FMUstate s)
     State *state = live_state(c, s);
     if (state != NULL)
         return state;
-    logf_(c, fmi2Error, "%s: not a live FMU state of this instance (NULL, freed or foreign)",
-          fmi);
+    logf_(c, fmi2Error, "%s: " NOT_LIVE, fmi);
     return NULL;
 }
 
@@ -1539,7 +1552,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUst
     if (state == NULL)
         return fmi2Error;
     if (size == NULL) {
-        logf_(c, fmi2Error, "fmi2SerializedFMUstateSize: NULL pointer to the size");
+        logf_(c, fmi2Error, "fmi2SerializedFMUstateSize: " NO_SIZE_POINTER);
         return fmi2Error;
     }
     PyGILState_STATE gil = api.PyGILState_Ensure();
@@ -1728,7 +1741,7 @@ PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s
                                       fmi2Status *value)
 {
     (void)s, (void)value;
-    return no_status(comp, "fmi2GetStatus", "no asynchronous step, no status to report");
+    return no_status(comp, "fmi2GetStatus", NO_STATUS);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s,
@@ -1736,7 +1749,7 @@ PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKi
 {
     Component *c = comp;
     if (c == NULL || s != fmi2LastSuccessfulTime || value == NULL)
-        return no_status(comp, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is reported");
+        return no_status(comp, "fmi2GetRealStatus", ONLY_REAL_STATUS);
     *value = c->last_time;
     return fmi2OK;
 }
@@ -1745,7 +1758,7 @@ PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2Statu
                                              fmi2Integer *value)
 {
     (void)s, (void)value;
-    return no_status(comp, "fmi2GetIntegerStatus", "no integer status to report");
+    return no_status(comp, "fmi2GetIntegerStatus", NO_INTEGER_STATUS);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s,
@@ -1753,7 +1766,7 @@ PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2Statu
 {
     Component *c = comp;
     if (c == NULL || s != fmi2Terminated || value == NULL)
-        return no_status(comp, "fmi2GetBooleanStatus", "only fmi2Terminated is reported");
+        return no_status(comp, "fmi2GetBooleanStatus", ONLY_BOOLEAN_STATUS);
     *value = c->wants_terminate ? fmi2True : fmi2False;
     return fmi2OK;
 }
@@ -1762,5 +1775,5 @@ PRHTS_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2Status
                                             fmi2String *value)
 {
     (void)s, (void)value;
-    return no_status(comp, "fmi2GetStringStatus", "no asynchronous step, no status to report");
+    return no_status(comp, "fmi2GetStringStatus", NO_STATUS);
 }

@@ -40,6 +40,7 @@ typedef struct {
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
     int logging_on;
+    int log_all; /* messages of status OK wanted: no categories, or "logAll", given */
     int mode;
     int initialized;
     double start_time, time;
@@ -63,7 +64,7 @@ static void logf_(Instance *c, fmi2Status status, const char *fmt, ...)
     va_list ap;
     if (c == NULL || c->logger == NULL)
         return;
-    if (status == fmi2OK && !c->logging_on)
+    if (status == fmi2OK && !(c->logging_on && c->log_all))
         return;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
@@ -133,58 +134,64 @@ static const char *type_name(prhts_type t)
 static int check_value(Instance *c, const char *function, const prhts_variable *v, double x)
 {
     const char *label = v->label;
+    char got[40], lo[40]; /* as the PythonFMU pair's Python writes them */
+    if (v->type == VAR_REAL)
+        repr_double(got, sizeof got, x);
+    else
+        snprintf(got, sizeof got, "%.0f", x);
+    repr_double(lo, sizeof lo, v->lo);
     switch (v->check) {
     case CHECK_NONE:
         return 1;
     case CHECK_FINITE:
         if (isfinite(x))
             return 1;
-        fail(c, function, "%s must be finite (got %.17g)", label, x);
+        fail(c, function, "%s must be finite (got %s)", label, got);
         return 0;
     case CHECK_MIN:
         if (!isfinite(x)) {
-            fail(c, function, "%s must be finite (got %.17g)", label, x);
+            fail(c, function, "%s must be finite (got %s)", label, got);
             return 0;
         }
         if (x >= v->lo)
             return 1;
-        fail(c, function, "%s must be >= %.17g (got %.17g)", label, v->lo, x);
+        fail(c, function, "%s must be >= %s (got %s)", label, lo, got);
         return 0;
     default:
         break;
     }
     if (!isfinite(x)) {
-        fail(c, function, "%s must be finite (got %.17g)", label, x);
+        fail(c, function, "%s must be finite (got %s)", label, got);
         return 0;
     }
     switch (v->check) {
     case CHECK_POSITIVE:
         if (x > 0)
             return 1;
-        fail(c, function, "%s must be > 0 (got %.17g)", label, x);
+        fail(c, function, "%s must be > 0 (got %s)", label, got);
         return 0;
     case CHECK_NONNEGATIVE:
         if (x >= 0)
             return 1;
-        fail(c, function, "%s must be >= 0 (got %.17g)", label, x);
+        fail(c, function, "%s must be >= 0 (got %s)", label, got);
         return 0;
     case CHECK_INTEGER:
         if (x == floor(x) && x >= 1)
             return 1;
-        fail(c, function, "%s must be an integer >= 1 (got %.17g)", label, x);
+        fail(c, function, "%s must be an integer >= 1 (got %s)", label, got);
         return 0;
     case CHECK_RANGE:
         if (v->integer_bounds && x != floor(x)) {
-            fail(c, function, "%s must be an integer (got %.17g)", label, x);
+            fail(c, function, "%s must be an integer (got %s)", label, got);
             return 0;
         }
         if (v->lo <= x && x < v->hi)
             return 1;
         if (v->integer_bounds)
-            fail(c, function, "%s must be an integer in [%.0f, %.0f] (got %.17g)", label, v->lo,
-                 v->hi - 1, x);
+            fail(c, function, "%s must be an integer in [%.0f, %.0f] (got %s)", label, v->lo,
+                 v->hi - 1, got);
         else
-            fail(c, function, "%s must be in [%g, %g) (got %.17g)", label, v->lo, v->hi, x);
+            fail(c, function, "%s must be in [%g, %g) (got %s)", label, v->lo, v->hi, got);
         return 0;
     default:
         return 1;
@@ -333,13 +340,11 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         return NULL;                                                                           \
     } while (0)
     if (instanceName == NULL || instanceName[0] == '\0')
-        REFUSE("fmi2Instantiate: the instance needs a name");
+        REFUSE("fmi2Instantiate: " NEEDS_A_NAME);
     if (fmuType != fmi2CoSimulation)
         REFUSE("fmi2Instantiate: %s is a Co-Simulation FMU", M->identifier);
     if (fmuGUID == NULL || strcmp(fmuGUID, M->guid) != 0)
-        REFUSE("fmi2Instantiate: GUID %s is not this FMU's %s (a model description of another "
-               "build?)",
-               fmuGUID != NULL ? fmuGUID : "(none)", M->guid);
+        REFUSE("fmi2Instantiate: " GUID_MISMATCH, fmuGUID != NULL ? fmuGUID : "(none)", M->guid);
     Instance *c = (Instance *)calloc(1, sizeof(Instance));
     if (c == NULL)
         REFUSE("fmi2Instantiate: out of memory");
@@ -353,6 +358,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
     c->logger = logger;
     c->env = env;
     c->logging_on = loggingOn != 0;
+    c->log_all = 1;
     for (int i = 0; i < M->n_variables; i++) {
         const prhts_variable *v = &M->variables[i];
         if (v->role == ROLE_PARAMETER)
@@ -388,19 +394,16 @@ PRHTS_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean
                                             size_t nCategories, const fmi2String categories[])
 {
     ENTER("fmi2SetDebugLogging", MODE_ANY)
-    static const char *known[] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
-                                  "logStatusFatal", "logAll"};
     if (nCategories > 0 && categories == NULL)
         return fail(c, "fmi2SetDebugLogging", "%zu categories but no array", nCategories);
-    for (size_t i = 0; i < nCategories; i++) {
-        int ok = 0;
-        for (size_t k = 0; k < sizeof known / sizeof *known; k++)
-            ok |= categories[i] != NULL && strcmp(categories[i], known[k]) == 0;
-        if (!ok)
-            return fail(c, "fmi2SetDebugLogging", "unknown log category %s",
-                        categories[i] != NULL ? categories[i] : "(null)");
-    }
+    const char *unknown = NULL;
+    if (!log_categories_known(categories, nCategories, &unknown))
+        return fail(c, "fmi2SetDebugLogging", "unknown log category %s (known: %s)", unknown,
+                    LOG_CATEGORIES_LISTED);
     c->logging_on = loggingOn != 0;
+    c->log_all = nCategories == 0;
+    for (size_t i = 0; i < nCategories; i++)
+        c->log_all |= strcmp(categories[i], "logAll") == 0;
     return fmi2OK;
 }
 
@@ -452,13 +455,14 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
     char *name = c->name;
     fmi2CallbackLogger logger = c->logger;
     void *env = c->env;
-    int logging_on = c->logging_on;
+    int logging_on = c->logging_on, log_all = c->log_all;
     memset(c, 0, sizeof *c);
     c->states = states; /* (a host may still free or restore them) */
     c->name = name;
     c->logger = logger;
     c->env = env;
     c->logging_on = logging_on;
+    c->log_all = log_all;
     for (int i = 0; i < M->n_variables; i++) {
         const prhts_variable *v = &M->variables[i];
         if (v->role == ROLE_PARAMETER)
@@ -549,7 +553,7 @@ static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueR
         if (v->role == ROLE_PARAMETER && !(c->mode & (MODE_INSTANTIATED | MODE_INITIALIZATION)))
             return fail(c, function,
                         "%s is a fixed parameter: it can be set only before "
-                        "fmi2ExitInitializationMode (instance is in %s)",
+                        "fmi2ExitInitializationMode (the instance is in %s)",
                         v->name, mode_name(c->mode));
         if (!check_value(c, function, v, x))
             return fmi2Error;
@@ -731,17 +735,24 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
     const char *f = "fmi2DoStep";
     double t = currentCommunicationPoint, step = communicationStepSize;
     (void)noSetFMUStatePriorToCurrentPoint;
+    char shown_t[40], shown_step[40], shown_time[40]; /* as Python writes them */
+    repr_double(shown_t, sizeof shown_t, t);
+    repr_double(shown_step, sizeof shown_step, step);
+    repr_double(shown_time, sizeof shown_time, c->time);
     if (!(isfinite(step) && step > 0))
-        return fail(c, f, "communication step size must be finite and > 0 (got %.17g)", step);
+        return fail(c, f, "communication step size must be finite and > 0 (got %s)", shown_step);
     if (!isfinite(t))
-        return fail(c, f, "communication point must be finite (got %.17g)", t);
+        return fail(c, f, "communication point must be finite (got %s)", shown_t);
     double gap = t - c->time;
     double scale = fabs(c->time) > step ? fabs(c->time) : step;
-    if (fabs(gap) > M->time_tolerance * scale)
+    double tolerance = M->time_tolerance * scale; /* slave.time_tolerance */
+    if (tolerance > 0.5 * step)
+        tolerance = 0.5 * step;
+    if (fabs(gap) > tolerance)
         return fail(c, f,
-                    "communication point t = %.17g s is not the instance's time %.17g s (the "
+                    "communication point t = %s s is not the instance's time %s s (the "
                     "end of the last step, or the time of the restored FMU state)",
-                    t, c->time);
+                    shown_t, shown_time);
     char why[300];
     if (bad_input(c, why, sizeof why))
         return fail(c, f, "%s", why);
@@ -779,7 +790,14 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
 PRHTS_EXPORT fmi2Status fmi2CancelStep(fmi2Component component)
 {
     ENTER("fmi2CancelStep", MODE_ANY)
-    return fail(c, "fmi2CancelStep", "fmi2DoStep never runs asynchronously: nothing to cancel");
+    return fail(c, "fmi2CancelStep", NO_CANCEL);
+}
+
+/* a status inquiry the FMU has no answer to: fmi2Discard (see NO_STATUS) */
+static fmi2Status no_status(Instance *c, const char *function, const char *why)
+{
+    logf_(c, fmi2Discard, "%s: %s", function, why);
+    return fmi2Discard;
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s,
@@ -788,7 +806,7 @@ PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusK
     ENTER("fmi2GetStatus", MODE_ANY)
     (void)s;
     (void)value;
-    return fail(c, "fmi2GetStatus", "fmi2DoStep never returns fmi2Pending: no status to ask");
+    return no_status(c, "fmi2GetStatus", NO_STATUS);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s,
@@ -796,7 +814,7 @@ PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2Sta
 {
     ENTER("fmi2GetRealStatus", MODE_ANY)
     if (s != fmi2LastSuccessfulTime || value == NULL)
-        return fail(c, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is provided");
+        return no_status(c, "fmi2GetRealStatus", ONLY_REAL_STATUS);
     *value = c->time;
     return fmi2OK;
 }
@@ -807,7 +825,7 @@ PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2
     ENTER("fmi2GetIntegerStatus", MODE_ANY)
     (void)s;
     (void)value;
-    return fail(c, "fmi2GetIntegerStatus", "no integer status is provided");
+    return no_status(c, "fmi2GetIntegerStatus", NO_INTEGER_STATUS);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s,
@@ -815,7 +833,7 @@ PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2
 {
     ENTER("fmi2GetBooleanStatus", MODE_ANY)
     if (s != fmi2Terminated || value == NULL)
-        return fail(c, "fmi2GetBooleanStatus", "only fmi2Terminated is provided");
+        return no_status(c, "fmi2GetBooleanStatus", ONLY_BOOLEAN_STATUS);
     *value = fmi2False; /* the FMU never asks to end the simulation */
     return fmi2OK;
 }
@@ -826,7 +844,7 @@ PRHTS_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2S
     ENTER("fmi2GetStringStatus", MODE_ANY)
     (void)s;
     (void)value;
-    return fail(c, "fmi2GetStringStatus", "no string status is provided");
+    return no_status(c, "fmi2GetStringStatus", NO_STATUS);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetDirectionalDerivative(
@@ -884,7 +902,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     const char *f = "fmi2SetFMUstate";
     State *s = live_state(c, FMUstate);
     if (s == NULL)
-        return fail(c, f, "not a live FMU state of this instance (freed, or never taken here)");
+        return fail(c, f, NOT_LIVE);
     if (c->initialized && s->n_y == 0)
         return fail(c, f, "the FMU state was taken before initialization: it holds no state");
     if (s->n_y > 0 && !c->initialized) { /* a fresh instance: initialise it as exit init does */
@@ -931,7 +949,7 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *
     if (*FMUstate == NULL)
         return fmi2OK;
     if (live_state(c, *FMUstate) == NULL)
-        return fail(c, "fmi2FreeFMUstate", "not a live FMU state of this instance");
+        return fail(c, "fmi2FreeFMUstate", NOT_LIVE);
     free_state(c, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
@@ -964,8 +982,10 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2
 {
     ENTER("fmi2SerializedFMUstateSize", MODE_ANY)
     State *s = live_state(c, FMUstate);
-    if (s == NULL || size == NULL)
-        return fail(c, "fmi2SerializedFMUstateSize", "not a live FMU state of this instance");
+    if (s == NULL)
+        return fail(c, "fmi2SerializedFMUstateSize", NOT_LIVE);
+    if (size == NULL)
+        return fail(c, "fmi2SerializedFMUstateSize", NO_SIZE_POINTER);
     *size = serialized_size(s);
     return fmi2OK;
 }
@@ -976,7 +996,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUst
     ENTER("fmi2SerializeFMUstate", MODE_ANY)
     State *s = live_state(c, FMUstate);
     if (s == NULL)
-        return fail(c, "fmi2SerializeFMUstate", "not a live FMU state of this instance");
+        return fail(c, "fmi2SerializeFMUstate", NOT_LIVE);
     if (serializedState == NULL || size < serialized_size(s))
         return fail(c, "fmi2SerializeFMUstate", "%zu bytes given, %zu needed", size,
                     serialized_size(s));

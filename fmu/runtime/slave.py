@@ -30,9 +30,15 @@ from . import compiled as compiled_rk4
 
 MAX_SUBSTEPS = 1000  # the least RK4 steps per doStep a host may ask for (bounded time)
 
-# a communication point within this fraction of max(|time|, step) of the instance's time
-# is that time (a host that counts t = n h rather than adding h rounds differently)
+# a communication point within this fraction of max(|time|, step) of the instance's time,
+# and within half the step, is that time (a host that counts t = n h rather than adding h
+# rounds differently; the half step keeps a repeated or skipped step an error at any t/h)
 TIME_TOLERANCE = 1e-9
+
+
+def time_tolerance(time: float, step: float) -> float:
+    """How far a communication point may lie from the instance's ``time`` (see above)."""
+    return min(TIME_TOLERANCE * max(abs(time), step), 0.5 * step)
 
 
 def _accept(value):
@@ -385,8 +391,10 @@ class ModelSlave(Fmi2Slave):
                 self.fail(f"{name} is an {var.causality.name}: it cannot be set")
             if var.causality == Fmi2Causality.parameter and self.initialized:
                 self.fail(
+                    # (the export library lets a set through only in the settable modes:
+                    # initialised, that is Step Complete)
                     f"{name} is a fixed parameter: it can be set only before "
-                    "fmi2ExitInitializationMode (the instance is initialised)"
+                    "fmi2ExitInitializationMode (the instance is in Step Complete)"
                 )
             validate = self.validators.get(name)
             if validate is not None:
@@ -665,7 +673,7 @@ class ModelSlave(Fmi2Slave):
         if not _finite(current_time):
             self.fail(f"communication point must be finite (got {current_time})")
         gap = current_time - self.time
-        if abs(gap) > TIME_TOLERANCE * max(abs(self.time), step_size):
+        if abs(gap) > time_tolerance(self.time, step_size):
             self.fail(
                 f"communication point t = {current_time!r} s is not the instance's time "
                 f"{self.time!r} s (the end of the last step, or the time of the restored "
