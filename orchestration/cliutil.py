@@ -49,6 +49,32 @@ def positive_int(text: str) -> int:
     return value
 
 
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text})")
+    return value
+
+
+def json_object(text: str) -> dict:
+    """argparse type: a JSON object given on the command line, e.g. '{"zeta": 0.05}'."""
+    import json
+
+    try:
+        value = json.loads(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(
+            f"not a JSON object (give one inline, e.g. '{{\"zeta\": 0.05}}'): {err}"
+        ) from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"not a JSON object: {text}")
+    return value
+
+
 class Status:
     """What a long command is doing, on stderr at a terminal (silent when it is not one,
     or with ``--no-progress``): each stage as it begins, then every ``every`` seconds a
@@ -93,14 +119,24 @@ def check_output_file(path: Path, flag: str, suffixes: tuple) -> None:
         raise CoSimulationError(f"{flag} {path}: the file name must end in {' or '.join(suffixes)}")
     if path.is_dir():
         raise CoSimulationError(f"{flag} {path} is a folder; give a file name")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
+    try:  # (made and removed again: a refused command leaves no folder behind)
+        probe_folder(path.parent)
     except OSError as err:
         raise CoSimulationError(
             f"{flag} {path}: cannot create {path.parent}: {err.strerror}"
         ) from None
-    if not _writable(path.parent):
+    if path.parent.exists() and not _writable(path.parent):
         raise CoSimulationError(f"{flag} {path}: {path.parent} is not writable")
+
+
+def probe_folder(folder: Path) -> None:
+    """Raise OSError (with the folder's name) if ``folder`` cannot be made; leaves nothing:
+    what was made to find out is removed again."""
+    folder = Path(folder)
+    made = [p for p in (folder, *folder.parents) if not p.exists()]
+    folder.mkdir(parents=True, exist_ok=True)
+    for p in made:  # deepest first
+        p.rmdir()
 
 
 def _writable(folder: Path) -> bool:

@@ -53,6 +53,11 @@ BAD = {
     "run-rho-overflow": ["run", "--set", "rho=1e300"],
     "run-algorithm": ["run", "--algorithm", "newton"],
     "run-params-file-list": ["run", "--params-file", "{tmp}/list.json"],
+    # run on a real SSP: checked before a step is taken, nothing written
+    "run-record-unknown-variable": ["run", "--ssp", "{ssp}", "--record", "gear.nothing"],
+    "run-record-integer": ["run", "--ssp", "{ssp}", "--record", "converter.substeps"],
+    "run-record-unknown-component": ["run", "--ssp", "{ssp}", "--record", "pump.x"],
+    "run-every-one-row": ["run", "--ssp", "{ssp}", "--periods", "2", "--every", "33"],
     # the other commands
     "ssp-fmu-dir-missing": ["ssp", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/x.ssp"],
     "ssp-out-unwritable": ["ssp", "--out", "/proc/x.ssp"],
@@ -70,6 +75,8 @@ BAD = {
     "sample-points-ssp": ["sample-points", "--ssp", "{tmp}/missing.ssp"],
     "boundary-curves-zetas": ["boundary-curves", "--zetas", "0.08", "0.02", "3"],
     "boundary-curves-tol": ["boundary-curves", "--tol", "0"],
+    "boundary-curves-set-scanned": ["boundary-curves", "--set", "Omega=1.2"],
+    "boundary-curves-set-unknown": ["boundary-curves", "--set", "epsilonn=0.2"],
     "unknown-command": ["simulate"],
     "sweep-max-transient-below": ["sweep", "--transient", "500", "--max-transient", "100"],
     "sample-points-max-transient": ["sample-points", "--max-transient", "10"],
@@ -80,6 +87,14 @@ BAD = {
     "ssp-native-no-fmus": ["ssp", "--native", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/x.ssp"],
     "build-fmus-native-out-unwritable": ["build-fmus", "--native", "--out", "/proc/fmu"],
     "build-fmus-unknown-flag": ["build-fmus", "--natve"],
+    "calibrate-structure": ["calibrate", "--structures", "nope", "--out", "{tmp}/cal"],
+    "calibrate-budget-negative": ["calibrate", "--budget", "-1", "--out", "{tmp}/cal"],
+    "calibrate-evaluate-not-json": ["calibrate", "--evaluate", "{tmp}/none.json"],
+    "calibrate-evaluate-unknown": ["calibrate", "--evaluate", '{"zetaa": 1}'],
+    "calibrate-table-out-of-range": ["calibrate", "--table", '{"zeta": -1}'],
+    "bifurcation-points-sweep": ["bifurcation-points", "--sweeps", "nope", "--out", "{tmp}/bp"],
+    "bifurcation-points-no-record": ["bifurcation-points", "--sweeps", "zeta", "--out", "{tmp}/bp"],
+    "bifurcation-points-figure-only": ["bifurcation-points", "--figure-only", "--out", "{tmp}/bp"],
 }
 EXIT_2 = (
     "sweep-max-transient-below",
@@ -95,6 +110,15 @@ EXIT_2 = (
 
 
 @pytest.fixture(scope="module")
+def ssp(fmu_paths, tmp_path_factory):
+    from orchestration.cosim import write_prhts_ssp
+
+    return write_prhts_ssp(
+        tmp_path_factory.mktemp("ssp") / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent
+    )
+
+
+@pytest.fixture(scope="module")
 def files(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cli")
     (tmp / "garbage.json").write_text("{not json")
@@ -103,12 +127,17 @@ def files(tmp_path_factory):
 
 
 def _snapshot(folder):
-    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+    """Every file and folder below ``folder`` (a folder made and left empty counts too)."""
+    return {
+        str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None
+        for p in folder.rglob("*")
+    }
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
-def test_bad_input_is_one_line_and_a_nonzero_exit(case, files):
-    args = [a.replace("{tmp}", str(files)) for a in BAD[case]]
+def test_bad_input_is_one_line_and_a_nonzero_exit(case, files, request):
+    ssp = str(request.getfixturevalue("ssp")) if "{ssp}" in BAD[case] else ""
+    args = [a.replace("{tmp}", str(files)).replace("{ssp}", ssp) for a in BAD[case]]
     cmd = [sys.executable, "-m", "orchestration.cli", *args]
     if args[0] == "sweep":
         cmd += ["--no-progress", "--points", "3"] if "--points" not in args else ["--no-progress"]
@@ -126,9 +155,8 @@ def test_the_table_covers_every_command():
     from orchestration.cli import COMMANDS
 
     covered = {args[0] for args in BAD.values()}
-    # figures and check have their own tests, the two studies are long runs; everything
-    # else is in the table
-    assert set(COMMANDS) - covered <= {"figures", "check", "calibrate", "bifurcation-points"}
+    # figures and check have their own tests; everything else is in the table
+    assert set(COMMANDS) - covered <= {"figures", "check"}
     assert len(BAD) >= 40
 
 

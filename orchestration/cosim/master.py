@@ -262,12 +262,22 @@ class CoSimulation:
             if sample and (k + 1) % recorder.every == 0:
                 sample(self.time)
 
+    def recorded_variable(self, var: str) -> tuple[FmuUnit, int]:
+        """The unit and value reference of ``component.variable``, which must be a Real
+        (CoSimulationError otherwise): checked before a run starts."""
+        comp, _, name = var.partition(".")
+        unit = self._unit(comp, f"recorded variable {var}")
+        variable = unit.variable(name)
+        if variable.type != "Real":
+            raise CoSimulationError(
+                f"recorded variable {var} is a {variable.type}: only Real variables are recorded"
+            )
+        return unit, variable.valueReference
+
     def _sampler(self, recorder: Recorder):
         reads = []  # one fmi2GetReal per FMU: (unit, value reference, column)
         for col, var in enumerate(recorder.variables):
-            comp, name = var.split(".", 1)
-            unit = self._unit(comp, f"recorded variable {var}")
-            reads.append((unit, unit.vr(name), col))
+            reads.append((*self.recorded_variable(var), col))
         n = len(recorder.variables)
         readers = self._readers(reads)
 

@@ -50,7 +50,7 @@ def plot(csv_path: Path, png_path: Path, title: str = "") -> Path:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    data = np.genfromtxt(csv_path, delimiter=",", names=True)
+    data = np.atleast_1d(np.genfromtxt(csv_path, delimiter=",", names=True))
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     a.plot(data["time"] * 1e3, data["gearx"], lw=0.6)
     a.set_xlabel("t (ms)")
@@ -95,6 +95,11 @@ def main(argv=None) -> int:
             raise CoSimulationError(f"--periods must be >= 1 (got {args.periods})")
         if args.every < 1:
             raise CoSimulationError(f"--every must be >= 1 (got {args.every})")
+        if args.every > args.periods * args.steps_per_period:  # one row: nothing to plot
+            raise CoSimulationError(
+                f"--every {args.every} is more than the run's "
+                f"{args.periods * args.steps_per_period} macro steps"
+            )
         if args.steps_per_period < 1 or REFERENCE_STEPS % args.steps_per_period:
             raise CoSimulationError(
                 f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
@@ -104,10 +109,6 @@ def main(argv=None) -> int:
         for needed in ("gear.x", "gear.x_dot"):
             if needed not in variables:
                 variables.append(needed)
-        try:
-            args.out.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise CoSimulationError(f"--out {args.out}: {err.strerror}") from None
         csv_path, png_path = args.out / "run.csv", args.out / "run.png"
         period = params.gear.mesh_period
         try:
@@ -115,11 +116,22 @@ def main(argv=None) -> int:
         except (ValueError, ArithmeticError) as err:  # e.g. no operating point for these
             raise CoSimulationError(f"no operating point: {err}") from None
         require_ssp(args.ssp)
+        sim = CoSimulation.from_ssp(args.ssp)
+        try:
+            for var in variables:
+                sim.recorded_variable(var)
+            try:  # last: a refused run leaves no folder behind
+                args.out.mkdir(parents=True, exist_ok=True)
+            except OSError as err:
+                raise CoSimulationError(f"--out {args.out}: {err.strerror}") from None
+        except CoSimulationError:
+            sim.close()
+            raise
     except CoSimulationError as err:  # bad input, found before any work: a usage error
         print(f"error: {err}", file=sys.stderr)
         return 2
     try:
-        with open(csv_path, "w", newline="") as fh, CoSimulation.from_ssp(args.ssp) as sim:
+        with open(csv_path, "w", newline="") as fh, sim:
             writer = csv.writer(fh)
             writer.writerow(["time", *variables])
             rec = Recorder(

@@ -173,12 +173,19 @@ def main(argv=None) -> int:
     add_parameter_options(ap)
     ap.add_argument("--figure-only", action="store_true", help="redraw from the JSON")
     ap.add_argument(
-        "--sweeps", nargs="*", default=list(SWEEPS), help="recompute only these (others: JSON)"
+        "--sweeps",
+        nargs="*",
+        choices=tuple(SWEEPS),
+        default=list(SWEEPS),
+        help="recompute only these (the others are read from the folder's JSON)",
     )
     args = ap.parse_args(argv)
     out = Path(args.out)
+    record = out / "bifurcation_points.json"
+    if (args.figure_only or set(args.sweeps) != set(SWEEPS)) and not record.is_file():
+        ap.error(f"no {record} to read (run once with every sweep, or give --out)")
     if args.figure_only:
-        results = json.loads((out / "bifurcation_points.json").read_text())
+        results = json.loads(record.read_text())
         figure(results, out / "floquet_bifurcation.png")
         return 0
     try:
@@ -188,7 +195,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     if set(args.sweeps) != set(SWEEPS):
-        results = json.loads((out / "bifurcation_points.json").read_text())
+        results = json.loads(record.read_text())
     for name, spec in SWEEPS.items():
         if name not in args.sweeps:
             continue

@@ -21,6 +21,8 @@ import numpy as np
 from prhts import SystemParams
 
 from ..cliutil import Parser, positive_int
+from ..errors import CoSimulationError
+from ..parameter_options import add_parameter_options, parameter_changes
 from .calibrate import sequence_boundaries
 from .pool import parallel_map
 
@@ -59,13 +61,14 @@ def main(argv: list[str] | None = None) -> int:
         metavar=("FIRST", "LAST", "N"),
         help="the zeta grid: first, last, number of values",
     )
+    add_parameter_options(parser, "other parameters (not Omega or zeta, which are scanned)")
     parser.add_argument("--tol", type=float, default=1e-3, help="location tolerance in Ω")
     parser.add_argument("--workers", type=positive_int, default=2, help="parallel workers")
     parser.add_argument(
         "--out",
         type=Path,
         default=Path("results/boundary_curves.json"),
-        help="folder of the curves",
+        help="JSON file of the curves",
     )
     args = parser.parse_args(argv)
     first, last, n = args.zetas
@@ -73,8 +76,16 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--zetas: 0 < FIRST < LAST and an integer N >= 2")
     if not 0 < args.tol < 0.1:
         parser.error("--tol must be in (0, 0.1)")
+    try:
+        changes = parameter_changes(args.set, args.params_file)
+        scanned = sorted({"Omega", "zeta"} & set(changes))
+        if scanned:
+            raise CoSimulationError(f"{', '.join(scanned)} cannot be set: the curves scan them")
+        params = SystemParams().replace(**changes)
+    except (CoSimulationError, ValueError) as err:
+        parser.error(str(err).splitlines()[0])
     rows = boundary_curves(
-        zetas=np.linspace(first, last, int(n)), tol=args.tol, workers=args.workers
+        params, zetas=np.linspace(first, last, int(n)), tol=args.tol, workers=args.workers
     )
     try:
         args.out.parent.mkdir(parents=True, exist_ok=True)

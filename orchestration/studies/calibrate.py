@@ -36,7 +36,7 @@ from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.monolithic import simulate
 from prhts.numerics import REFERENCE_STEPS
 
-from ..cliutil import Parser
+from ..cliutil import Parser, json_object, positive_float
 from .sample_points import OMEGA_ZETA_SWEEP  # the Omega of the paper's zeta sweep
 
 ZETA_OMEGA_SWEEP = 0.035
@@ -278,28 +278,45 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--structures",
         nargs="*",
+        choices=tuple(STRUCTURES),
         default=list(DEFAULT_STRUCTURES),
         help="model structures to search (planet phasing, stiffness waveform)",
     )
     ap.add_argument("--out", default="docs/calibration", help="folder of the calibration record")
-    ap.add_argument("--budget", type=float, default=540.0, help="stop after this many seconds")
-    ap.add_argument("--evaluate", help="JSON of parameter changes: evaluate this one set")
-    ap.add_argument("--table", help="JSON of parameter changes: the sample-point table of this set")
+    ap.add_argument(
+        "--budget", type=positive_float, default=540.0, help="stop after this many seconds"
+    )
+    ap.add_argument(
+        "--evaluate", type=json_object, help="JSON of parameter changes: evaluate this one set"
+    )
+    ap.add_argument(
+        "--table",
+        type=json_object,
+        help="JSON of parameter changes: the sample-point table of this set",
+    )
     ap.add_argument("--fine", action="store_true", help="with --evaluate: boundaries to 1e-4")
     args = ap.parse_args(argv)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    if args.evaluate:
-        rec = evaluate(json.loads(args.evaluate), fine=args.fine)
+    for flag, changes in (("--evaluate", args.evaluate), ("--table", args.table)):
+        try:
+            SystemParams().replace(**(changes or {}))
+        except (TypeError, ValueError) as err:
+            ap.error(f"{flag}: {err}")
+    if args.evaluate is not None:
+        rec = evaluate(args.evaluate, fine=args.fine)
         print(json.dumps(rec, indent=1, default=float))
         return 0
     if args.table is not None:
         from .sample_points import sample_point_table, table_markdown
 
-        rows = sample_point_table(SystemParams().replace(**json.loads(args.table)), ("monolithic",))
+        rows = sample_point_table(SystemParams().replace(**args.table), ("monolithic",))
         print(table_markdown(rows, ("monolithic",)))
         print(json.dumps(rows, default=float))
         return 0
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        ap.error(f"--out {out}: {err.strerror}")
     rng = np.random.default_rng(args.seed)
     path = out / f"log_seed{args.seed}.jsonl"
     results = []

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cliutil import probe_folder
 from ..errors import CoSimulationError
 from .point import META_FIELDS, PointResult
 
@@ -87,7 +88,7 @@ class ResultStore:
         # leaves nothing behind; that the parts folder can be made is known now
         self._manifest_file = manifest_file
         if not self.parts.exists():
-            _probe_folder(self.parts)
+            probe_folder(self.parts)
         for stale in self.parts.glob("*.tmp*"):  # left by a process killed mid-write
             log.info("removing %s, left by an interrupted write", stale)
             stale.unlink(missing_ok=True)
@@ -173,15 +174,6 @@ class ResultStore:
         ]
         _write_netcdf(self.out, rows, attrs)
         return self.out
-
-
-def _probe_folder(folder: Path) -> None:
-    """Raise OSError (with the folder's name) if ``folder`` cannot be made; leaves nothing:
-    what was made to find out is removed again."""
-    made = [p for p in (folder, *folder.parents) if not p.exists()]
-    folder.mkdir(parents=True)
-    for p in made:  # deepest first
-        p.rmdir()
 
 
 # NetCDF attributes of the per-point variables; the variables themselves are META_FIELDS
