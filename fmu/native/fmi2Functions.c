@@ -131,8 +131,27 @@ static const char *type_name(prhts_type t)
 }
 
 /* --- checks (generated from the dataclasses' ranges: model.c) ------------------------------ */
+/* whether x passes v's check (generated from the dataclass's range) */
+static int value_ok(const prhts_variable *v, double x)
+{
+    switch (v->check) {
+    case CHECK_NONE: return 1;
+    case CHECK_FINITE: return isfinite(x);
+    case CHECK_MIN: return isfinite(x) && x >= v->lo;
+    case CHECK_POSITIVE: return isfinite(x) && x > 0;
+    case CHECK_NONNEGATIVE: return isfinite(x) && x >= 0;
+    case CHECK_INTEGER: return isfinite(x) && x == floor(x) && x >= 1;
+    case CHECK_RANGE:
+        return isfinite(x) && !(v->integer_bounds && x != floor(x)) && v->lo <= x && x < v->hi;
+    default: return isfinite(x);
+    }
+}
+
+/* 1 if x passes v's check, else 0 after logging why, in the dataclass's words */
 static int check_value(Instance *c, const char *function, const prhts_variable *v, double x)
 {
+    if (value_ok(v, x))
+        return 1;
     const char *label = v->label;
     char got[40], lo[40]; /* as the PythonFMU pair's Python writes them */
     if (v->type == VAR_REAL)
@@ -140,62 +159,24 @@ static int check_value(Instance *c, const char *function, const prhts_variable *
     else
         snprintf(got, sizeof got, "%.0f", x);
     repr_double(lo, sizeof lo, v->lo);
-    switch (v->check) {
-    case CHECK_NONE:
-        return 1;
-    case CHECK_FINITE:
-        if (isfinite(x))
-            return 1;
+    if (!isfinite(x))
         fail(c, function, "%s must be finite (got %s)", label, got);
-        return 0;
-    case CHECK_MIN:
-        if (!isfinite(x)) {
-            fail(c, function, "%s must be finite (got %s)", label, got);
-            return 0;
-        }
-        if (x >= v->lo)
-            return 1;
+    else if (v->check == CHECK_MIN)
         fail(c, function, "%s must be >= %s (got %s)", label, lo, got);
-        return 0;
-    default:
-        break;
-    }
-    if (!isfinite(x)) {
-        fail(c, function, "%s must be finite (got %s)", label, got);
-        return 0;
-    }
-    switch (v->check) {
-    case CHECK_POSITIVE:
-        if (x > 0)
-            return 1;
+    else if (v->check == CHECK_POSITIVE)
         fail(c, function, "%s must be > 0 (got %s)", label, got);
-        return 0;
-    case CHECK_NONNEGATIVE:
-        if (x >= 0)
-            return 1;
+    else if (v->check == CHECK_NONNEGATIVE)
         fail(c, function, "%s must be >= 0 (got %s)", label, got);
-        return 0;
-    case CHECK_INTEGER:
-        if (x == floor(x) && x >= 1)
-            return 1;
+    else if (v->check == CHECK_INTEGER)
         fail(c, function, "%s must be an integer >= 1 (got %s)", label, got);
-        return 0;
-    case CHECK_RANGE:
-        if (v->integer_bounds && x != floor(x)) {
-            fail(c, function, "%s must be an integer (got %s)", label, got);
-            return 0;
-        }
-        if (v->lo <= x && x < v->hi)
-            return 1;
-        if (v->integer_bounds)
-            fail(c, function, "%s must be an integer in [%.0f, %.0f] (got %s)", label, v->lo,
-                 v->hi - 1, got);
-        else
-            fail(c, function, "%s must be in [%g, %g) (got %s)", label, v->lo, v->hi, got);
-        return 0;
-    default:
-        return 1;
-    }
+    else if (v->integer_bounds && x != floor(x))
+        fail(c, function, "%s must be an integer (got %s)", label, got);
+    else if (v->integer_bounds)
+        fail(c, function, "%s must be an integer in [%.0f, %.0f] (got %s)", label, v->lo,
+             v->hi - 1, got);
+    else
+        fail(c, function, "%s must be in [%g, %g) (got %s)", label, v->lo, v->hi, got);
+    return 0;
 }
 
 static const char *input_name(int i)
@@ -735,24 +716,28 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
     const char *f = "fmi2DoStep";
     double t = currentCommunicationPoint, step = communicationStepSize;
     (void)noSetFMUStatePriorToCurrentPoint;
-    char shown_t[40], shown_step[40], shown_time[40]; /* as Python writes them */
-    repr_double(shown_t, sizeof shown_t, t);
-    repr_double(shown_step, sizeof shown_step, step);
-    repr_double(shown_time, sizeof shown_time, c->time);
-    if (!(isfinite(step) && step > 0))
-        return fail(c, f, "communication step size must be finite and > 0 (got %s)", shown_step);
-    if (!isfinite(t))
-        return fail(c, f, "communication point must be finite (got %s)", shown_t);
+    char shown[2][40]; /* numbers in a refusal, as Python writes them (only then: costly) */
+    if (!(isfinite(step) && step > 0)) {
+        repr_double(shown[0], sizeof shown[0], step);
+        return fail(c, f, "communication step size must be finite and > 0 (got %s)", shown[0]);
+    }
+    if (!isfinite(t)) {
+        repr_double(shown[0], sizeof shown[0], t);
+        return fail(c, f, "communication point must be finite (got %s)", shown[0]);
+    }
     double gap = t - c->time;
     double scale = fabs(c->time) > step ? fabs(c->time) : step;
     double tolerance = M->time_tolerance * scale; /* slave.time_tolerance */
     if (tolerance > 0.5 * step)
         tolerance = 0.5 * step;
-    if (fabs(gap) > tolerance)
+    if (fabs(gap) > tolerance) {
+        repr_double(shown[0], sizeof shown[0], t);
+        repr_double(shown[1], sizeof shown[1], c->time);
         return fail(c, f,
                     "communication point t = %s s is not the instance's time %s s (the "
                     "end of the last step, or the time of the restored FMU state)",
-                    shown_t, shown_time);
+                    shown[0], shown[1]);
+    }
     char why[300];
     if (bad_input(c, why, sizeof why))
         return fail(c, f, "%s", why);
