@@ -1,5 +1,7 @@
 """The main job's labels: co-simulation against the λ-labelled monolithic reference."""
 
+import json
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -73,6 +75,33 @@ def test_a_differing_label_exits_1_and_bad_input_exits_2(sweeps, tmp_path, capsy
     assert main([str(sweeps["monolithic"]), str(tmp_path / "unsettled.nc")]) == 0
     out = capsys.readouterr().out
     assert "undecided at 1" in out and "P4*" in out and "<- undecided" in out
+
+    # a failed point is no agreement and not undecided: exit 1
+    failed = changed.copy()
+    labels = failed["label"].values.astype(object)  # (a fixed width would cut "failed")
+    labels[1], flags[1] = "failed", False
+    failed["label"], failed["settled"] = ("point", labels), ("point", flags)
+    failed.to_netcdf(tmp_path / "failed.nc")
+    assert main([str(sweeps["monolithic"]), str(tmp_path / "failed.nc")]) == 1
+    out = capsys.readouterr().out
+    assert "no result at 1" in out and "<- no result" in out and "undecided" not in out
+
+    # the same physics from an SSP (from_ssp: every value, defaults included) or from the
+    # command line (base: only what was set) compares; other physics does not
+    from prhts import SystemParams
+
+    epsilon = SystemParams().gear.epsilon
+    same = changed.copy()
+    same.attrs["from_ssp"] = json.dumps({"zeta": 0.04, "epsilon": epsilon})
+    same.attrs["base"] = "{}"
+    elsewhere = changed.copy()
+    elsewhere.attrs["from_ssp"], elsewhere.attrs["base"] = "{}", '{"zeta": 0.04}'
+    same.to_netcdf(tmp_path / "same.nc")
+    elsewhere.to_netcdf(tmp_path / "elsewhere.nc")
+    assert main([str(tmp_path / "same.nc"), str(tmp_path / "elsewhere.nc")]) == 0
+    capsys.readouterr()
+    assert main([str(sweeps["monolithic"]), str(tmp_path / "same.nc")]) == 2  # zeta 0.035
+    assert "fix different other parameters" in capsys.readouterr().err
 
     other = changed.assign_coords(value=("point", changed["value"].values + 0.01))
     other.to_netcdf(tmp_path / "shifted.nc")

@@ -214,6 +214,22 @@ CRAFTED = {  # what replaces what in the SSD -> the one-line reason
     "no source": ('source="resources/PlanetaryGearTrain.fmu"', "", "has no source"),
     "a value that is no number": ('value="', 'value="abc', "malformed SystemStructure.ssd"),
     "a start time that is no number": ('startTime="', 'startTime="x', "malformed"),
+    # well-formed, but not the PRHTS system: refused before any point is computed
+    "a parameter no FMU has": (
+        '<ssv:Parameter name="zeta">',
+        '<ssv:Parameter name="zetaa">',
+        "parameter 'zetaa' is no variable of PlanetaryGearTrain",
+    ),
+    "the gear train's FMU swapped": (
+        'source="resources/PlanetaryGearTrain.fmu"',
+        'source="resources/TorqueConverter.fmu"',
+        "component gear is TorqueConverter, not PlanetaryGearTrain",
+    ),
+    "a component renamed everywhere": (
+        '"gear"',
+        '"gearbox"',
+        "the PRHTS system has gear and converter",
+    ),
 }
 
 
@@ -223,7 +239,7 @@ def _crafted(ssp, tmp_path, old, new):
         for item in src.infolist():
             data = src.read(item.filename)
             if item.filename == "SystemStructure.ssd":
-                data = data.decode().replace(old, new, 1).encode()
+                data = data.decode().replace(old, new).encode()  # every occurrence
             dst.writestr(item, data)
     return out
 

@@ -340,6 +340,34 @@ def test_a_part_with_an_edited_record_is_redone(tmp_path, scheduler):
         assert list(ds["label"].values) == ["P1", "P1", "P2"]
 
 
+def test_the_order_of_set_options_is_not_part_of_a_sweeps_identity(tmp_path, capsys):
+    """The same --set values in another order: the same sweep, taken as done (it was
+    refused as another sweep's file)."""
+    out = tmp_path / "o.nc"
+    args = ["--engine", "monolithic", "--points", "2", "--transient", "50", "--record", "100"]
+    args += ["--workers", "1", "--no-progress", "--out", str(out)]
+    assert main([*args, "--set", "zeta=0.04", "--set", "epsilon=0.2"]) == 0
+    capsys.readouterr()
+    assert main([*args, "--set", "epsilon=0.2", "--set", "zeta=0.04"]) == 0
+    assert "every point is computed already" in capsys.readouterr().err
+
+
+def test_a_stray_file_in_the_parts_folder_does_not_stop_a_resume(tmp_path, scheduler):
+    out = tmp_path / "c.nc"
+    cfg = small(continuation="up", transient=100)
+    first = run_sweep(cfg, out, scheduler=scheduler, progress=False)
+    with xr.open_dataset(first) as ds:
+        x = ds["x"].values.copy()
+    parts = tmp_path / "c.nc.parts"
+    (parts / "up-00002.bak.npz").write_bytes((parts / "up-00002.npz").read_bytes())
+    (parts / "up-00001.npz").unlink()
+    out.unlink()
+    again = run_sweep(cfg, out, scheduler=scheduler, progress=False)
+    with xr.open_dataset(again) as ds:
+        np.testing.assert_array_equal(ds["x"].values, x)
+    assert (parts / "up-00002.bak.npz").exists()  # not ours: left alone
+
+
 def test_a_foreign_file_at_out_is_never_overwritten(tmp_path, scheduler):
     junk = tmp_path / "junk.nc"
     junk.write_bytes(b"my notes")

@@ -17,6 +17,7 @@ from ..defaults import (
     DEFAULT_STEPS_PER_PERIOD,
     REFERENCE_STEPS,
 )
+from ..errors import CoSimulationError
 from .ssp import Bond, Component, Connection, SystemDescription, read_ssp, write_ssp
 
 GEAR = "gear"
@@ -54,11 +55,49 @@ def component_values(params: SystemParams | None = None) -> dict:
     return {GEAR: gear, CONVERTER: conv}
 
 
+# each component of the PRHTS system: the model its FMU must be (either variant)
+MODELS = {GEAR: "PlanetaryGearTrain", CONVERTER: "TorqueConverter"}
+
+
+def check_prhts_system(system: SystemDescription, path: str | Path) -> None:
+    """CoSimulationError, before any work, if the SSP at ``path`` is not the PRHTS system:
+    its components must be the gear train and the converter (either variant's FMU), and
+    every parameter it binds and every connector it names a variable of that FMU."""
+    names = sorted(system.components)
+    if names != sorted(MODELS):
+        raise CoSimulationError(
+            f"{path}: components {', '.join(names) or '(none)'}; the PRHTS system has "
+            f"{GEAR} and {CONVERTER}"
+        )
+    for name, model in MODELS.items():
+        comp = system.components[name]
+        try:
+            md = read_model_description(comp.source)
+        except Exception as err:  # noqa: BLE001 - whatever the file is, it is no FMU of ours
+            raise CoSimulationError(
+                f"{path}: component {name}: not a readable FMU ({err})"
+            ) from None
+        identifier = md.coSimulation.modelIdentifier if md.coSimulation else None
+        if identifier not in (model, model + "Native"):
+            raise CoSimulationError(
+                f"{path}: component {name} is {identifier}, not {model} (or {model}Native)"
+            )
+        known = {v.name for v in md.modelVariables}
+        for kind, given in (("parameter", comp.parameters), ("connector", comp.connectors)):
+            unknown = sorted(set(given) - known)
+            if unknown:
+                raise CoSimulationError(
+                    f"{path}: component {name}: {kind} {unknown[0]!r} is no variable of {model}"
+                )
+
+
 def ssp_parameters(path: str | Path) -> dict:
     """The PRHTS parameters (name -> value) that the SSP's bindings set to other than
-    the defaults: an SSP is data, and a run or sweep on it starts from its values."""
+    the defaults: an SSP is data, and a run or sweep on it starts from its values.
+    CoSimulationError if the SSP is not the PRHTS system (``check_prhts_system``)."""
     with tempfile.TemporaryDirectory(prefix="prhts_ssp_") as tmp:
         system = read_ssp(path, tmp)
+        check_prhts_system(system, path)
     defaults = SystemParams()
     out = {}
     for name, group in ((GEAR, defaults.gear), (CONVERTER, defaults.converter)):

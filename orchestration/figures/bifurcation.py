@@ -42,13 +42,14 @@ def _band_pad(values) -> float:
 
 def _settings_text(attrs: dict) -> str:
     """The sweep's settings in one line, for a diagram's title."""
-    import json
+    from prhts import SystemParams
+
+    from ..sweeps.store import fixed_parameters
 
     try:
-        base = json.loads(attrs.get("base", "{}") or "{}")
+        base = fixed_parameters(attrs)  # the SSP's values and --set's
     except ValueError:
         base = {}
-    from prhts import SystemParams
 
     other = {"Omega": "zeta", "zeta": "Omega"}.get(str(attrs.get("parameter")))
     if other and other not in base:  # the other axis of the paper's plane, at its default

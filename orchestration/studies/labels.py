@@ -23,6 +23,9 @@ from pathlib import Path
 from prhts.analysis.classify import criterion_text
 
 from ..cliutil import Parser
+from ..sweeps.store import fixed_parameters
+
+INCOMPLETE = ("failed", "pending")  # the labels of a point without a result
 
 
 @dataclass
@@ -39,13 +42,23 @@ class PointLabels:
     settled_other: bool = True
 
     @property
+    def incomplete(self) -> bool:
+        """A point of either sweep that has no result (it failed, or was never computed):
+        a difference, never an agreement or undecided."""
+        return self.reference in INCOMPLETE or self.other in INCOMPLETE
+
+    @property
     def agree(self) -> bool:
-        return self.reference == self.other
+        return not self.incomplete and self.reference == self.other
 
     @property
     def undecided(self) -> bool:
         """Different labels, one of them from a section that did not settle."""
-        return not self.agree and not (self.settled_reference and self.settled_other)
+        return (
+            not self.agree
+            and not self.incomplete
+            and not (self.settled_reference and self.settled_other)
+        )
 
     @property
     def differs(self) -> bool:
@@ -74,7 +87,15 @@ class LabelComparison:
         for p in self.points:
             ref = p.reference + ("" if p.settled_reference else "*")
             other = p.other + ("" if p.settled_other else "*")
-            note = "  <- differs" if p.differs else "  <- undecided" if p.undecided else ""
+            note = (
+                "  <- no result"
+                if p.incomplete
+                else "  <- differs"
+                if p.differs
+                else "  <- undecided"
+                if p.undecided
+                else ""
+            )
             lines.append(
                 f"{p.value:8.4f} {p.branch:>6} {ref:>9} {other:>9}"
                 f" {p.lle_reference:+10.2e} {p.lle_other:+10.2e}"
@@ -87,9 +108,16 @@ class LabelComparison:
 
     def summary(self) -> str:
         n = len(self.points)
-        differ = [p for p in self.points if p.differs]
+        differ = [p for p in self.points if p.differs and not p.incomplete]
         undecided = [p for p in self.points if p.undecided]
+        incomplete = [p for p in self.points if p.incomplete]
         text = f"labels agree at {self.agreeing} of {n} points ({self.criterion})"
+        if incomplete:
+            text += (
+                f"; no result at {len(incomplete)} ("
+                + ", ".join(f"{self.parameter} = {p.value:.6g}" for p in incomplete)
+                + ": failed or not computed)"
+            )
         if undecided:
             text += (
                 f"; undecided at {len(undecided)} ("
@@ -140,10 +168,11 @@ def compare_labels(reference: str | Path, other: str | Path) -> LabelComparison:
         )
     if int(ref.attrs.get("lle_periods", 0)) <= 0:
         raise ValueError(f"{reference}: the reference has no Lyapunov exponents (sweep --lle)")
-    if ref.attrs.get("base") != oth.attrs.get("base"):
+    fixed = [fixed_parameters(ds.attrs) for ds in (ref, oth)]  # from the SSP or --set alike
+    if fixed[0] != fixed[1]:
         raise ValueError(
-            f"the sweeps fix different other parameters ({ref.attrs.get('base')} and "
-            f"{oth.attrs.get('base')})"
+            f"the sweeps fix different other parameters ({fixed[0] or 'the defaults'} and "
+            f"{fixed[1] or 'the defaults'})"
         )
 
     def keyed(ds):

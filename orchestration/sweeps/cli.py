@@ -24,7 +24,7 @@ from ..parameter_options import add_parameter_options, parameter_changes
 from .config import CONTINUATION, SweepConfig
 from .point import ENGINES
 from .runner import check_scheduler_address, run_sweep, summary
-from .store import ResultStore
+from .store import ResultStore, is_any_sweep_file
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -161,6 +161,11 @@ def _prepare(args) -> tuple[SweepConfig, Path]:
     config.validate()
     if args.scheduler:
         check_scheduler_address(args.scheduler)
+    if args.replace and out.exists() and not is_any_sweep_file(out):
+        raise CoSimulationError(  # (the store says the same, later: refused now)
+            f"{out} exists and is not a sweep's NetCDF file: it is never overwritten, even "
+            "with --replace; choose another --out or move it away"
+        )
     if not args.replace:  # another sweep's or a foreign file: refused now
         try:
             ResultStore(out, config.manifest())

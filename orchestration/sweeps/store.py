@@ -72,7 +72,7 @@ class ResultStore:
                 self._remove_parts()
                 replaced = True
         if replace and self.out.exists() and not _is_sweep_file(self.out, manifest):
-            if _is_any_sweep_file(self.out):  # another sweep's NetCDF (a foreign file: kept)
+            if is_any_sweep_file(self.out):  # another sweep's NetCDF (a foreign file: kept)
                 if not replaced:
                     print(
                         f"{self.out}: replacing the results of a different sweep", file=sys.stderr
@@ -141,7 +141,8 @@ class ResultStore:
     def discard_after(self, branch: str, index: int) -> None:
         """Delete the parts of ``branch`` after ``index`` (they continued from it)."""
         for path in self.parts.glob(f"{branch}-*.npz"):
-            if int(path.stem.split("-")[-1]) > index:
+            number = path.stem[len(branch) + 1 :]
+            if number.isdigit() and int(number) > index:  # (files of other names: not ours)
                 path.unlink()
 
     def _write_manifest(self) -> None:
@@ -240,7 +241,10 @@ def _write_netcdf(out: Path, rows: list, attrs: dict) -> None:
     }
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update(
-        {k: (json.dumps(v) if isinstance(v, (dict, list, tuple)) else v) for k, v in attrs.items()}
+        {
+            k: (json.dumps(v, sort_keys=True) if isinstance(v, (dict, list, tuple)) else v)
+            for k, v in attrs.items()
+        }
     )
     ds.attrs["fmu_guids"] = json.dumps(guids)
     ds.attrs["package_versions"] = json.dumps(package_versions())
@@ -269,7 +273,7 @@ def _checksum(arrays: dict, meta: dict) -> str:
     return h.hexdigest()
 
 
-def _is_any_sweep_file(path: Path) -> bool:
+def is_any_sweep_file(path: Path) -> bool:
     """Whether ``path`` is a NetCDF file that a sweep wrote (of any definition)."""
     import xarray as xr
 
@@ -279,6 +283,33 @@ def _is_any_sweep_file(path: Path) -> bool:
     except Exception:  # noqa: BLE001 - not NetCDF, unreadable: not a sweep's
         return False
     return title.startswith("PRHTS bifurcation sweep of ")
+
+
+def fixed_parameters(attrs: dict) -> dict:
+    """The parameters a sweep file's points share, from its attributes: the SSP's values
+    (``from_ssp``) under the command line's (``base``), the swept one left out; only those
+    that differ from the defaults of docs/model.md, so that two sweeps of the same physics
+    say the same whatever the source of their values."""
+    import dataclasses
+
+    from prhts import SystemParams
+
+    merged = {}
+    for key in ("from_ssp", "base"):
+        try:
+            merged.update(json.loads(attrs.get(key, "{}") or "{}"))
+        except (TypeError, ValueError):
+            raise ValueError(f"unreadable {key!r} attribute: {attrs.get(key)!r}") from None
+    merged.pop(attrs.get("parameter"), None)
+    defaults = SystemParams()
+    params = defaults.replace(**merged)
+    out = {}
+    for part in ("gear", "converter"):
+        ours, theirs = getattr(params, part), getattr(defaults, part)
+        for f in dataclasses.fields(ours):
+            if getattr(ours, f.name) != getattr(theirs, f.name):
+                out[f.name] = getattr(ours, f.name)
+    return out
 
 
 def _is_sweep_file(path: Path, manifest: dict) -> bool:
@@ -293,8 +324,15 @@ def _is_sweep_file(path: Path, manifest: dict) -> bool:
         return False
     for key, value in manifest.items():
         stored = attrs.get(key)
-        expected = json.dumps(value) if isinstance(value, (dict, list, tuple)) else value
-        if stored is None or str(stored) != str(expected):
+        if stored is None:
+            return False
+        if isinstance(value, (dict, list, tuple)):  # as data: key order does not count
+            try:
+                if json.loads(stored) != json.loads(json.dumps(value)):
+                    return False
+            except (TypeError, ValueError):
+                return False
+        elif str(stored) != str(value):
             return False
     return True
 
