@@ -462,6 +462,16 @@ def run_cases(cases: list, fmu_dir: Path, batch: int = 20, timeout: float = 30.0
 
 
 # --- the contract ------------------------------------------------------------------------
+# the FMUs' names of the modes in a refusal ("not allowed in Step Complete (allowed in: ...)")
+MODE_NAMES = {
+    "instantiated": "Instantiated",
+    "initialization": "Initialization Mode",
+    "stepComplete": "Step Complete",
+    "terminated": "Terminated",
+    "error": "Error",
+}
+
+
 class Expect:
     """The FMI 2.0 co-simulation state machine as the FMUs enforce it: which calls of a
     case must fail.  Tracks the mode the FMU should be in after each call."""
@@ -533,6 +543,12 @@ class Expect:
         kind = op[0]
         failed = status not in (OK, WARNING)
         kept = any(k in text for k in self.KEEP_MODE for text in errors)
+        told = [
+            m for m, name in MODE_NAMES.items() for t in errors if f"not allowed in {name} " in t
+        ]
+        if failed and told and self.mode == "unknown":  # (after a restore, or a setstate
+            self.mode = told[0]  # that had no state to set): a refusal names the mode
+            return
         if kind == "renew" or kind == "reset":
             self.mode = "instantiated"
             self.has_state = False
