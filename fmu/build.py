@@ -127,7 +127,7 @@ def main(argv=None) -> int:
     # 2, every default once), imported here so that building an FMU needs no orchestration
     from orchestration.cliutil import Parser
 
-    parser = Parser(description=__doc__.splitlines()[0])
+    parser = Parser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument(
         "--out",
         "--dest",

@@ -1,5 +1,6 @@
 """Figures of the model itself (the analysis figures live with the sweep)."""
 
+import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -34,5 +35,29 @@ def plot_converter_characteristic(path: Path, params: TorqueConverterParams | No
     return path
 
 
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m prhts.plots",
+        description="the torque converter's static characteristic at the default parameters",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/torque_converter_characteristic.png"),
+        help="figure to write (docs/ holds ours)",
+    )
+    args = parser.parse_args(argv)
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        print(plot_converter_characteristic(args.out))
+    except (OSError, ValueError) as err:
+        print(f"error: --out {args.out}: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
 if __name__ == "__main__":
-    print(plot_converter_characteristic(Path("docs/torque_converter_characteristic.png")))
+    sys.exit(main())

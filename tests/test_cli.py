@@ -63,6 +63,8 @@ BAD = {
     "ssp-out-unwritable": ["ssp", "--out", "/proc/x.ssp"],
     "build-fmus-out-unwritable": ["build-fmus", "--out", "/proc/fmu"],
     "libcosim-out-required": ["libcosim"],
+    "figures-ssp-missing": ["figures", "--smoke", "--ssp", "{tmp}/missing.ssp"],
+    "figures-default-ssp-missing": ["figures", "--smoke"],
     "libcosim-fmu-dir-missing": ["libcosim", "--fmu-dir", "{tmp}/none", "--out", "{tmp}/r.npz"],
     "libcosim-steps-per-period": ["libcosim", "--steps-per-period", "0", "--out", "{tmp}/r.npz"],
     "study-ssp-missing": ["study", "--ssp", "{tmp}/missing.ssp", "--out", "{tmp}"],
@@ -155,8 +157,8 @@ def test_the_table_covers_every_command():
     from orchestration.cli import COMMANDS
 
     covered = {args[0] for args in BAD.values()}
-    # figures and check have their own tests; everything else is in the table
-    assert set(COMMANDS) - covered <= {"figures", "check"}
+    # check has its own tests; everything else is in the table
+    assert set(COMMANDS) - covered <= {"check"}
     assert len(BAD) >= 40
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from prhts import SystemParams
 
-from ..cliutil import Parser
+from ..cliutil import Parser, Status
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes
@@ -95,14 +95,14 @@ def main(argv=None) -> int:
             raise CoSimulationError(f"--periods must be >= 1 (got {args.periods})")
         if args.every < 1:
             raise CoSimulationError(f"--every must be >= 1 (got {args.every})")
+        if args.steps_per_period < 1 or REFERENCE_STEPS % args.steps_per_period:
+            raise CoSimulationError(
+                f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
+            )
         if args.every > args.periods * args.steps_per_period:  # one row: nothing to plot
             raise CoSimulationError(
                 f"--every {args.every} is more than the run's "
                 f"{args.periods * args.steps_per_period} macro steps"
-            )
-        if args.steps_per_period < 1 or REFERENCE_STEPS % args.steps_per_period:
-            raise CoSimulationError(
-                f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
             )
         params = parse_params(args.set, args.params_file, args.ssp)
         variables = [v.strip() for v in args.record.split(",") if v.strip()]
@@ -140,14 +140,20 @@ def main(argv=None) -> int:
                 sink=lambda t, v: writer.writerow([repr(t), *map(repr, v)]),
                 keep=False,
             )
+            steps = args.periods * args.steps_per_period
+            stage = (  # at a terminal: never silent, also while the FMUs compile on first use
+                f"{steps} macro steps of the two FMUs (the first run on a machine compiles "
+                "their code: some seconds each)"
+            )
             try:
-                result = sim.run(
-                    args.periods * period,
-                    period / args.steps_per_period,
-                    algorithm=args.algorithm,
-                    values=values,
-                    recorder=rec,
-                )
+                with Status().stage(stage):
+                    result = sim.run(
+                        args.periods * period,
+                        period / args.steps_per_period,
+                        algorithm=args.algorithm,
+                        values=values,
+                        recorder=rec,
+                    )
             finally:
                 fh.flush()
         g = params.gear

@@ -30,6 +30,8 @@ from prhts.engine import MonolithicEngine
 from prhts.numerics import REFERENCE_STEPS
 
 from ..cliutil import Parser, Status, positive_int
+from ..cosim.ssp import require_ssp
+from ..defaults import DEFAULT_SSP
 from ..errors import CoSimulationError
 from ..studies.sample_points import OMEGA_SAMPLES, ZETA_OMEGA_SAMPLES, ZETA_SAMPLES
 from ..studies.sample_points import OMEGA_ZETA_SWEEP as ZETA_SWEEP_OMEGA
@@ -141,15 +143,12 @@ def save(fig, out: Path, name: str) -> list:
     preset = PRESET["name"]
     name = data_name(name)
     if preset != "full":
-        fig.text(
-            0.995,
-            0.995,
-            f"{preset} preset: few points, short runs (a check of the pipeline, not a result)",
-            ha="right",
-            va="top",
-            fontsize=7,
-            color="C3",
-        )
+        note = f"[{preset} preset: a check of the pipeline, not a result]"
+        title = fig._suptitle  # (a line of its own under the title: never over a panel)
+        if title is not None and title.get_text():
+            title.set_text(f"{title.get_text()}\n{note}")
+        else:
+            fig.suptitle(note, fontsize=9, color="C3")
     paths = []
     for ext in ("png", "pdf"):
         path = out / f"{name}.{ext}"
@@ -361,7 +360,16 @@ def regime_map(out: Path, omegas, zetas, transient, record, lle, scheduler, curv
 def main(argv=None) -> int:
     parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"), help="folder of the figures")
-    parser.add_argument("--ssp", default="build/PRHTS.ssp", help="SSP file of the two FMUs")
+    parser.add_argument(
+        "--ssp",
+        default=DEFAULT_SSP,
+        help="SSP file of the two FMUs (for the co-simulation figures; --no-cosim: none)",
+    )
+    parser.add_argument(
+        "--no-cosim",
+        action="store_true",
+        help="only the monolithic reference's figures (no SSP needed)",
+    )
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="coarse grids and short runs")
     mode.add_argument("--smoke", action="store_true", help="a few points, shortest runs")
@@ -372,6 +380,11 @@ def main(argv=None) -> int:
         "--no-progress", action="store_true", help="no progress on stderr (at a terminal)"
     )
     args = parser.parse_args(argv)
+    if not args.no_cosim:
+        try:  # the co-simulation figures need the FMUs: said now, not skipped in silence
+            require_ssp(args.ssp)
+        except CoSimulationError as err:
+            parser.error(f"{err}; or --no-cosim for the reference's figures only")
     from ..sweeps.runner import connect
 
     preset = "smoke" if args.smoke else "quick" if args.quick else "full"
@@ -461,7 +474,7 @@ def _figures(args, s: Preset, preset: str, scheduler: str, status: Status) -> in
         )
     written += spectra_figure(spectra[:4], out, "spectra_Omega")
     written += spectra_figure(spectra[4:], out, "spectra_zeta")
-    if Path(args.ssp).is_file():
+    if not args.no_cosim:
         for title, params, tag in (cases[0], cases[1]):
             with status.stage(f"co-simulation over the reference at {title}"):
                 written += overlay_figure(params, title, None, out, f"overlay_{tag}", args.ssp)

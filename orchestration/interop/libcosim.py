@@ -322,6 +322,10 @@ def main(argv=None) -> int:
     parser.add_argument("--min-step", type=float, help="ECCO minimum step, s")
     parser.add_argument("--max-step", type=float, help="ECCO maximum step, s")
     args = parser.parse_args(argv)
+    try:
+        import libcosimpy  # noqa: F401 - an optional importer, not a dependency of prhts
+    except ImportError:
+        parser.error("needs libcosim's Python binding: pip install libcosimpy")
     missing = _missing_input(args.fmu_dir, args.ssp)
     if missing is not None:
         parser.error(f"no such file: {missing} (give --fmu-dir or --ssp)")

@@ -169,7 +169,9 @@ def _rounded(obj):
 
 def main(argv=None) -> int:
     ap = Parser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/calibration", help="folder of the record")
+    ap.add_argument(
+        "--out", default="results/calibration", help="folder of the record (docs/calibration: ours)"
+    )
     add_parameter_options(ap)
     ap.add_argument("--figure-only", action="store_true", help="redraw from the JSON")
     ap.add_argument(

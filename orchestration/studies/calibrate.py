@@ -19,7 +19,8 @@ Objective (smaller is better), from the monolithic engine:
 Every searched parameter has a documented physical range (``RANGES``); structural options
 (planet mesh phasing from the tooth counts, the contact-ratio stiffness waveform) are
 searched as discrete choices.  The log (one JSON line per evaluated set) and the best set
-go to ``--out`` (default ``docs/calibration``).
+go to ``--out`` (default ``results/calibration``; the record of docs/floquet.md is in
+``docs/calibration``).
 """
 
 import json
@@ -282,7 +283,11 @@ def main(argv=None) -> int:
         default=list(DEFAULT_STRUCTURES),
         help="model structures to search (planet phasing, stiffness waveform)",
     )
-    ap.add_argument("--out", default="docs/calibration", help="folder of the calibration record")
+    ap.add_argument(
+        "--out",
+        default="results/calibration",
+        help="folder of the calibration record (docs/calibration: ours)",
+    )
     ap.add_argument(
         "--budget", type=positive_float, default=540.0, help="stop after this many seconds"
     )

@@ -217,8 +217,13 @@ def main(argv: list[str] | None = None) -> int:
         f"fresh start on the operating point, a transient of {args.transient} periods "
         f"extended until the section settles (at most {args.max_transient}), "
         f"{args.record} Poincaré points, λ over {args.lle} periods after {args.lle} of "
-        f"alignment; co-simulation at "
-        f"{args.steps_per_period} macro steps per period; labels: {criterion_text(args.lle)}"
+        f"alignment; "
+        + (
+            f"co-simulation at {args.steps_per_period} macro steps per period; "
+            if "cosim" in engines
+            else ""
+        )
+        + f"labels: {criterion_text(args.lle)}"
     )
     (args.out / "sample_points.md").write_text(table + f"\n\n({settings})\n")
     (args.out / "sample_points.json").write_text(
