@@ -8,3 +8,4 @@ DEFAULT_SSP = "build/PRHTS.ssp"
 DEFAULT_FMU_DIR = "build/fmu"
 DEFAULT_NATIVE_SSP = "build/PRHTS-native.ssp"  # the Python-free pair (fmu/native)
 DEFAULT_NATIVE_FMU_DIR = "build/fmu-native"
+DEFAULT_CALIBRATION_DIR = "results/calibration"  # calibrate, bifurcation-points (ours: docs/)

@@ -102,6 +102,17 @@ static inline int restored_mode(int mode, int recorded)
     return recorded == MODE_INSTANTIATED ? mode : recorded;
 }
 
+/* How far a communication point may lie from the instance's time and still be taken as
+ * it (slave.time_tolerance in Python says the same): `fraction` of max(|time|, step), a
+ * host that counts t = n h rounding differently, and never more than half the step, so a
+ * repeated or skipped step is an error at any t/h. */
+static inline double time_tolerance(double fraction, double time, double step)
+{
+    double scale = fabs(time) > step ? fabs(time) : step;
+    double tolerance = fraction * scale;
+    return tolerance < 0.5 * step ? tolerance : 0.5 * step;
+}
+
 /* fmi2FreeFMUstate takes the address of the host's state variable.  fmusim 0.0.39 (the
  * Reference-FMUs' simulator) passes the state itself; a host's variable can never lie at
  * the address of one of the instance's live states, so that call is recognised by the
@@ -161,12 +172,11 @@ static inline void repr_double(char *out, size_t n, double x)
     }
     char e[40];
     int digits = 1;
-    for (; digits < 17; digits++) {
+    for (;; digits++) { /* (17 digits always read back) */
         snprintf(e, sizeof e, "%.*e", digits - 1, x);
-        if (strtod(e, NULL) == x)
+        if (digits == 17 || strtod(e, NULL) == x)
             break;
     }
-    snprintf(e, sizeof e, "%.*e", digits - 1, x);
     int exp10 = atoi(strchr(e, 'e') + 1);
     if (exp10 < -4 || exp10 >= 16) {
         snprintf(out, n, "%s", e);

@@ -552,11 +552,7 @@ static int native_step(Component *c, fmi2Real t, fmi2Real h)
     double now = k->clock[0];
     if (!(isfinite(t) && isfinite(h) && h > 0.0))
         return 0;
-    double scale = fabs(now) > h ? fabs(now) : h; /* (no libm: the library links none) */
-    double tolerance = k->time_tolerance * scale; /* slave.time_tolerance */
-    if (tolerance > 0.5 * h)
-        tolerance = 0.5 * h;
-    if (fabs(t - now) > tolerance)
+    if (fabs(t - now) > time_tolerance(k->time_tolerance, now, h)) /* (fabs: a builtin) */
         return 0;
     if (t != now) { /* the host's time, within round-off: each input hold stays put */
         for (int64_t i = 0; i < k->n_inputs; i++)

@@ -726,11 +726,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
         return fail(c, f, "communication point must be finite (got %s)", shown[0]);
     }
     double gap = t - c->time;
-    double scale = fabs(c->time) > step ? fabs(c->time) : step;
-    double tolerance = M->time_tolerance * scale; /* slave.time_tolerance */
-    if (tolerance > 0.5 * step)
-        tolerance = 0.5 * step;
-    if (fabs(gap) > tolerance) {
+    if (fabs(gap) > time_tolerance(M->time_tolerance, c->time, step)) {
         repr_double(shown[0], sizeof shown[0], t);
         repr_double(shown[1], sizeof shown[1], c->time);
         return fail(c, f,

@@ -28,6 +28,7 @@ from prhts.analysis import floquet as fq
 from prhts.monolithic import poincare_section
 
 from ..cliutil import Parser
+from ..defaults import DEFAULT_CALIBRATION_DIR
 from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes
 from .calibrate import LAMBDA_CHAOS, lyapunov_full, stable_doubled
@@ -170,7 +171,9 @@ def _rounded(obj):
 def main(argv=None) -> int:
     ap = Parser(description=__doc__.splitlines()[0])
     ap.add_argument(
-        "--out", default="results/calibration", help="folder of the record (docs/calibration: ours)"
+        "--out",
+        default=DEFAULT_CALIBRATION_DIR,
+        help="folder of the record (docs/calibration: ours)",
     )
     add_parameter_options(ap)
     ap.add_argument("--figure-only", action="store_true", help="redraw from the JSON")

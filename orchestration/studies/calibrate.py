@@ -38,6 +38,7 @@ from prhts.monolithic import simulate
 from prhts.numerics import REFERENCE_STEPS
 
 from ..cliutil import Parser, json_object, positive_float
+from ..defaults import DEFAULT_CALIBRATION_DIR
 from .sample_points import OMEGA_ZETA_SWEEP  # the Omega of the paper's zeta sweep
 
 ZETA_OMEGA_SWEEP = 0.035
@@ -285,7 +286,7 @@ def main(argv=None) -> int:
     )
     ap.add_argument(
         "--out",
-        default="results/calibration",
+        default=DEFAULT_CALIBRATION_DIR,
         help="folder of the calibration record (docs/calibration: ours)",
     )
     ap.add_argument(
