@@ -99,10 +99,10 @@ def main(argv=None) -> int:
             raise CoSimulationError(
                 f"--steps-per-period must divide {REFERENCE_STEPS} (got {args.steps_per_period})"
             )
-        if args.every > args.periods * args.steps_per_period:  # one row: nothing to plot
+        steps = args.periods * args.steps_per_period
+        if args.every > steps:  # one row: nothing to plot
             raise CoSimulationError(
-                f"--every {args.every} is more than the run's "
-                f"{args.periods * args.steps_per_period} macro steps"
+                f"--every {args.every} is more than the run's {steps} macro steps"
             )
         params = parse_params(args.set, args.params_file, args.ssp)
         variables = [v.strip() for v in args.record.split(",") if v.strip()]
@@ -131,7 +131,7 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     try:
-        with open(csv_path, "w", newline="") as fh, sim:
+        with sim, open(csv_path, "w", newline="") as fh:  # (sim closed if the file fails)
             writer = csv.writer(fh)
             writer.writerow(["time", *variables])
             rec = Recorder(
@@ -140,7 +140,6 @@ def main(argv=None) -> int:
                 sink=lambda t, v: writer.writerow([repr(t), *map(repr, v)]),
                 keep=False,
             )
-            steps = args.periods * args.steps_per_period
             stage = (  # at a terminal: never silent, also while the FMUs compile on first use
                 f"{steps} macro steps of the two FMUs (the first run on a machine compiles "
                 "their code: some seconds each)"
