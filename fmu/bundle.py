@@ -32,6 +32,10 @@ CORE_MODULES = (
     "operating_point.py",
     "numerics.py",
     "contact.py",
+    "roots.py",
+    "subsystems.py",
+    "integrator.py",
+    "system.py",
     "packing.py",
 )
 RUNTIME_MODULES = ("slave.py", "compiled.py")

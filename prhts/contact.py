@@ -5,7 +5,7 @@ there and a fixed RK4 step across it is not fourth order: its error depends on w
 the step the kink falls, and the reference's section points converge erratically (about
 first order on average at 128..2048 steps per period).  The integrators therefore locate
 each contact change inside a step and integrate to it and on from it
-(``monolithic.rk4_located``, ``fmu_ode.rk4``), which restores RK4's order.
+(``integrator.located_step``), which restores RK4's order.
 
 A step is taken; every mesh's deflection is known at both ends with its rate (the
 deflection rate is a state combination, so it is exact at the step's ends).  The cubic
@@ -18,17 +18,13 @@ test every step pays, and it needs no root finding.
 Plain Python (``math`` only, no allocation): the FMUs carry this file.
 """
 
-import math
-
 from . import gear_train as gt
+from . import roots
 from ._kernel import kernel
 
-NO_CROSSING = 2.0  # first_crossing's answer for a step without a contact change
+NO_CROSSING = roots.NO_CROSSING  # first_crossing's answer for a step without a contact change
 MAX_CUTS = 8  # contact changes located inside one step; more are integrated across
-# a crossing closer than this fraction of the remaining step to its start is the one the
-# step was just cut at (the interpolant puts it there up to round-off): not a new one
-MIN_FRACTION = 1e-7
-_ROOT_ITERATIONS = 60  # bisection of a bracketed cubic root: 2^-60 of the step
+MIN_FRACTION = roots.MIN_FRACTION
 
 
 @kernel
@@ -43,64 +39,6 @@ def mesh_gaps(c, s, y, p, d, v):
         d[2 * n + 1] = d_r
         v[2 * n] = v_s
         v[2 * n + 1] = v_r
-
-
-@kernel
-def _cubic(a0, a1, a2, a3, s):
-    return a0 + s * (a1 + s * (a2 + s * a3))
-
-
-@kernel
-def _root(a0, a1, a2, a3, lo, hi):
-    """The root of the cubic in [lo, hi], where it changes sign (bisection: the cubic
-    is not monotone in general, and a bracket never fails)."""
-    g_lo = _cubic(a0, a1, a2, a3, lo)
-    for _ in range(_ROOT_ITERATIONS):
-        mid = 0.5 * (lo + hi)
-        g_mid = _cubic(a0, a1, a2, a3, mid)
-        if (g_mid < 0.0) == (g_lo < 0.0):
-            lo, g_lo = mid, g_mid
-        else:
-            hi = mid
-        if hi - lo <= 1e-15:
-            break
-    return hi
-
-
-@kernel
-def _first_root(g0, m0, g1, m1, s_min):
-    """Earliest s in (s_min, 1] where the cubic Hermite interpolant of g (values g0, g1
-    and derivatives m0, m1 per unit s at s = 0, 1) changes sign; NO_CROSSING if none."""
-    a0 = g0
-    a1 = m0
-    a2 = 3.0 * (g1 - g0) - 2.0 * m0 - m1
-    a3 = 2.0 * (g0 - g1) + m0 + m1
-    # split [s_min, 1] at the cubic's turning points into monotone pieces, earliest first
-    e1 = 2.0
-    e2 = 2.0
-    if a3 != 0.0:
-        q = a2 * a2 - 3.0 * a3 * a1  # discriminant of 3 a3 s^2 + 2 a2 s + a1
-        if q >= 0.0:
-            r = math.sqrt(q)
-            u = (-a2 - r) / (3.0 * a3)
-            w = (-a2 + r) / (3.0 * a3)
-            e1 = min(u, w)
-            e2 = max(u, w)
-    elif a2 != 0.0:
-        e1 = -a1 / (2.0 * a2)
-    lo = s_min
-    g_lo = _cubic(a0, a1, a2, a3, lo)
-    for edge in (e1, e2, 1.0):
-        if edge <= lo:
-            continue
-        hi = min(edge, 1.0)
-        g_hi = _cubic(a0, a1, a2, a3, hi)
-        if (g_lo < 0.0) != (g_hi < 0.0) or g_hi == 0.0:
-            return _root(a0, a1, a2, a3, lo, hi)
-        lo, g_lo = hi, g_hi
-        if lo >= 1.0:
-            break
-    return NO_CROSSING
 
 
 @kernel
@@ -122,11 +60,11 @@ def first_crossing(d0, v0, d1, v1, h, p):
         m0 = h * v0[i]
         m1 = h * v1[i]
         if lo <= b <= hi:
-            s = _first_root(d0[i] - b, m0, d1[i] - b, m1, MIN_FRACTION)
+            s = roots.first_root(d0[i] - b, m0, d1[i] - b, m1, MIN_FRACTION)
             if s < first:
                 first = s
         if lo <= -b <= hi:
-            s = _first_root(d0[i] + b, m0, d1[i] + b, m1, MIN_FRACTION)
+            s = roots.first_root(d0[i] + b, m0, d1[i] + b, m1, MIN_FRACTION)
             if s < first:
                 first = s
     return first

@@ -10,8 +10,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import contact, system
-from . import gear_train as gt
+from . import integrator, system
 from . import torque_converter as tc
 from .numerics import REFERENCE_STEPS
 from .operating_point import initial_state
@@ -40,74 +39,7 @@ def outputs_compiled(t, y, pg, pc):
 HOT = {"cache": True, "_nrt": False}
 
 
-WORK_ROWS = 10  # k1..k4, the trial state; the saved state; the mesh gaps at both ends
-
-
-@numba.njit(forceinline=True, **HOT)
-def rk4_step(y, t, dt, pg, pc, work):
-    """One classical RK4 step of the monolithic model, in place; ``work``: (5, n) scratch.
-    Returns the mesh clock at t + dt."""
-    n = y.size
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    # the time-only excitation once per distinct stage time: stages 2 and 3 share t + dt/2
-    c1, s1 = gt.mesh_clock(t, pg)
-    c2, s2 = gt.mesh_clock(t + 0.5 * dt, pg)
-    c4, s4 = gt.mesh_clock(t + dt, pg)
-    system.rhs_clocked(c1, s1, y, pg, pc, k1)
-    for j in range(n):
-        tmp[j] = y[j] + 0.5 * dt * k1[j]
-    system.rhs_clocked(c2, s2, tmp, pg, pc, k2)
-    for j in range(n):
-        tmp[j] = y[j] + 0.5 * dt * k2[j]
-    system.rhs_clocked(c2, s2, tmp, pg, pc, k3)
-    for j in range(n):
-        tmp[j] = y[j] + dt * k3[j]
-    system.rhs_clocked(c4, s4, tmp, pg, pc, k4)
-    for j in range(n):
-        y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-    return c4, s4
-
-
-@numba.njit(forceinline=True, **HOT)
-def rk4_located(y, t, dt, pg, pc, work):
-    """One reference step from t to t + dt, in place, cut at every contact change inside
-    it (``prhts.contact``) so that each piece is smooth and RK4 keeps its order.
-
-    ``work``: (WORK_ROWS, n) scratch whose rows 6 and 7 hold the mesh gaps at (t, y) on
-    entry (``contact.mesh_gaps``) and at the step's end on return.
-    """
-    n = y.size
-    saved, d0, v0, d1, v1 = work[5], work[6], work[7], work[8], work[9]
-    start = t
-    left = dt
-    for cut in range(contact.MAX_CUTS + 1):
-        for j in range(n):
-            saved[j] = y[j]
-        c, s = rk4_step(y, start, left, pg, pc, work)
-        contact.mesh_gaps(c, s, y, pg, d1, v1)
-        if cut == contact.MAX_CUTS:
-            break
-        f = contact.first_crossing(d0, v0, d1, v1, left, pg)
-        if f >= 1.0 - contact.MIN_FRACTION:
-            break
-        # integrate to the contact change, then on from it
-        for j in range(n):
-            y[j] = saved[j]
-        h = f * left
-        c, s = rk4_step(y, start, h, pg, pc, work)
-        contact.mesh_gaps(c, s, y, pg, d0, v0)
-        start += h
-        left = dt - (start - t)
-    for i in range(2 * int(pg[gt.N_PLANETS])):
-        d0[i] = d1[i]
-        v0[i] = v1[i]
-
-
-@numba.njit(forceinline=True, **HOT)
-def start_gaps(y, t, pg, work):
-    """The mesh gaps at (t, y) into the rows rk4_located expects them in."""
-    c, s = gt.mesh_clock(t, pg)
-    contact.mesh_gaps(c, s, y, pg, work[6], work[7])
+WORK_ROWS = integrator.WORK_ROWS
 
 
 @numba.njit(**HOT)
@@ -119,19 +51,19 @@ def _record(t, y, pg, pc, row, out, rec):
 
 @numba.njit(**HOT)
 def advance(y, t0, dt, n_steps, record_every, pg, pc, work, row, out):
-    """Advance ``y`` in place by n_steps reference steps (:func:`rk4_located`); record
-    outputs every record_every.
+    """Advance ``y`` in place by n_steps reference steps (``integrator.located_step``:
+    RK4 cut at every contact change and clutch switch); record outputs every record_every.
 
     ``work``: (WORK_ROWS, y.size) scratch, ``row``: N_OUTPUTS scratch, ``out``: the record
     (n_steps // record_every + 1 rows; unused if record_every is 0).
     """
     rec = 0
-    start_gaps(y, t0, pg, work)
+    integrator.start_events(integrator.SYSTEM, t0, y, pg, pc, work)
     if record_every > 0:
         _record(t0, y, pg, pc, row, out, rec)
         rec = 1
     for i in range(n_steps):
-        rk4_located(y, t0 + i * dt, dt, pg, pc, work)
+        integrator.located_step(integrator.SYSTEM, t0 + i * dt, y, dt, pg, pc, work)
         if record_every > 0 and (i + 1) % record_every == 0:
             _record(t0 + (i + 1) * dt, y, pg, pc, row, out, rec)
             rec += 1

@@ -20,6 +20,7 @@ sun and ``tau_turbine = -T_t`` on the carrier / input shaft.
 
 import math
 
+from . import roots
 from ._kernel import kernel
 
 # state layout
@@ -68,8 +69,8 @@ FLOW_FAILURES = {
     NO_BOUND: f"steady flow: no upper bound on Q found in {MAX_BRACKET} doublings",
     NO_RANGE: "steady flow: no flow range to search",
 }
-# fastest_rate's scratch: two states, two derivatives, the Jacobian
-RATE_WORK = 4 * N_STATES + N_STATES * N_STATES
+# fastest_rate's scratch rows: two states, two derivatives, the Jacobian's rows
+RATE_ROWS = 4 + N_STATES
 
 
 @kernel
@@ -146,29 +147,55 @@ def shaft_torques(y, omega_pump, omega_turbine, p):
 
 
 @kernel
-def accelerations(n_p, n_t, n_st, q, t_p, t_t, p):
-    """Solve the coupled inertia system of eq. 4-7 for (dn_p, dn_t, dn_st, dQ, T_st).
-
-    The mass matrix is an arrowhead: impeller inertias on the diagonal, the fluid
-    coupling rho*S_i in the last row and column.  The stator sits on a one-way clutch:
-    it is held (dn_st = 0, reaction torque T_st >= 0 from the housing) whenever it is
-    at rest and the fluid would drive it backwards; otherwise it spins freely.
-    """
+def fluid_masses(p):
+    """The fluid's inertia couplings rho S_p, rho S_t, rho S_st and its own rho L_f / A."""
     rho = p[RHO]
-    m_p = rho * p[S_P]
-    m_t = rho * p[S_T]
-    m_s = rho * p[S_ST]
-    m_q = rho * p[L_F] / p[AREA]
-    h_p, h_t, h_st, h_q = hydraulic_terms(n_p, n_t, n_st, q, p)
-    r_p = h_p + t_p
-    r_t = h_t + t_t
-    # free stator first
+    return rho * p[S_P], rho * p[S_T], rho * p[S_ST], rho * p[L_F] / p[AREA]
+
+
+@kernel
+def free_stator(h_st, h_q, r_p, r_t, p):
+    """(dQ, dn_st) of eq. 4-7 with the stator free, given the hydraulic terms h_st, h_q
+    and the pump's and turbine's torque sums r_p, r_t."""
+    m_p, m_t, m_s, m_q = fluid_masses(p)
     num = h_q - m_p * r_p / p[J_P] - m_t * r_t / p[J_T] - m_s * h_st / p[J_ST]
     den = m_q - m_p * m_p / p[J_P] - m_t * m_t / p[J_T] - m_s * m_s / p[J_ST]
     dq = num / den
-    dn_st = (h_st - m_s * dq) / p[J_ST]
+    return dq, (h_st - m_s * dq) / p[J_ST]
+
+
+@kernel
+def holds(n_st, a_free):
+    """Whether the one-way clutch holds the stator: at rest (or behind it) and driven
+    backwards, ``a_free`` being the acceleration the free stator would have."""
+    return n_st <= 0.0 and a_free < 0.0
+
+
+@kernel
+def motion(n_p, n_t, n_st, q, t_p, t_t, p):
+    """:func:`accelerations` and what the integrator's events judge: (dn_p, dn_t, dn_st,
+    dQ, T_st, a_free, margin), a_free the acceleration of the stator if it were free,
+    margin (flow at rest only, else 0) how far the head is from starting the flow (> 0:
+    it starts)."""
+    m_p, m_t, m_s, m_q = fluid_masses(p)
+    h_p, h_t, h_st, h_q = hydraulic_terms(n_p, n_t, n_st, q, p)
+    r_p = h_p + t_p
+    r_t = h_t + t_t
+    margin = 0.0
+    if q == 0.0:
+        # the flow at rest: its loss acts as dry friction, a reaction anywhere in
+        # [-loss, loss] (h_p, h_t, h_st vanish with Q); the h_q that keeps dQ = 0 is x
+        loss = loss_pressure(n_p, n_t, n_st, 0.0, p)
+        head = h_q + math.copysign(1.0, q) * loss
+        x = m_p * r_p / p[J_P] + m_t * r_t / p[J_T]
+        margin = abs(head - x) - loss
+        if not margin > 0.0:  # it stays at rest, and so does the stator
+            return r_p / p[J_P], r_t / p[J_T], 0.0, 0.0, 0.0, 0.0, margin
+        h_q = head - math.copysign(loss, head - x)  # it starts the way the head drives it
+    dq, dn_st = free_stator(h_st, h_q, r_p, r_t, p)
+    a_free = dn_st
     t_st = 0.0
-    if n_st <= 0.0 and dn_st < 0.0:  # clutch engages
+    if holds(n_st, dn_st):  # clutch engages
         num = h_q - m_p * r_p / p[J_P] - m_t * r_t / p[J_T]
         den = m_q - m_p * m_p / p[J_P] - m_t * m_t / p[J_T]
         dq = num / den
@@ -176,6 +203,22 @@ def accelerations(n_p, n_t, n_st, q, t_p, t_t, p):
         t_st = m_s * dq - h_st
     dn_p = (r_p - m_p * dq) / p[J_P]
     dn_t = (r_t - m_t * dq) / p[J_T]
+    return dn_p, dn_t, dn_st, dq, t_st, a_free, margin
+
+
+@kernel
+def accelerations(n_p, n_t, n_st, q, t_p, t_t, p):
+    """Solve the coupled inertia system of eq. 4-7 for (dn_p, dn_t, dn_st, dQ, T_st).
+
+    The mass matrix is an arrowhead: impeller inertias on the diagonal, the fluid
+    coupling rho*S_i in the last row and column.  The stator sits on a one-way clutch:
+    it is held (dn_st = 0, reaction torque T_st >= 0 from the housing) whenever it is
+    at rest and the fluid would drive it backwards; otherwise it spins freely.  A flow
+    at rest (Q = 0, where the loss term's sign jumps) stays at rest while the losses
+    can hold it against the head, as dry friction does (the Filippov solution of the
+    jump; ``docs/model.md``); otherwise it starts the way the head drives it.
+    """
+    dn_p, dn_t, dn_st, dq, t_st, a_free, margin = motion(n_p, n_t, n_st, q, t_p, t_t, p)
     return dn_p, dn_t, dn_st, dq, t_st
 
 
@@ -202,6 +245,76 @@ def rhs_at(y, o, omega_pump, omega_turbine, p, dy, od):
 def rhs(y, omega_pump, omega_turbine, p, dy):
     """Time derivative of the torque-converter state; returns the stator torque (N m)."""
     return rhs_at(y, 0, omega_pump, omega_turbine, p, dy, 0)
+
+
+@kernel
+def indicators_at(y, o, omega_pump, omega_turbine, p):
+    """The converter state ``y[o:]``'s event indicators (``prhts.integrator``): (n_st,
+    a_free) for :func:`clutch_switch`, (Q, its rate) for :func:`flow_switch`, the rate
+    being dQ/dt while it flows and the margin of :func:`motion` while it is at rest."""
+    t_p, t_t = shaft_torques_at(y, o, omega_pump, omega_turbine, p)
+    n_st = y[o + N_ST]
+    q = y[o + Q]
+    dn_p, dn_t, dn_st, dq, t_st, a_free, margin = motion(
+        y[o + N_P], y[o + N_T], n_st, q, t_p, t_t, p
+    )
+    if q == 0.0:
+        return n_st, a_free, q, margin
+    return n_st, a_free, q, dq
+
+
+@kernel
+def clutch_switch(n0, a0, n1, a1, h):
+    """Earliest fraction s in (MIN_FRACTION, 1] of a step of length h at which the one-way
+    clutch engages or releases, from the stator's speed n and free acceleration a at the
+    step's start (0) and end (1) (:func:`indicators_at`); NO_CROSSING if it holds, or runs free,
+    at both ends.
+
+    A free stator coming to rest: the root of the cubic Hermite interpolant of n_st (its
+    rates a0, a1 known at both ends, as for a mesh's deflection); the fluid's torque on a
+    stator at rest changing sign: the secant root of a_free (the located step's cuts
+    repeat it, so it converges as a secant iteration).
+    """
+    if holds(n0, a0) == holds(n1, a1):
+        return roots.NO_CROSSING
+    if n0 > 0.0 and n1 <= 0.0:
+        s = roots.first_root(n0, h * a0, n1, h * a1, roots.MIN_FRACTION)
+        if s == roots.NO_CROSSING:  # (round-off at a tangency) the secant of n_st
+            s = n0 / (n0 - n1)
+    else:
+        s = a0 / (a0 - a1)
+    if not s > roots.MIN_FRACTION:  # the switch this step was just cut at
+        return roots.NO_CROSSING
+    return min(s, 1.0)
+
+
+@kernel
+def flow_switch(q0, r0, q1, r1, h):
+    """(s, at_rest): the earliest fraction s in (MIN_FRACTION, 1] of a step of length h
+    at which the torus flow reaches rest or starts from rest, from Q and its rate r at
+    the step's start (0) and end (1) (:func:`indicators_at`), NO_CROSSING if neither, 0
+    if it is at rest at the start already (up to MIN_FRACTION of the step); and whether
+    Q is 0 at s (the integrator sets it so; :func:`motion` then decides if it stays).
+
+    Where the flow meets rest it may stay there (sliding on the loss term's jump), and a
+    step across it may then end on the side it started: so the flow's own rate at the
+    start predicts the meeting too (a Newton step, repeated by the located step's cuts).
+    """
+    s = roots.NO_CROSSING
+    at_rest = False
+    if q0 != 0.0 and (q1 == 0.0 or (q1 < 0.0) != (q0 < 0.0)):
+        s = roots.first_root(q0, h * r0, q1, h * r1, 0.0)
+        if s == roots.NO_CROSSING:  # (round-off at a tangency) the secant of Q
+            s = q0 / (q0 - q1)
+        at_rest = True
+    elif q0 != 0.0 and (r0 < 0.0) != (q0 < 0.0) and abs(q0) <= abs(h * r0):
+        s = -q0 / (h * r0)
+        at_rest = not s > roots.MIN_FRACTION
+    elif q0 == 0.0 and q1 == 0.0 and (r0 > 0.0) != (r1 > 0.0):
+        s = r0 / (r0 - r1)  # the head overcomes the losses: the secant of the margin
+    if not s > roots.MIN_FRACTION:
+        return (0.0, True) if at_rest else (roots.NO_CROSSING, False)
+    return min(s, 1.0), at_rest
 
 
 @kernel
@@ -358,7 +471,8 @@ def _kept(col, skip):
 def fastest_rate(y, omega_pump, omega_turbine, p, work):
     """An upper bound (1/s) of |lambda| over the eigenvalues of the converter's Jacobian
     at state ``y`` and the given shaft speeds: what bounds an explicit integrator's step
-    (``fmu_ode.max_step``).  ``work``: RATE_WORK entries of scratch.
+    (``fmu_ode.max_step``).  ``work``: RATE_ROWS rows of at least N_STATES entries of
+    scratch (the integrator's work rows).
 
     The Jacobian comes from central differences of :func:`rhs_at`; its eigenvalues are
     bounded by the max-row-sum norm of any diagonal similarity of it, here the one that
@@ -367,44 +481,49 @@ def fastest_rate(y, omega_pump, omega_turbine, p, work):
     left out while its one-way clutch holds it (a constraint, not a degree of freedom).
     """
     ns = N_STATES
-    yp = 0  # offsets into work: the two perturbed states, their derivatives, the Jacobian
-    ym = ns
-    up = 2 * ns
-    dn = 3 * ns
-    a = 4 * ns
+    yp = work[0]  # the two perturbed states, their derivatives; the Jacobian's rows below
+    ym = work[1]
+    up = work[2]
+    dn = work[3]
+    a = 4
     skip = N_ST if y[N_ST] <= 0.0 else -1
-    n = ns - 1 if skip >= 0 else ns
+    # a flow at rest is held by its losses, as the stator by its clutch (the jump there
+    # has no derivative); a flowing one is perturbed within its sign
+    skip_q = Q if y[Q] == 0.0 else -1
+    n = ns - (1 if skip >= 0 else 0) - (1 if skip_q >= 0 else 0)
     for col in range(n):
-        j = _kept(col, skip)
+        j = _kept(_kept(col, skip_q - 1 if skip >= 0 and skip_q >= 0 else skip_q), skip)
         step = 1e-6 * max(abs(y[j]), 1e-3)
+        if j == Q:
+            step = min(step, 0.5 * abs(y[j]))
         for i in range(ns):
-            work[yp + i] = y[i]
-            work[ym + i] = y[i]
-        work[yp + j] += step
-        work[ym + j] -= step
-        rhs_at(work, yp, omega_pump, omega_turbine, p, work, up)
-        rhs_at(work, ym, omega_pump, omega_turbine, p, work, dn)
+            yp[i] = y[i]
+            ym[i] = y[i]
+        yp[j] += step
+        ym[j] -= step
+        rhs_at(yp, 0, omega_pump, omega_turbine, p, up, 0)
+        rhs_at(ym, 0, omega_pump, omega_turbine, p, dn, 0)
         for row in range(n):
-            i = _kept(row, skip)
-            work[a + row * n + col] = (work[up + i] - work[dn + i]) / (2.0 * step)
+            i = _kept(_kept(row, skip_q - 1 if skip >= 0 and skip_q >= 0 else skip_q), skip)
+            work[a + row][col] = (up[i] - dn[i]) / (2.0 * step)
     for _ in range(50):
         for i in range(n):
             r = 0.0
             c = 0.0
             for j in range(n):
                 if j != i:
-                    r += abs(work[a + i * n + j])
-                    c += abs(work[a + j * n + i])
+                    r += abs(work[a + i][j])
+                    c += abs(work[a + j][i])
             if r > 0.0 and c > 0.0:
                 f = math.sqrt(r / c)
                 for j in range(n):
-                    work[a + i * n + j] /= f
-                    work[a + j * n + i] *= f
+                    work[a + i][j] /= f
+                    work[a + j][i] *= f
     best = 0.0
     for i in range(n):
         total = 0.0
         for j in range(n):
-            total += abs(work[a + i * n + j])
+            total += abs(work[a + i][j])
         if i == 0 or total > best:
             best = total
     return best

@@ -70,7 +70,7 @@ def test_hot_loop_counts_no_references_and_inlines_the_equations():
     with every equation function inlined (numba's calls cost about a sixth of it)."""
     from prhts import monolithic as mono
 
-    for kernel in (mono.rk4_step, mono.advance):
+    for kernel in (mono.advance,):
         assert kernel.targetoptions.get("_nrt") is False, kernel
     pg, pc, y0 = prepare()
     fresh = numba.njit(**{k: v for k, v in mono.HOT.items() if k != "cache"})(mono.advance.py_func)
@@ -81,7 +81,7 @@ def test_hot_loop_counts_no_references_and_inlines_the_equations():
     # mangled names of prhts functions: _ZN5prhts10gear_train..., _ZN5prhts6system...
     called = re.findall(r"call [^\n]*?@\"?(_ZN5prhts\w+)", llvm)
     assert called, "no call found at all: the pattern no longer matches numba's IR"
-    hot = ("10gear_train", "16torque_converter", "6system", "10monolithic8rk4_step")
+    hot = ("10gear_train", "16torque_converter", "6system", "10integrator")
     assert not [name for name in called if name[len("_ZN5prhts") :].startswith(hot)], called
 
 

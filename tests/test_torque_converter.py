@@ -71,3 +71,62 @@ def test_stator_freewheels_beyond_the_coupling_point():
 def test_characteristic_plot(tmp_path):
     path = plot_converter_characteristic(tmp_path / "tc.png")
     assert path.stat().st_size > 10_000
+
+
+# --- the converter FMU's step off its operating point (fmu_ode.advance, compiled) ---
+
+
+def _off_operating_point(scale_pump, scale_turbine):
+    import numba
+
+    from prhts import fmu_ode
+    from prhts.operating_point import solve_operating_point
+    from prhts.parameters import SystemParams
+
+    sp = SystemParams()
+    op = solve_operating_point(sp)
+    p = np.array(sp.converter.pack(), float)
+    y0 = np.zeros(tc.N_STATES + fmu_ode.N_PORTS)
+    tc.start_state(p, op.omega_sun, op.omega_carrier, y0)
+    u0 = np.array([op.omega_sun, 0.0, 0.0, op.omega_carrier, 0.0, 0.0])
+    h_max = fmu_ode.max_step(fmu_ode.TORQUE_CONVERTER, 0.0, y0, u0, p, np.zeros((10, y0.size)))
+    # the inputs jump away from the start state's speeds and stay there
+    u = np.array([op.omega_sun * scale_pump, 0, 0, op.omega_carrier * scale_turbine, 0, 0])
+
+    @numba.njit
+    def run(y, h, n, work, out):
+        t = 0.0
+        for _ in range(n):
+            code = fmu_ode.advance(fmu_ode.TORQUE_CONVERTER, t, y, h, 8, h_max, u, p, work)
+            if code != 0:
+                return code
+            t += h
+        fmu_ode.outputs(fmu_ode.TORQUE_CONVERTER, t, y, u, p, out, work[0])
+        return 0
+
+    def end(host_step, stop=0.05):
+        out = np.zeros(len(fmu_ode.OUTPUTS[fmu_ode.TORQUE_CONVERTER]))
+        y = y0.copy()
+        assert run(y, host_step, round(stop / host_step), np.zeros((10, y.size)), out) == 0
+        return out, y
+
+    return end
+
+
+@pytest.mark.parametrize("scale_pump, scale_turbine", [(0.5, 1.0), (1.0, 3.0)])
+def test_converter_off_its_operating_point_at_any_host_step(scale_pump, scale_turbine):
+    """Inputs held at other speeds (pump halved: the clutch releases the stator; turbine
+    tripled: the flow stops and stays at rest, held by its losses): coarse host steps
+    give the fine answer.  Before the clutch switches and the flow's rest were located,
+    the outputs were off by 4 % (pump halved) and 14 % (turbine tripled, 1e-4 s)."""
+    end = _off_operating_point(scale_pump, scale_turbine)
+    fine, y_fine = end(1e-6)
+    scale = np.maximum(np.abs(fine), 1e-9)
+    if scale_turbine > 1.0:
+        assert y_fine[tc.Q] == 0.0  # at rest exactly, not chattering about 0
+        steps, tol = (1e-5, 1e-4), 1e-2
+    else:
+        steps, tol = (1e-5, 1e-4, 1e-3, 1e-2, 0.05), 6e-3
+    for host_step in steps:
+        out, _ = end(host_step)
+        assert np.max(np.abs(out - fine) / scale) < tol, host_step

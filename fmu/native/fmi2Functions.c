@@ -230,7 +230,7 @@ static int start_state(Instance *c, double *p, long *n_p, double *y, long *n_y, 
     for (int i = 0; i < M->n_inputs; i++)
         u[3 * i + 2] = c->start_time;
     *h_max = prhts_max_step(M->ode_model, c->start_time, y, *n_y, u, 3 * M->n_inputs, p, *n_p,
-                            c->work, PRHTS_WORK_ROWS * PRHTS_MAX_Y);
+                            c->work, PRHTS_WORK_ROWS, *n_y);
     if (!(*h_max > 0) || isnan(*h_max)) {
         snprintf(msg, len, "the internal step bound is not positive (%g s)", *h_max);
         return -1;

@@ -51,8 +51,8 @@ def _check_room(model: str, spec, n_values: int, n_inputs: int, n_outputs: int) 
         need["MAX_Y"] = tc.N_STATES + fmu_ode.N_PORTS
     need["WORK_ROWS"] = fmu_ode.WORK_ROWS
     short = [k for k, v in need.items() if (v > room[k] if k != "WORK_ROWS" else v != room[k])]
-    if fmu_ode.MAX_STEP_WORK > room["WORK_ROWS"] * room["MAX_Y"]:
-        short.append("the step bound's scratch")
+    if tc.RATE_ROWS > room["WORK_ROWS"]:
+        short.append("the step bound's scratch rows")
     if short:
         raise ValueError(f"{model}: model.h has no room for {short} (needs {need})")
 
@@ -83,7 +83,7 @@ def equations() -> tuple[str, str]:
         fmu_ode.advance, (LONG, DOUBLE, VEC, DOUBLE, LONG, DOUBLE, VEC, VEC, MAT), "prhts_advance"
     )
     tr.root(fmu_ode.outputs, (LONG, DOUBLE, VEC, VEC, VEC, VEC, VEC), "prhts_outputs")
-    tr.root(fmu_ode.max_step, (LONG, DOUBLE, VEC, VEC, VEC, VEC), "prhts_max_step")
+    tr.root(fmu_ode.max_step, (LONG, DOUBLE, VEC, VEC, VEC, MAT), "prhts_max_step")
     tr.root(fmu_ode.internal_steps, (DOUBLE, LONG, DOUBLE), "prhts_internal_steps")
     tr.root(packing.pack_gear, _signature(packing.pack_gear, gear), "prhts_pack_gear")
     tr.root(

@@ -16,7 +16,7 @@
 #define PRHTS_MAX_OUTPUTS 32
 #define PRHTS_MAX_P 128       /* packed parameters */
 #define PRHTS_MAX_Y 64        /* states with the port-work quadratures */
-#define PRHTS_WORK_ROWS 10    /* fmu_ode.WORK_ROWS */
+#define PRHTS_WORK_ROWS 10    /* integrator.WORK_ROWS (generate.py checks) */
 
 typedef enum { VAR_REAL, VAR_INTEGER, VAR_BOOLEAN } prhts_type;
 
@@ -78,7 +78,7 @@ long prhts_advance(long model, double t, double *y, long y_n, double step, long 
 void prhts_outputs(long model, double t, double *y, long y_n, double *u, long u_n, double *p,
                    long p_n, double *out, long out_n, double *scratch, long scratch_n);
 double prhts_max_step(long model, double t, double *y, long y_n, double *u, long u_n,
-                      double *p, long p_n, double *work, long work_n);
+                      double *p, long p_n, double *work, long work_rows, long work_cols);
 double prhts_internal_steps(double step, long substeps, double h_max);
 
 #endif

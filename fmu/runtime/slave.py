@@ -658,7 +658,7 @@ class ModelSlave(Fmi2Slave):
         }
 
     def _max_step(self):
-        work = [0.0] * fmu_ode.MAX_STEP_WORK
+        work = [[0.0] * len(self.y) for _ in range(fmu_ode.WORK_ROWS)]
         return fmu_ode.max_step(self.ode_model, self.time, self.y, self.held_inputs(), self.p, work)
 
     def max_internal_step(self):

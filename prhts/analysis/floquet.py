@@ -37,7 +37,8 @@ import numpy as np
 from .. import gear_train as gt
 from .. import system
 from .. import torque_converter as tc
-from ..monolithic import WORK_ROWS, advance, prepare
+from ..integrator import WORK_ROWS
+from ..monolithic import advance, prepare
 from ..numerics import REFERENCE_STEPS
 from ..parameters import SystemParams
 from .modes import state_scales
