@@ -178,7 +178,8 @@ def _random_op(draw, vars_):
     if kind in ("setstate", "freestate", "serialize"):
         return [kind, draw.integer(0, 2)]
     if kind == "deserialize":
-        return ["deserialize", draw.choice(["valid", "empty", "garbage", "truncated", "other"])]
+        kinds = ["valid", "empty", "garbage", "truncated", "other", "corrupt", "extended"]
+        return ["deserialize", draw.choice(kinds)]
     return [kind]
 
 
@@ -258,6 +259,16 @@ class _Instance:
 _KEEP = []
 
 
+# serialized states every FMU refuses at fmi2DeSerializeFMUstate
+INVALID_STATES = ("empty", "garbage", "truncated", "corrupt", "extended")
+
+
+def _flipped(blob: bytes) -> bytes:
+    """blob with one bit of its middle byte flipped (inside a double of a real state)."""
+    i = len(blob) // 2
+    return blob[:i] + bytes([blob[i] ^ 0x04]) + blob[i + 1 :]
+
+
 def _run_op(inst, op, t, peers):
     """Run one op; returns (status, value, new time)."""
     from fmpy.fmi2 import fmi2FMUstate
@@ -312,6 +323,9 @@ def _run_op(inst, op, t, peers):
             "empty": b"",
             "garbage": bytes(range(7, 90)),
             "truncated": (inst.serialized or b"\x80\x04")[:-3],
+            # (the format's checksum and size: docs/interop.md, FMU states)
+            "corrupt": _flipped(inst.serialized or b"\x80\x04"),
+            "extended": (inst.serialized or b"\x80\x04") + b"\0",
             "other": peers.get("serialized") or b"\x80\x04N.",
         }[which]
         state = fmi2FMUstate()
@@ -534,7 +548,7 @@ class Expect:
                 return None  # refused at the next doStep or immediately: either is fine
         if kind == "terminate" and known and mode not in ("stepComplete", "error"):
             return f"terminate in mode {mode}"
-        if kind == "deserialize" and op[1] in ("empty", "garbage", "truncated"):
+        if kind == "deserialize" and op[1] in INVALID_STATES:
             return "restoring an invalid serialized state"
         return None
 

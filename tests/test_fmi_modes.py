@@ -3,11 +3,11 @@ each function is allowed exactly where the standard's co-simulation state machin
 it, the PythonFMU pair and the native pair refuse the same calls with the same words, and
 FMU states restore the mode they were taken in."""
 
-import json
-
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmu_host import Host, value_references
+
+from orchestration.cosim import fmu_state
 
 GEAR = "PlanetaryGearTrain"
 H = 1e-5
@@ -153,31 +153,23 @@ def test_a_state_taken_in_error_resumes_as_step_complete(gear):
 
 
 @pytest.mark.parametrize(
-    "mode,refused_at,reason",
+    "mode,reason",
     [
-        ("Error", "deserialize", "records the mode Error, which no state has"),
-        ("Step Incomplete", "deserialize", "records the mode Step Incomplete, which no state"),
-        (None, "deserialize", "records the mode (none), which no state has"),
-        ("Instantiated", "set", "one taken before initialization must not hold y"),
+        (16, "records mode 16 (Error), which no state has"),
+        (2, "records mode 2 (Initialization Mode), which no state has"),
+        (0, "records mode 0 (no mode), which no state has"),
+        (1, "the serialized state is inconsistent (mode Instantiated, 2 inputs"),  # with y
     ],
 )
-def test_a_serialized_state_with_a_mode_it_cannot_have_is_refused(
-    fmu_paths, mode, refused_at, reason
-):
-    host = Host(fmu_paths[GEAR], "original")
+def test_a_serialized_state_with_a_mode_it_cannot_have_is_refused(gear, mode, reason):
+    host = Host(gear, "original")
     _into(host, "stepComplete")
-    doc = json.loads(host.fmu.serializeFMUstate(host.fmu.getFMUstate()))
-    assert doc["mode"] == "Step Complete"
+    doc = fmu_state.decode(host.fmu.serializeFMUstate(host.fmu.getFMUstate()))
+    assert doc["mode"] == 4  # Step Complete (fmi2_modes.h)
     host.fmu.freeInstance()
-    if mode is None:
-        del doc["mode"]
-    else:
-        doc["mode"] = mode
-    fresh = Host(fmu_paths[GEAR], "fresh")
+    fresh = Host(gear, "fresh")
     with pytest.raises(FMICallException) as err:
-        state = fresh.fmu.deSerializeFMUstate(json.dumps(doc).encode())
-        assert refused_at == "set"
-        fresh.fmu.setFMUstate(state)
+        fresh.fmu.deSerializeFMUstate(fmu_state.encode({**doc, "mode": mode}))
     assert err.value.status == 3
     assert reason in fresh.messages(), fresh.messages()
     _into(fresh, "stepComplete")  # refused: the fresh instance is as it was

@@ -53,7 +53,7 @@ CASES = [
     (CONV, _init, lambda h: h.fmu.setReal([h.vr["substeps"]], [8.0]), "substeps (value reference"),
     (CONV, _init, lambda h: h.fmu.getReal([10**6]), "unknown value reference 1000000"),
     (CONV, _init, lambda h: h.fmu.getString([0]), "is a Real, not a String"),
-    (GEAR, _init, _garbage_state, "the FMU state is invalid: deserialization failed"),
+    (GEAR, _init, _garbage_state, "8 bytes that are not a serialized prhts FMU state"),
     (GEAR, _init, lambda h: h.fmu.doStep(0.0, float("nan")), "step size must be finite"),
     (CONV, _init, lambda h: h.fmu.doStep(float("inf"), 1e-5), "communication point must be"),
 ]

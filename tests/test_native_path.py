@@ -4,7 +4,6 @@ The results are those of the Python path; what the native path does not serve (o
 variables, bad values, failed steps, another communication point, FMU states) still reaches
 Python and behaves as before."""
 
-import json
 import math
 
 import numpy as np
@@ -178,22 +177,20 @@ def test_a_state_of_another_size_or_from_before_initialization_is_refused(fmu_pa
 
 
 @pytest.mark.parametrize("native", [True, False])
-def test_a_state_lists_its_inputs_in_any_order(fmu_paths, monkeypatch, native):
-    """The inputs of a serialized state are matched by name: reordered (as sort_keys would
-    for the gear train), they restore the same dynamics."""
+def test_a_serialized_state_restores_the_same_dynamics(fmu_paths, monkeypatch, native):
+    """A state serialized and restored (its inputs in fmu_ode's order, docs/interop.md)
+    goes on as the instance would have without it, on either path."""
     monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
 
-    def run(reorder):
+    def run(restore):
         host = _host(fmu_paths)
-        state = host.fmu.getFMUstate()
-        blob = bytes(host.fmu.serializeFMUstate(state))
-        host.fmu.freeFMUstate(state)
-        doc = json.loads(blob)
-        if reorder:
-            doc["inputs"] = dict(reversed(list(doc["inputs"].items())))
-        state = host.fmu.deSerializeFMUstate(json.dumps(doc).encode())
-        host.fmu.setFMUstate(state)
-        host.fmu.freeFMUstate(state)
+        if restore:
+            state = host.fmu.getFMUstate()
+            blob = bytes(host.fmu.serializeFMUstate(state))
+            host.fmu.freeFMUstate(state)
+            state = host.fmu.deSerializeFMUstate(blob)
+            host.fmu.setFMUstate(state)
+            host.fmu.freeFMUstate(state)
         for k in range(20, 70):
             _drive(host, k)
         out = host.get("tau_sun", "tau_input", *OUTPUTS)

@@ -186,6 +186,10 @@ static inline void repr_double(char *out, size_t n, double x)
     snprintf(out, n, "%.*f%s", decimals > 0 ? decimals : 0, x, decimals > 0 ? "" : ".0");
 }
 
+/* fmi2SetRealInputDerivatives with more value references than the FMU has inputs (each
+ * input's slope is set once), in both layers: nvr, the number of inputs */
+#define MORE_THAN_THE_INPUTS "%zu value references, more than the %d inputs"
+
 /* a state pointer that is none of the instance's live states, in both layers */
 #define NOT_LIVE "not a live FMU state of this instance (NULL, freed or foreign)"
 #define NO_SIZE_POINTER "NULL pointer to the size"

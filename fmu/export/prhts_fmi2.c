@@ -43,6 +43,7 @@
 #include <string.h>
 
 #include "fmi2_modes.h" /* the state machine: modes and allowed-mode masks */
+#include "fmu_state.h"  /* the serialized FMU-state format, shared with the native pair */
 #include "prhts_fmi2.h"
 #include "prhts_native.h"
 #include "python_api.h" /* api: the Python C API, found at run time (python_runtime.c) */
@@ -60,14 +61,14 @@ static PyObject *incref(PyObject *o)
 }
 
 /* --- the component -------------------------------------------------------------------- */
-/* An FMU state: what the slave's _get_fmu_state returned, and the mode it restores
- * (fmi2_modes.h: state_mode; a deserialized state's is checked by state_mode_valid).
- * Each instance keeps a list of its live states, and a pointer a host hands back is
- * checked against that list by its value: never read through (it may be freed, or not a
- * state at all). */
+/* An FMU state: its serialized bytes (fmu_state.h: what the slave's _get_fmu_state
+ * returned, with the mode it restores, fmi2_modes.h: state_mode), so that serializing is
+ * a copy and a deserialized state is the one that was checked.  Each instance keeps a
+ * list of its live states, and a pointer a host hands back is checked against that list
+ * by its value: never read through (it may be freed, or not a state at all). */
 typedef struct State {
-    PyObject *obj;
-    int mode;
+    unsigned char *bytes; /* malloc'd: 8-aligned for state_view */
+    size_t size;
     struct State *next;
 } State;
 
@@ -87,7 +88,10 @@ typedef struct {
 
 typedef struct {
     char *name;
-    char *resources; /* a path, from the resource URI */
+    char *resources;  /* a path, from the resource URI */
+    char *identifier; /* the model identifier and GUID, which a state records */
+    char *guid;
+    int n_inputs, n_values; /* the slave's (_state_shape): a state's counts */
     fmi2CallbackFunctions cb;
     int visible;
     int logging_on;
@@ -700,7 +704,10 @@ static int check_guid(const char *resources, const char *guid, char *expected, s
     return -1;
 }
 
-/* Make the slave instance (and take its log queue).  -1 with a Python error pending. */
+static PyObject *call_attr(PyObject *obj, const char *name, PyObject *args, PyObject *kwargs);
+
+/* Make the slave instance (and take its log queue and state shape).  -1 with a Python
+ * error pending. */
 static int construct(Component *c)
 {
     PyObject *kwargs = api.PyDict_New();
@@ -727,7 +734,17 @@ static int construct(Component *c)
     PyObject *queue = none ? api.PyObject_Call(get_queue, none, NULL) : NULL;
     xdecref(none);
     xdecref(get_queue);
-    if (queue == NULL) {
+    PyObject *shape = queue ? call_attr(instance, "_state_shape", api.PyTuple_New(0), NULL)
+                            : NULL;
+    PyObject *n_in = shape ? api.PySequence_GetItem(shape, 0) : NULL;
+    PyObject *n_val = n_in ? api.PySequence_GetItem(shape, 1) : NULL;
+    c->n_inputs = n_in ? (int)api.PyLong_AsLong(n_in) : -1;
+    c->n_values = n_val ? (int)api.PyLong_AsLong(n_val) : -1;
+    xdecref(n_val);
+    xdecref(n_in);
+    xdecref(shape);
+    if (queue == NULL || n_val == NULL || api.PyErr_Occurred()) {
+        xdecref(queue);
         api.Py_DecRef(instance);
         return -1;
     }
@@ -885,6 +902,8 @@ static void free_component(Component *c)
     free_categories(c);
     free(c->name);
     free(c->resources);
+    free(c->identifier);
+    free(c->guid);
     free(c);
 }
 
@@ -963,6 +982,13 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
     }
     if (check_guid(c->resources, guid, expected, sizeof expected) != 0) {
         logf_(c, fmi2Error, "fmi2Instantiate: " GUID_MISMATCH, guid ? guid : "(none)", expected);
+        free_component(c);
+        return NULL;
+    }
+    c->identifier = model_identifier();
+    c->guid = strdup(guid);
+    if (c->identifier == NULL || c->guid == NULL) {
+        logf_(c, fmi2Error, "fmi2Instantiate: out of memory");
         free_component(c);
         return NULL;
     }
@@ -1407,35 +1433,34 @@ static State *valid_state(Component *c, const char *fmi, fmi2FMUstate s)
     return NULL;
 }
 
-/* Store obj (stolen), a state of `mode`, in *slot: the state there is reused if it is
- * one of c's, or a new one made. */
-static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, PyObject *obj,
-                            int mode)
+/* The live state at *slot, or a new one (FMI: a state given back is overwritten), with
+ * room for size bytes; NULL after logging why. */
+static State *state_slot(Component *c, const char *fmi, fmi2FMUstate *slot, size_t size)
 {
-    for (State *state = c->states; state != NULL; state = state->next) {
-        if (state == *slot) {
-            xdecref(state->obj);
-            state->obj = obj;
-            state->mode = mode;
-            return fmi2OK;
-        }
-    }
-    State *state = malloc(sizeof *state);
+    State *state = live_state(c, *slot);
     if (state == NULL) {
-        api.Py_DecRef(obj);
-        logf_(c, fmi2Error, "%s: out of memory", fmi);
-        return fmi2Error;
+        state = calloc(1, sizeof *state);
+        if (state == NULL) {
+            logf_(c, fmi2Error, "%s: out of memory", fmi);
+            return NULL;
+        }
+        state->next = c->states;
+        c->states = state;
     }
-    state->obj = obj;
-    state->mode = mode;
-    state->next = c->states;
-    c->states = state;
+    if (state->size != size) {
+        unsigned char *bytes = realloc(state->bytes, size);
+        if (bytes == NULL) {
+            logf_(c, fmi2Error, "%s: out of memory", fmi);
+            return NULL;
+        }
+        state->bytes = bytes;
+        state->size = size;
+    }
     *slot = state;
-    return fmi2OK;
+    return state;
 }
 
-/* Unlink and free a state of c (its Python object with the GIL, unless the interpreter
- * is gone, and that object with it). */
+/* Unlink and free a state of c. */
 static void drop_state(Component *c, State *state)
 {
     for (State **at = &c->states; *at != NULL; at = &(*at)->next) {
@@ -1444,12 +1469,80 @@ static void drop_state(Component *c, State *state)
             break;
         }
     }
-    if (api.ready && api.Py_IsInitialized()) {
-        PyGILState_STATE gil = api.PyGILState_Ensure();
-        xdecref(state->obj);
-        api.PyGILState_Release(gil);
-    }
+    free(state->bytes);
     free(state);
+}
+
+/* The n floats of a Python sequence (GIL held) into a new array (n = 0: a non-NULL one);
+ * NULL with a Python error pending. */
+static double *doubles_of(PyObject *seq, Py_ssize_t *n)
+{
+    *n = seq ? api.PySequence_Size(seq) : -1;
+    double *out = *n >= 0 ? malloc(sizeof(double) * (size_t)(*n + 1)) : NULL;
+    for (Py_ssize_t i = 0; out != NULL && i < *n; i++) {
+        PyObject *item = api.PySequence_GetItem(seq, i);
+        out[i] = item ? api.PyFloat_AsDouble(item) : -1.0;
+        xdecref(item);
+        if (api.PyErr_Occurred()) {
+            free(out);
+            out = NULL;
+        }
+    }
+    return out;
+}
+
+/* A list of n floats (a new reference), NULL with a Python error pending. */
+static PyObject *list_of(const double *x, int32_t n)
+{
+    PyObject *list = api.PyList_New(n);
+    for (int32_t i = 0; list != NULL && i < n; i++) {
+        PyObject *o = api.PyFloat_FromDouble(x[i]);
+        if (o == NULL) {
+            api.Py_DecRef(list);
+            return NULL;
+        }
+        api.PyList_SetItem(list, i, o);
+    }
+    return list;
+}
+
+/* What _get_fmu_state returned (time, start time, step bound, holds, y, parameter
+ * values), a state of `mode`, written into the state at *slot (GIL held). */
+static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, PyObject *r,
+                            int mode)
+{
+    PyObject *item[6] = {NULL};
+    double head[3] = {0.0};
+    double *arrays[3] = {NULL};
+    Py_ssize_t n[3] = {-1, -1, -1};
+    int ok = api.PySequence_Size(r) == 6;
+    for (int i = 0; ok && i < 6; i++)
+        ok = (item[i] = api.PySequence_GetItem(r, i)) != NULL;
+    for (int i = 0; ok && i < 3; i++) {
+        head[i] = api.PyFloat_AsDouble(item[i]);
+        ok = api.PyErr_Occurred() == NULL;
+    }
+    for (int i = 0; ok && i < 3; i++)
+        ok = (arrays[i] = doubles_of(item[3 + i], &n[i])) != NULL;
+    fmi2Status st = fmi2Error;
+    if (!ok) {
+        python_failed(c, fmi);
+    } else {
+        state_content content = {mode, (int32_t)(n[0] / 3), (int32_t)n[1], (int32_t)n[2],
+                                 head[0], head[1], head[2], arrays[0], arrays[1], arrays[2]};
+        size_t size = state_size(content.n_inputs, content.n_y, content.n_values);
+        State *state = state_slot(c, fmi, slot, size);
+        if (state != NULL) {
+            state_write(state->bytes, &content, c->identifier, c->guid);
+            st = fmi2OK;
+        }
+    }
+    for (int i = 0; i < 3; i++)
+        free(arrays[i]);
+    for (int i = 0; i < 6; i++)
+        xdecref(item[i]);
+    api.Py_DecRef(r);
+    return st;
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
@@ -1479,20 +1572,27 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstat
     State *state = valid_state(c, "fmi2SetFMUstate", FMUstate);
     if (state == NULL)
         return fmi2Error;
-    int taken_initialized = state->mode != MODE_INSTANTIATED;
+    state_content s = state_view(state->bytes);
+    int taken_initialized = s.mode != MODE_INSTANTIATED;
     if (c->initialized && !taken_initialized) {
         logf_(c, fmi2Error, "fmi2SetFMUstate: the FMU state was taken before initialization: "
                             "it holds no state");
         return fmi2Error;
     }
     /* the slave restores the content (and, in an instance not yet initialised, first its
-     * start state from its own parameters), the library the mode */
+     * start state from the state's parameters), the library the mode */
     PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *content = pack(6, api.PyFloat_FromDouble(s.time),
+                             api.PyFloat_FromDouble(s.start_time), api.PyFloat_FromDouble(s.h_max),
+                             list_of(s.inputs, 3 * s.n_inputs), list_of(s.y, s.n_y),
+                             list_of(s.values, s.n_values));
     st = invoke_status(c, "fmi2SetFMUstate", "_set_fmu_state",
-                       pack(2, incref(state->obj), api.PyBool_FromLong(taken_initialized)),
-                       restored_mode(c->mode, state->mode));
-    if (st == fmi2OK && taken_initialized)
-        c->initialized = 1;
+                       content ? pack(2, content, api.PyBool_FromLong(taken_initialized)) : NULL,
+                       restored_mode(c->mode, s.mode));
+    if (st == fmi2OK) {
+        c->initialized |= taken_initialized;
+        c->last_time = s.time; /* fmi2LastSuccessfulTime: the restored state's */
+    }
     api.PyGILState_Release(gil);
     return st;
 }
@@ -1520,23 +1620,6 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUst
     return fmi2OK;
 }
 
-/* The serialized state (a new bytes object), or NULL after logging why. */
-static PyObject *serialized(Component *c, const char *fmi, State *state)
-{
-    PyObject *mode = api.PyUnicode_FromString(mode_name(state->mode));
-    PyObject *b = invoke(c, fmi, "_fmu_state_to_bytes", pack(2, incref(state->obj), mode), 0);
-    if (b == NULL)
-        return NULL;
-    char *data;
-    Py_ssize_t n;
-    if (api.PyBytes_AsStringAndSize(b, &data, &n) < 0) {
-        api.Py_DecRef(b);
-        python_failed(c, fmi);
-        return NULL;
-    }
-    return b;
-}
-
 PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate,
                                                    size_t *size)
 {
@@ -1551,19 +1634,8 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUst
         logf_(c, fmi2Error, "fmi2SerializedFMUstateSize: " NO_SIZE_POINTER);
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
-    PyObject *b = serialized(c, "fmi2SerializedFMUstateSize", state);
-    if (b != NULL) {
-        char *data;
-        Py_ssize_t n;
-        api.PyBytes_AsStringAndSize(b, &data, &n);
-        *size = (size_t)n;
-        api.Py_DecRef(b);
-    } else {
-        st = fmi2Error;
-    }
-    api.PyGILState_Release(gil);
-    return st;
+    *size = state->size;
+    return fmi2OK;
 }
 
 PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate,
@@ -1580,76 +1652,41 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate F
         logf_(c, fmi2Error, "fmi2SerializeFMUstate: NULL buffer");
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
-    PyObject *b = serialized(c, "fmi2SerializeFMUstate", state);
-    if (b != NULL) {
-        char *data;
-        Py_ssize_t n;
-        api.PyBytes_AsStringAndSize(b, &data, &n);
-        if ((size_t)n > size) {
-            logf_(c, fmi2Error,
-                  "fmi2SerializeFMUstate: the state needs %zd bytes, the buffer has %zu "
-                  "(ask fmi2SerializedFMUstateSize)",
-                  n, size);
-            st = fmi2Error;
-        } else if (n > 0) {
-            memcpy(serializedState, data, (size_t)n);
-        }
-        api.Py_DecRef(b);
-    } else {
-        st = fmi2Error;
+    if (state->size > size) {
+        logf_(c, fmi2Error,
+              "fmi2SerializeFMUstate: the state needs %zu bytes, the buffer has %zu "
+              "(ask fmi2SerializedFMUstateSize)",
+              state->size, size);
+        return fmi2Error;
     }
-    api.PyGILState_Release(gil);
-    return st;
-}
-
-/* What _fmu_state_from_bytes returned (stolen): (state, the name of its mode), stored in
- * *slot if the mode is one a state may have. */
-static fmi2Status deserialized(Component *c, fmi2FMUstate *slot, PyObject *r)
-{
-    static const char *fmi = "fmi2DeSerializeFMUstate";
-    PyObject *obj = api.PySequence_Size(r) == 2 ? api.PySequence_GetItem(r, 0) : NULL;
-    PyObject *name = obj ? api.PySequence_GetItem(r, 1) : NULL;
-    Py_ssize_t n;
-    const char *text = name && name != api.None ? api.PyUnicode_AsUTF8AndSize(name, &n) : NULL;
-    int mode = mode_of_name(text);
-    api.PyErr_Clear();
-    fmi2Status st = fmi2Error;
-    if (obj == NULL)
-        logf_(c, fmi2Error, "%s: _fmu_state_from_bytes returned no (state, mode)", fmi);
-    else if (!state_mode_valid(mode))
-        logf_(c, fmi2Error, "%s: the serialized state records the mode %s, which no state has",
-              fmi, text ? text : "(none)");
-    else
-        st = put_state(c, fmi, slot, incref(obj), mode);
-    xdecref(name);
-    xdecref(obj);
-    api.Py_DecRef(r);
-    return st;
+    memcpy(serializedState, state->bytes, state->size);
+    return fmi2OK;
 }
 
 PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp,
                                                 const fmi2Byte serializedState[], size_t size,
                                                 fmi2FMUstate *FMUstate)
 {
+    static const char *fmi = "fmi2DeSerializeFMUstate";
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2DeSerializeFMUstate", MODE_ANY);
+    fmi2Status st = usable(c, fmi, MODE_ANY);
     if (st != fmi2OK)
         return st;
     if (FMUstate == NULL || (serializedState == NULL && size > 0)) {
-        logf_(c, fmi2Error, "fmi2DeSerializeFMUstate: NULL pointer");
+        logf_(c, fmi2Error, "%s: NULL pointer", fmi);
         return fmi2Error;
     }
-    if (size > (size_t)PY_SSIZE_T_MAX) {
-        logf_(c, fmi2Error, "fmi2DeSerializeFMUstate: %zu bytes is too large", size);
+    char why[400];
+    if (state_check((const unsigned char *)(size ? serializedState : ""), size, c->identifier,
+                    c->guid, c->n_inputs, c->n_values, INT32_MAX / 16, why, sizeof why) != 0) {
+        logf_(c, fmi2Error, "%s: %s", fmi, why);
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
-    PyObject *data = api.PyBytes_FromStringAndSize(size ? serializedState : "", (Py_ssize_t)size);
-    PyObject *r = invoke(c, "fmi2DeSerializeFMUstate", "_fmu_state_from_bytes", pack(1, data), 0);
-    st = r ? deserialized(c, FMUstate, r) : fmi2Error;
-    api.PyGILState_Release(gil);
-    return st;
+    State *state = state_slot(c, fmi, FMUstate, size); /* a live state handed in is reused */
+    if (state == NULL)
+        return fmi2Error;
+    memcpy(state->bytes, serializedState, size);
+    return fmi2OK;
 }
 
 /* --- not provided (the model description says so) ----------------------------------------- */
@@ -1684,12 +1721,17 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
     static const char *fmi = "fmi2SetRealInputDerivatives";
     Component *c = comp;
     int arrays = nvr == 0 || (vr && order && value);
-    if (c != NULL && c->native.handle != NULL && arrays && api.Py_IsInitialized() &&
+    int too_many = c != NULL && nvr > (size_t)c->n_inputs;
+    if (c != NULL && c->native.handle != NULL && arrays && !too_many && api.Py_IsInitialized() &&
         native_set_derivatives(c, vr, nvr, order, value))
         return fmi2OK;
     fmi2Status st = usable_for(c, fmi, MODE_SETTABLE, arrays ? vr : NULL, nvr);
     if (st == fmi2OK && !arrays) {
         logf_(c, fmi2Error, "%s: %zu value references but a NULL array", fmi, nvr);
+        st = fmi2Error;
+    }
+    if (st == fmi2OK && too_many) {
+        logf_(c, fmi2Error, "%s: " MORE_THAN_THE_INPUTS, fmi, nvr, c->n_inputs);
         st = fmi2Error;
     }
     if (st != fmi2OK)

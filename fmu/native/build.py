@@ -28,7 +28,10 @@ from . import generate
 HERE = Path(__file__).resolve().parent
 HEADERS = {
     "model.h": HERE / "model.h",
-    **{name: export_library.EXPORT / name for name in ("prhts_fmi2.h", "fmi2_modes.h")},
+    **{
+        name: export_library.EXPORT / name
+        for name in ("prhts_fmi2.h", "fmi2_modes.h", "fmu_state.h")
+    },
 }
 # the arithmetic as numba's: no contraction into fused multiply-adds, no fast math (-O3
 # changes no result: bit-identical to -O2 and to numba, measured; 16 % faster than -O2)

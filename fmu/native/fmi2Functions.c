@@ -23,15 +23,15 @@
 
 #include "prhts_fmi2.h"
 #include "fmi2_modes.h" /* the state machine: modes and allowed-mode masks */
+#include "fmu_state.h"  /* the serialized FMU-state format, shared with the PythonFMU pair */
 #include "model.h"
 
 /* --- the instance ----------------------------------------------------------------------- */
+/* An FMU state is its serialized bytes (fmu_state.h), so that serializing is a copy and
+ * a deserialized state is the one that was checked. */
 typedef struct State {
-    int mode; /* the mode it restores (Instantiated: taken before initialisation) */
-    double time;
-    double inputs[3 * PRHTS_MAX_INPUTS];
-    long n_y;
-    double y[PRHTS_MAX_Y];
+    unsigned char *bytes; /* malloc'd: 8-aligned for state_view */
+    size_t size;
     struct State *next;
 } State;
 
@@ -356,6 +356,7 @@ static void free_states(Instance *c)
 {
     while (c->states != NULL) {
         State *next = c->states->next;
+        free(c->states->bytes);
         free(c->states);
         c->states = next;
     }
@@ -669,13 +670,13 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component component,
 {
     ENTER("fmi2SetRealInputDerivatives", MODE_ANY) /* (the mode: settable, below) */
     const char *f = "fmi2SetRealInputDerivatives";
-    int index[PRHTS_MAX_INPUTS * 4];
+    int index[PRHTS_MAX_INPUTS];
     if (nvr > 0 && (vr == NULL || order == NULL || value == NULL))
         return fail(c, f, "%zu value references but no array", nvr);
     if (!settable(c, f, vr, nvr))
         return fmi2Error;
-    if (nvr > sizeof index / sizeof *index)
-        return fail(c, f, "%zu value references: more than the inputs", nvr);
+    if (nvr > (size_t)M->n_inputs)
+        return fail(c, f, MORE_THAN_THE_INPUTS, nvr, M->n_inputs);
     for (size_t i = 0; i < nvr; i++) { /* all or nothing */
         const prhts_variable *v = find(vr[i]);
         if (v == NULL || v->role != ROLE_INPUT)
@@ -855,25 +856,47 @@ static State *live_state(Instance *c, fmi2FMUstate s)
     return NULL;
 }
 
+/* The live state at *slot, or a new one (FMI: a state given back is overwritten), with
+ * room for size bytes; NULL after logging why. */
+static State *state_slot(Instance *c, const char *function, fmi2FMUstate *slot, size_t size)
+{
+    State *s = live_state(c, *slot);
+    if (s == NULL) {
+        s = (State *)calloc(1, sizeof(State));
+        if (s == NULL) {
+            fail(c, function, "out of memory");
+            return NULL;
+        }
+        s->next = c->states;
+        c->states = s;
+    }
+    if (s->size != size) {
+        unsigned char *bytes = (unsigned char *)realloc(s->bytes, size);
+        if (bytes == NULL) {
+            fail(c, function, "out of memory");
+            return NULL;
+        }
+        s->bytes = bytes;
+        s->size = size;
+    }
+    *slot = s;
+    return s;
+}
+
 PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
 {
     ENTER("fmi2GetFMUstate", MODE_ANY)
     if (FMUstate == NULL)
         return fail(c, "fmi2GetFMUstate", "no place for the state (NULL)");
-    State *s = live_state(c, *FMUstate); /* FMI: a state given back is overwritten */
-    if (s == NULL) {
-        s = (State *)calloc(1, sizeof(State));
-        if (s == NULL)
-            return fail(c, "fmi2GetFMUstate", "out of memory");
-        s->next = c->states;
-        c->states = s;
-    }
-    s->mode = state_mode(c->mode, c->initialized);
-    s->time = c->time;
-    memcpy(s->inputs, c->inputs, sizeof s->inputs);
-    s->n_y = c->initialized ? c->n_y : 0;
-    memcpy(s->y, c->y, sizeof(double) * (size_t)s->n_y);
-    *FMUstate = s;
+    state_content content = {
+        state_mode(c->mode, c->initialized), M->n_inputs, c->initialized ? (int32_t)c->n_y : 0,
+        M->n_values, c->time, c->start_time, c->initialized ? c->h_max : 0.0, c->inputs, c->y,
+        c->values};
+    size_t size = state_size(content.n_inputs, content.n_y, content.n_values);
+    State *s = state_slot(c, "fmi2GetFMUstate", FMUstate, size);
+    if (s == NULL)
+        return fmi2Error;
+    state_write(s->bytes, &content, M->identifier, M->guid);
     return fmi2OK;
 }
 
@@ -884,24 +907,34 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     State *s = live_state(c, FMUstate);
     if (s == NULL)
         return fail(c, f, NOT_LIVE);
-    if (c->initialized && s->n_y == 0)
+    state_content st = state_view(s->bytes);
+    if (c->initialized && st.n_y == 0)
         return fail(c, f, "the FMU state was taken before initialization: it holds no state");
-    if (s->n_y > 0 && !c->initialized) { /* a fresh instance: initialise it as exit init does */
-        int mode = c->mode;
-        if (!initialize(c, f))
-            return fmi2Error;
-        if (s->n_y != c->n_y) {
-            c->initialized = 0;
-            c->mode = mode;
-            return fail(c, f, "the FMU state has %ld states, this instance %ld", s->n_y, c->n_y);
-        }
+    if (c->initialized && st.n_y != c->n_y)
+        return fail(c, f, "the FMU state has %ld states, this instance %ld", (long)st.n_y,
+                    c->n_y);
+    /* FMI 2.0 (2.1.8): the state includes the parameters.  Its packed parameters follow
+     * from them; its step bound (of the start state it was initialised on) it carries. */
+    double p[PRHTS_MAX_P], y[PRHTS_MAX_Y];
+    long n_p = 0, n_y = 0;
+    char msg[800];
+    if (st.n_y > 0 && M->start(st.values, p, &n_p, y, &n_y, msg, sizeof msg) != 0)
+        return fail(c, f, "the FMU state's parameters: %s", msg);
+    if (st.n_y > 0 && n_y != st.n_y)
+        return fail(c, f, "the FMU state has %ld states, its parameters %ld", (long)st.n_y, n_y);
+    memcpy(c->values, st.values, sizeof(double) * (size_t)st.n_values);
+    memcpy(c->inputs, st.inputs, sizeof(double) * 3 * (size_t)st.n_inputs);
+    c->time = st.time;
+    c->start_time = st.start_time;
+    if (st.n_y > 0) { /* (a fresh instance too: the state initialises it) */
+        memcpy(c->p, p, sizeof(double) * (size_t)n_p);
+        c->n_p = n_p;
+        memcpy(c->y, st.y, sizeof(double) * (size_t)st.n_y);
+        c->n_y = st.n_y;
+        c->h_max = st.h_max;
+        c->initialized = 1;
     }
-    if (s->n_y != c->n_y)
-        return fail(c, f, "the FMU state has %ld states, this instance %ld", s->n_y, c->n_y);
-    c->time = s->time;
-    memcpy(c->inputs, s->inputs, sizeof c->inputs);
-    memcpy(c->y, s->y, sizeof(double) * (size_t)s->n_y);
-    c->mode = restored_mode(c->mode, s->mode);
+    c->mode = restored_mode(c->mode, st.mode);
     return fmi2OK;
 }
 
@@ -912,6 +945,7 @@ static void free_state(Instance *c, fmi2FMUstate s)
         if ((void *)*k == s) {
             State *dead = *k;
             *k = dead->next;
+            free(dead->bytes);
             free(dead);
             return;
         }
@@ -936,28 +970,6 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *
     return fmi2OK;
 }
 
-/* serialized: magic, the GUID's hash, mode, n_y, n_inputs, then time, inputs and y as
- * IEEE doubles in the byte order of the machine (the FMI standard keeps states on one) */
-#define MAGIC "PRHTSNS1"
-typedef struct {
-    char magic[8];
-    uint64_t guid;
-    int32_t mode, n_y, n_inputs, reserved;
-} Header;
-
-static uint64_t guid_hash(void)
-{
-    uint64_t h = 1469598103934665603ull;
-    for (const char *p = M->guid; *p; p++)
-        h = (h ^ (unsigned char)*p) * 1099511628211ull;
-    return h;
-}
-
-static size_t serialized_size(const State *s)
-{
-    return sizeof(Header) + sizeof(double) * (1 + 3 * (size_t)M->n_inputs + (size_t)s->n_y);
-}
-
 PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate,
                                                    size_t *size)
 {
@@ -967,7 +979,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2
         return fail(c, "fmi2SerializedFMUstateSize", NOT_LIVE);
     if (size == NULL)
         return fail(c, "fmi2SerializedFMUstateSize", NO_SIZE_POINTER);
-    *size = serialized_size(s);
+    *size = s->size;
     return fmi2OK;
 }
 
@@ -978,24 +990,9 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUst
     State *s = live_state(c, FMUstate);
     if (s == NULL)
         return fail(c, "fmi2SerializeFMUstate", NOT_LIVE);
-    if (serializedState == NULL || size < serialized_size(s))
-        return fail(c, "fmi2SerializeFMUstate", "%zu bytes given, %zu needed", size,
-                    serialized_size(s));
-    Header h;
-    memset(&h, 0, sizeof h);
-    memcpy(h.magic, MAGIC, 8);
-    h.guid = guid_hash();
-    h.mode = s->mode;
-    h.n_y = (int32_t)s->n_y;
-    h.n_inputs = M->n_inputs;
-    char *out = serializedState;
-    memcpy(out, &h, sizeof h);
-    out += sizeof h;
-    memcpy(out, &s->time, sizeof(double));
-    out += sizeof(double);
-    memcpy(out, s->inputs, sizeof(double) * 3 * (size_t)M->n_inputs);
-    out += sizeof(double) * 3 * (size_t)M->n_inputs;
-    memcpy(out, s->y, sizeof(double) * (size_t)s->n_y);
+    if (serializedState == NULL || size < s->size)
+        return fail(c, "fmi2SerializeFMUstate", "%zu bytes given, %zu needed", size, s->size);
+    memcpy(serializedState, s->bytes, s->size);
     return fmi2OK;
 }
 
@@ -1005,45 +1002,15 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component,
 {
     ENTER("fmi2DeSerializeFMUstate", MODE_ANY)
     const char *f = "fmi2DeSerializeFMUstate";
-    Header h;
+    char why[400];
     if (serializedState == NULL || FMUstate == NULL)
         return fail(c, f, "no bytes or no place for the state (NULL)");
-    if (size < sizeof h)
-        return fail(c, f, "%zu bytes: not a serialized state of %s", size, M->identifier);
-    memcpy(&h, serializedState, sizeof h);
-    if (memcmp(h.magic, MAGIC, 8) != 0 || h.guid != guid_hash())
-        return fail(c, f, "not a serialized state of this build of %s", M->identifier);
-    if (h.n_inputs != M->n_inputs || h.n_y < 0 || h.n_y > PRHTS_MAX_Y ||
-        !state_mode_valid(h.mode) || (h.mode == MODE_INSTANTIATED) != (h.n_y == 0))
-        return fail(c, f, "the serialized state is inconsistent (mode %d, %d states)", h.mode,
-                    h.n_y);
-    State tmp;
-    memset(&tmp, 0, sizeof tmp);
-    tmp.n_y = h.n_y;
-    if (size != serialized_size(&tmp))
-        return fail(c, f, "%zu bytes, a state of %d states has %zu", size, h.n_y,
-                    serialized_size(&tmp));
-    const char *in = serializedState + sizeof h;
-    memcpy(&tmp.time, in, sizeof(double));
-    in += sizeof(double);
-    memcpy(tmp.inputs, in, sizeof(double) * 3 * (size_t)M->n_inputs);
-    in += sizeof(double) * 3 * (size_t)M->n_inputs;
-    memcpy(tmp.y, in, sizeof(double) * (size_t)tmp.n_y);
-    if (!isfinite(tmp.time))
-        return fail(c, f, "the serialized state's time is not finite");
-    for (int i = 0; i < 3 * M->n_inputs; i++)
-        if (!isfinite(tmp.inputs[i]))
-            return fail(c, f, "the serialized state's inputs are not finite");
-    for (long j = 0; j < tmp.n_y; j++)
-        if (!isfinite(tmp.y[j]))
-            return fail(c, f, "the serialized state is not finite");
-    State *s = (State *)calloc(1, sizeof(State));
+    if (state_check((const unsigned char *)serializedState, size, M->identifier, M->guid,
+                    M->n_inputs, M->n_values, PRHTS_MAX_Y, why, sizeof why) != 0)
+        return fail(c, f, "%s", why);
+    State *s = state_slot(c, f, FMUstate, size); /* a live state handed in is reused */
     if (s == NULL)
-        return fail(c, f, "out of memory");
-    *s = tmp;
-    s->mode = h.mode;
-    s->next = c->states;
-    c->states = s;
-    *FMUstate = s;
+        return fmi2Error;
+    memcpy(s->bytes, serializedState, size);
     return fmi2OK;
 }

@@ -12,7 +12,6 @@ Bundled into each FMU as ``<core package>/slave.py`` next to the physics core.
 """
 
 import dataclasses
-import json
 import math
 import sys
 
@@ -524,78 +523,72 @@ class ModelSlave(Fmi2Slave):
             hold[:] = values
 
     # --- state save / restore (rollback, continuation) -----------------------------
-    # The FMU state is the dynamic state: the integrated states with the port work, the
-    # time and the input holds.  Parameters are configuration, fixed at initialisation:
-    # restoring a state into an instance initialised with other parameter values (a
-    # continuation sweep does this) keeps that instance's parameters.
-    # The mode a state was taken in is the export library's, which records it with the
-    # state and restores it (as the Reference-FMUs do).  A state taken after
-    # initialisation restored into an instance not yet initialised (a fresh one, as
-    # fmusim's --initial-fmu-state-file makes) initialises it from its own parameter
-    # values first.
+    # The FMU state (FMI 2.0, 2.1.8) is the dynamic state, the integrated states with the
+    # port work, the time and the input holds, and every parameter value, with the
+    # internal step bound of the start state the instance was initialised on (the packed
+    # parameters follow from the values): restored, the instance goes on bit for bit as
+    # the one it was taken from.  The export library serializes it (fmu/export/fmu_state.h,
+    # the format of both pairs) and keeps the mode it was taken in beside it.  A state
+    # taken after initialisation restored into an instance not yet initialised (a fresh
+    # one, as fmusim's --initial-fmu-state-file makes) initialises it from the state's
+    # parameter values first.
+    def _parameter_names(self):
+        """Every parameter (fixed), in the model description's order (value references)."""
+        return [
+            var.name
+            for _, var in sorted(self.vars.items())
+            if var.causality == Fmi2Causality.parameter
+        ]
+
+    def _state_shape(self) -> tuple:
+        """(number of inputs, number of parameters): the counts of this FMU's states."""
+        return len(self.inputs), len(self._parameter_names())
+
     @guarded
     def _get_fmu_state(self):
-        return {
-            "y": list(self.y) if self.initialized else None,
-            "time": self.time,
-            "inputs": {k: list(v) for k, v in self.inputs.items()},
-        }
+        """(time, start time, step bound, holds, y, parameter values) as floats."""
+        return (
+            self.time,
+            self.start_time,
+            self.h_max if self.initialized else 0.0,
+            self.held_inputs(),
+            list(self.y) if self.initialized else [],
+            [float(getattr(self, name)) for name in self._parameter_names()],
+        )
 
     @guarded
     def _set_fmu_state(self, state, taken_initialized):
-        """Restore ``state``, taken after initialisation if ``taken_initialized``."""
-        if not isinstance(state, dict):
-            self.fail(f"not an FMU state of this FMU ({type(state).__name__})")
-        y, t, inputs = state.get("y"), state.get("time"), state.get("inputs")
-        if taken_initialized != (y is not None):
-            when = "after" if taken_initialized else "before"
-            self.fail(
-                f"FMU state: one taken {when} initialization must "
-                f"{'' if taken_initialized else 'not '}hold y"
-            )
-        if y is not None and not (isinstance(y, list) and all(_finite(v) for v in y)):
-            self.fail("FMU state: y must be a list of finite numbers")
+        """Restore ``state`` (as _get_fmu_state returns it, checked by the export library),
+        taken after initialisation if ``taken_initialized``."""
+        t, start_time, h_max, held, y, values = state
         # (one taken before initialisation is not restored into an initialised instance:
         # the export library refuses it)
-        if self.initialized and len(y) != self.state_size:  # (its parameters fix the size)
+        if self.initialized and len(y) != self.state_size:  # (the instance's buffers)
             self.fail(f"FMU state has {len(y)} states, this instance {self.state_size}")
-        if not _finite(t):
-            self.fail(f"FMU state: time must be finite (got {t!r})")
-        if not (
-            isinstance(inputs, dict)
-            and set(inputs) == set(self.inputs)
-            and all(
-                isinstance(v, list) and len(v) == 3 and all(_finite(x) for x in v)
-                for v in inputs.values()
-            )
-        ):
-            self.fail(f"FMU state: inputs must hold {sorted(self.inputs)} as [value, rate, time]")
-        if y is not None and not self.initialized:
-            self._initialize(check_size=len(y))  # a fresh instance: as exit_initialization_mode
-        self.y = None if y is None else [float(v) for v in y]
-        self.time = float(t)
-        # in this instance's order of inputs (the model's), whatever the state's order
-        self.inputs = {k: [float(x) for x in inputs[k]] for k in self.inputs}
-
-    # Static (PythonFMU's interface, with the mode the export library keeps beside each
-    # state): a JSON object of the state and the name of its mode.  Bytes that do not hold
-    # a state are refused by fmi2DeSerializeFMUstate with the reason; the mode's name is
-    # checked there too.
-    @staticmethod
-    def _fmu_state_to_bytes(state, mode):
-        return json.dumps({**state, "mode": mode}).encode("utf-8")
-
-    @staticmethod
-    def _fmu_state_from_bytes(data):
-        """(state, the name of its mode) from the bytes of _fmu_state_to_bytes."""
+        names = self._parameter_names()
+        kinds = {var.name: type(var) for var in self.vars.values()}
+        before = {name: getattr(self, name) for name in names}
+        typed = {Integer: int, Boolean: bool}
+        for name, value in zip(names, values, strict=True):
+            setattr(self, name, typed.get(kinds[name], float)(value))
+        changed = any(getattr(self, name) != before[name] for name in names)
         try:
-            doc = json.loads(bytes(data).decode("utf-8"))
-        except (ValueError, RecursionError) as err:  # (not UTF-8, not JSON, too deep)
-            raise FmuError(f"the FMU state is invalid: deserialization failed: {err}") from None
-        if not (isinstance(doc, dict) and {"y", "time", "inputs"} <= set(doc)):
-            raise FmuError("the FMU state is invalid: not a serialized state of a prhts FMU")
-        mode = doc.pop("mode", None)
-        return doc, mode if isinstance(mode, str) else None
+            if taken_initialized and not self.initialized:  # as exit_initialization_mode
+                self.start_time = start_time
+                self._initialize(check_size=len(y))
+            elif taken_initialized and (changed or h_max != self.h_max):
+                self.start(self.parameters())  # (the packed parameters of the values)
+                self._rk4 = self._native = None  # built again on these parameters
+        except (ValueError, ArithmeticError) as err:  # (FmuError too) as it was
+            for name, value in before.items():
+                setattr(self, name, value)
+            raise FmuError(str(err)) from None
+        if taken_initialized:
+            self.y = list(y)
+            self.h_max = h_max
+        self.time, self.start_time = t, start_time
+        for k, hold in enumerate(self.inputs.values()):  # (fmu_ode's order)
+            hold[:] = held[3 * k : 3 * k + 3]
 
     def start(self, params):
         """Put the instance on its start state for ``params`` and the start parameters."""
