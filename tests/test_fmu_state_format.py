@@ -41,11 +41,14 @@ def _blob(host):
         host.fmu.freeFMUstate(state)
 
 
+@pytest.mark.parametrize("into", ["fresh", "initialized"])
 @pytest.mark.parametrize("pair,model", FOUR)
-def test_the_fmusim_state_workflow_keeps_non_default_parameters(request, tmp_path, pair, model):
+def test_the_fmusim_state_workflow_keeps_non_default_parameters(
+    request, tmp_path, pair, model, into
+):
     """fmusim --start-value Omega 1.3 --final-fmu-state-file s, then --start-time t
     --initial-fmu-state-file s: the fresh (default) instance continues with Omega = 1.3,
-    bit for bit as the original goes on."""
+    bit for bit as the original goes on; so does one initialised and stepped at 1.1."""
     path = _paths(request, pair)[model]
     name, value = CHANGED[model]
     original = _stepped(path, **{name: value})
@@ -55,7 +58,7 @@ def test_the_fmusim_state_workflow_keeps_non_default_parameters(request, tmp_pat
     expected = original.get(name, *OUTPUTS[model])
     original.close()
 
-    fresh = Host(path, "fresh")
+    fresh = Host(path, "fresh") if into == "fresh" else _stepped(path, "default", steps=3)
     state = fresh.fmu.deSerializeFMUstate((tmp_path / "s").read_bytes())
     fresh.fmu.setFMUstate(state)
     fresh.fmu.freeFMUstate(state)
@@ -105,17 +108,24 @@ def test_a_state_of_another_fmu_or_build_is_refused_at_deserialize(fmu_paths, na
     native_gear = native_paths["PlanetaryGearTrain"]
     theirs = _stepped(gear, "gear")
     blob = _blob(theirs)
-    doc = fmu_state.decode(blob)
-    other_build = fmu_state.encode({**doc, "guid": "{00000000-0000-0000-0000-000000000000}"})
     theirs.close()
+
+    def other_build():  # (the same FMU's state with another GUID, checksum written anew)
+        doc = fmu_state.decode(blob)
+        return fmu_state.encode({**doc, "guid": "{00000000-0000-0000-0000-000000000000}"})
+
     for path, data, reason in (
-        (converter, blob, "a state of PlanetaryGearTrain, not of TorqueConverter"),
-        (native_gear, blob, "a state of PlanetaryGearTrain, not of PlanetaryGearTrainNative"),
+        (converter, lambda: blob, "a state of PlanetaryGearTrain, not of TorqueConverter"),
+        (
+            native_gear,
+            lambda: blob,
+            "a state of PlanetaryGearTrain, not of PlanetaryGearTrainNative",
+        ),
         (gear, other_build, "a state of another build of PlanetaryGearTrain"),
     ):
         host = Host(path, "other")
         with pytest.raises(FMICallException):
-            host.fmu.deSerializeFMUstate(data)
+            host.fmu.deSerializeFMUstate(data())
         assert reason in host.messages(), host.messages()
         host.close()
 

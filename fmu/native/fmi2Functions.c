@@ -916,19 +916,24 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     /* FMI 2.0 (2.1.8): the state includes the parameters.  Its packed parameters follow
      * from them; its step bound (of the start state it was initialised on) it carries. */
     double p[PRHTS_MAX_P], y[PRHTS_MAX_Y];
-    long n_p = 0, n_y = 0;
+    long n_p = c->n_p, n_y = st.n_y;
     char msg[800];
-    if (st.n_y > 0 && M->start(st.values, p, &n_p, y, &n_y, msg, sizeof msg) != 0)
+    /* (the instance's own parameters, as a rollback restores them: p is theirs already) */
+    size_t n_bytes = sizeof(double) * (size_t)st.n_values;
+    int repack = st.n_y > 0 && !(c->initialized && memcmp(c->values, st.values, n_bytes) == 0);
+    if (repack && M->start(st.values, p, &n_p, y, &n_y, msg, sizeof msg) != 0)
         return fail(c, f, "the FMU state's parameters: %s", msg);
-    if (st.n_y > 0 && n_y != st.n_y)
+    if (n_y != st.n_y)
         return fail(c, f, "the FMU state has %ld states, its parameters %ld", (long)st.n_y, n_y);
     memcpy(c->values, st.values, sizeof(double) * (size_t)st.n_values);
     memcpy(c->inputs, st.inputs, sizeof(double) * 3 * (size_t)st.n_inputs);
     c->time = st.time;
     c->start_time = st.start_time;
-    if (st.n_y > 0) { /* (a fresh instance too: the state initialises it) */
+    if (repack) {
         memcpy(c->p, p, sizeof(double) * (size_t)n_p);
         c->n_p = n_p;
+    }
+    if (st.n_y > 0) { /* (a fresh instance too: the state initialises it) */
         memcpy(c->y, st.y, sizeof(double) * (size_t)st.n_y);
         c->n_y = st.n_y;
         c->h_max = st.h_max;

@@ -140,6 +140,7 @@ class ModelSlave(Fmi2Slave):
         self.substeps = 8
         self.h_max = None  # the largest internal RK4 step, s (fmu_ode.max_step)
         self._input_vrs = {}  # value reference -> name of each Real input
+        self._parameters = None  # (name, conversion) of each parameter (_parameter_names)
         defaults = self.params_class()
         check = sys.modules[self.params_class.__module__]._check
         owner = self.params_class.__name__
@@ -533,12 +534,16 @@ class ModelSlave(Fmi2Slave):
     # one, as fmusim's --initial-fmu-state-file makes) initialises it from the state's
     # parameter values first.
     def _parameter_names(self):
-        """Every parameter (fixed), in the model description's order (value references)."""
-        return [
-            var.name
-            for _, var in sorted(self.vars.items())
-            if var.causality == Fmi2Causality.parameter
-        ]
+        """Every parameter (fixed), in the model description's order (value references),
+        with its type's conversion from a float."""
+        if self._parameters is None:  # (the variables are all registered by now)
+            convert = {Integer: int, Boolean: bool}
+            self._parameters = [
+                (var.name, convert.get(type(var), float))
+                for _, var in sorted(self.vars.items())
+                if var.causality == Fmi2Causality.parameter
+            ]
+        return self._parameters
 
     def _state_shape(self) -> tuple:
         """(number of inputs, number of parameters): the counts of this FMU's states."""
@@ -553,7 +558,7 @@ class ModelSlave(Fmi2Slave):
             self.h_max if self.initialized else 0.0,
             self.held_inputs(),
             list(self.y) if self.initialized else [],
-            [float(getattr(self, name)) for name in self._parameter_names()],
+            [float(getattr(self, name)) for name, _ in self._parameter_names()],
         )
 
     @guarded
@@ -565,13 +570,11 @@ class ModelSlave(Fmi2Slave):
         # the export library refuses it)
         if self.initialized and len(y) != self.state_size:  # (the instance's buffers)
             self.fail(f"FMU state has {len(y)} states, this instance {self.state_size}")
-        names = self._parameter_names()
-        kinds = {var.name: type(var) for var in self.vars.values()}
-        before = {name: getattr(self, name) for name in names}
-        typed = {Integer: int, Boolean: bool}
-        for name, value in zip(names, values, strict=True):
-            setattr(self, name, typed.get(kinds[name], float)(value))
-        changed = any(getattr(self, name) != before[name] for name in names)
+        params = self._parameter_names()
+        before = {name: getattr(self, name) for name, _ in params}
+        for (name, convert), value in zip(params, values, strict=True):
+            setattr(self, name, convert(value))
+        changed = any(getattr(self, name) != before[name] for name, _ in params)
         try:
             if taken_initialized and not self.initialized:  # as exit_initialization_mode
                 self.start_time = start_time
