@@ -100,7 +100,8 @@ static inline void state_write(unsigned char *out, const state_content *s,
 }
 
 /* The content of bytes that state_check accepted (or that state_write wrote); the
- * arrays point into them, which must be 8-aligned (a malloc'd copy). */
+ * arrays point into them, which must be 8-aligned (a malloc'd copy); read them with
+ * memcpy (the bytes may have come from a host's buffer). */
 static inline state_content state_view(const unsigned char *in)
 {
     state_content s;

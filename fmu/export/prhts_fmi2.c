@@ -1496,7 +1496,9 @@ static PyObject *list_of(const double *x, int32_t n)
 {
     PyObject *list = api.PyList_New(n);
     for (int32_t i = 0; list != NULL && i < n; i++) {
-        PyObject *o = api.PyFloat_FromDouble(x[i]);
+        double v;
+        memcpy(&v, x + i, sizeof v); /* (x points into a state's bytes) */
+        PyObject *o = api.PyFloat_FromDouble(v);
         if (o == NULL) {
             api.Py_DecRef(list);
             return NULL;

@@ -915,17 +915,18 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
                     c->n_y);
     /* FMI 2.0 (2.1.8): the state includes the parameters.  Its packed parameters follow
      * from them; its step bound (of the start state it was initialised on) it carries. */
-    double p[PRHTS_MAX_P], y[PRHTS_MAX_Y];
+    double values[PRHTS_MAX_VALUES], p[PRHTS_MAX_P], y[PRHTS_MAX_Y];
     long n_p = c->n_p, n_y = st.n_y;
     char msg[800];
+    size_t n_bytes = sizeof(double) * (size_t)st.n_values; /* (<= PRHTS_MAX_VALUES: checked) */
+    memcpy(values, st.values, n_bytes);
     /* (the instance's own parameters, as a rollback restores them: p is theirs already) */
-    size_t n_bytes = sizeof(double) * (size_t)st.n_values;
-    int repack = st.n_y > 0 && !(c->initialized && memcmp(c->values, st.values, n_bytes) == 0);
-    if (repack && M->start(st.values, p, &n_p, y, &n_y, msg, sizeof msg) != 0)
+    int repack = st.n_y > 0 && !(c->initialized && memcmp(c->values, values, n_bytes) == 0);
+    if (repack && M->start(values, p, &n_p, y, &n_y, msg, sizeof msg) != 0)
         return fail(c, f, "the FMU state's parameters: %s", msg);
     if (n_y != st.n_y)
         return fail(c, f, "the FMU state has %ld states, its parameters %ld", (long)st.n_y, n_y);
-    memcpy(c->values, st.values, sizeof(double) * (size_t)st.n_values);
+    memcpy(c->values, values, n_bytes);
     memcpy(c->inputs, st.inputs, sizeof(double) * 3 * (size_t)st.n_inputs);
     c->time = st.time;
     c->start_time = st.start_time;
