@@ -23,6 +23,10 @@
 #define STATE_VERSION 1u
 #define STATE_ID_LEN 64 /* model identifier and GUID fields, NUL-padded */
 
+/* fmi2SetFMUstate of a state taken before initialization into an initialized instance,
+ * in both layers */
+#define STATE_BEFORE_INIT "the FMU state was taken before initialization: it holds no state"
+
 /* byte offsets of the header's fields (docs/interop.md has the table) */
 enum {
     STATE_AT_VERSION = 8,

@@ -1577,8 +1577,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstat
     state_content s = state_view(state->bytes);
     int taken_initialized = s.mode != MODE_INSTANTIATED;
     if (c->initialized && !taken_initialized) {
-        logf_(c, fmi2Error, "fmi2SetFMUstate: the FMU state was taken before initialization: "
-                            "it holds no state");
+        logf_(c, fmi2Error, "fmi2SetFMUstate: " STATE_BEFORE_INIT);
         return fmi2Error;
     }
     /* the slave restores the content (and, in an instance not yet initialised, first its

@@ -909,7 +909,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
         return fail(c, f, NOT_LIVE);
     state_content st = state_view(s->bytes);
     if (c->initialized && st.n_y == 0)
-        return fail(c, f, "the FMU state was taken before initialization: it holds no state");
+        return fail(c, f, STATE_BEFORE_INIT);
     if (c->initialized && st.n_y != c->n_y)
         return fail(c, f, "the FMU state has %ld states, this instance %ld", (long)st.n_y,
                     c->n_y);
