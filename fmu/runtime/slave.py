@@ -571,25 +571,29 @@ class ModelSlave(Fmi2Slave):
         if self.initialized and len(y) != self.state_size:  # (the instance's buffers)
             self.fail(f"FMU state has {len(y)} states, this instance {self.state_size}")
         params = self._parameter_names()
-        before = {name: getattr(self, name) for name, _ in params}
+        kept = [name for name, _ in params] + ["start_time", "time", "p", "y"]
+        before = {name: getattr(self, name) for name in kept}
+        holds = [list(hold) for hold in self.inputs.values()]
         for (name, convert), value in zip(params, values, strict=True):
             setattr(self, name, convert(value))
         changed = any(getattr(self, name) != before[name] for name, _ in params)
+        self.start_time = start_time  # (the start state's time, for a fresh instance)
         try:
             if taken_initialized and not self.initialized:  # as exit_initialization_mode
-                self.start_time = start_time
                 self._initialize(check_size=len(y))
             elif taken_initialized and (changed or h_max != self.h_max):
                 self.start(self.parameters())  # (the packed parameters of the values)
                 self._rk4 = self._native = None  # built again on these parameters
-        except (ValueError, ArithmeticError) as err:  # (FmuError too) as it was
+        except (ValueError, ArithmeticError) as err:  # (FmuError too): as it was
             for name, value in before.items():
                 setattr(self, name, value)
+            for hold, values in zip(self.inputs.values(), holds, strict=True):
+                hold[:] = values
             raise FmuError(str(err)) from None
         if taken_initialized:
             self.y = list(y)
             self.h_max = h_max
-        self.time, self.start_time = t, start_time
+        self.time = t
         for k, hold in enumerate(self.inputs.values()):  # (fmu_ode's order)
             hold[:] = held[3 * k : 3 * k + 3]
 
