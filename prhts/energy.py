@@ -10,16 +10,15 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import system
-from .monolithic import prepare, rk4_step
+from . import integrator, system
+from .monolithic import prepare
 from .numerics import REFERENCE_STEPS
 from .parameters import SystemParams
 
 
 @numba.njit(cache=True)
 def _audit(y, dt, n_steps, pg, pc, energy, powers):
-    n = y.size
-    work = np.empty((5, n))
+    work = np.empty((integrator.WORK_ROWS, y.size))
     for i in range(n_steps + 1):
         t = i * dt
         energy[i] = system.energy(t, y, pg, pc)
@@ -30,7 +29,8 @@ def _audit(y, dt, n_steps, pg, pc, energy, powers):
         powers[i, 3] = p_x
         if i == n_steps:
             break
-        rk4_step(y, t, dt, pg, pc, work)
+        # plain RK4 steps: the audit's trapezoid sums the powers on the same grid
+        integrator.rk4_step(integrator.SYSTEM, t, y, dt, pg, pc, work)
 
 
 @dataclass

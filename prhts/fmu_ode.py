@@ -25,15 +25,19 @@ WORK_ROWS = integrator.WORK_ROWS  # the scratch rows of every call here
 # communication step takes as many internal steps as it needs, up to MAX_INTERNAL_STEPS.
 STEPS_PER_MESH_PERIOD = REFERENCE_STEPS
 STEPS_PER_FASTEST_PERIOD = 32
+# The converter's own transients (its flow stopping and starting, the clutch switching)
+# are resolved to about 1e-5 only at four times that: 32 steps there leave errors of a few
+# percent at coarse host steps (measured in tests/test_torque_converter.py).  Its steps in
+# a coupled run are set by the gear train's mesh, far shorter, so this costs them nothing.
+STEPS_PER_CONVERTER_PERIOD = 128
 MAX_INTERNAL_STEPS = 1 << 21  # about 1 s of a compiled step; a longer one is refused
 TOO_MANY_STEPS = 2  # advance's code for a step that would need more
 # The converter's bound depends on its state and inputs (the hydraulic rates grow with the
-# speeds; the clutch adds or removes the stator's degree of freedom), so a communication
+# speeds; a held stator or a flow at rest removes a degree of freedom), so a communication
 # step whose internal step would exceed this fraction of the bound at initialisation
-# evaluates it anew at its start.  Evaluating it costs about two communication steps of
-# eight internal steps; the steps of a coupled run lie far below (the gear train's mesh
-# sets them), and over the converter's whole range of speeds its bound stays within a
-# few tens of percent of the initial one (tests/test_torque_converter.py).
+# evaluates it anew at its start (from the operating point to turbine x3 or pump x0.5 it
+# moved by -12 % to +15 %).  Evaluating it costs about two communication steps of eight
+# internal steps; the steps of a coupled run lie far below (the gear train's mesh sets them).
 REBOUND_FRACTION = 0.125
 
 # the Real outputs of each FMU, in the order ``outputs`` writes them
@@ -81,11 +85,9 @@ def max_step(model, t, y, u, p, work):
     Called when the FMU initialises, and by :func:`advance` (see REBOUND_FRACTION)."""
     if model == GEAR_TRAIN:
         mesh = 2.0 * math.pi / (p[gt.OMEGA_M] * STEPS_PER_MESH_PERIOD)
-        rate = gt.fastest_rate(p)
-    else:
-        mesh = math.inf
-        rate = tc.fastest_rate(y, held(u, 0, t), held(u, 1, t), p, work)
-    return min(mesh, 2.0 * math.pi / (STEPS_PER_FASTEST_PERIOD * rate))
+        return min(mesh, 2.0 * math.pi / (STEPS_PER_FASTEST_PERIOD * gt.fastest_rate(p)))
+    rate = tc.fastest_rate(y, held(u, 0, t), held(u, 1, t), p, work)
+    return 2.0 * math.pi / (STEPS_PER_CONVERTER_PERIOD * rate)
 
 
 @kernel

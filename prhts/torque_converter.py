@@ -288,6 +288,10 @@ def clutch_switch(n0, a0, n1, a1, h):
     return min(s, 1.0)
 
 
+# the share of the way to rest that a cut aims at from the flow's rate (see flow_switch)
+FLOW_AIM = 0.9
+
+
 @kernel
 def flow_switch(q0, r0, q1, r1, h):
     """(s, at_rest): the earliest fraction s in (MIN_FRACTION, 1] of a step of length h
@@ -297,24 +301,30 @@ def flow_switch(q0, r0, q1, r1, h):
     Q is 0 at s (the integrator sets it so; :func:`motion` then decides if it stays).
 
     Where the flow meets rest it may stay there (sliding on the loss term's jump), and a
-    step across it may then end on the side it started: so the flow's own rate at the
-    start predicts the meeting too (a Newton step, repeated by the located step's cuts).
+    step across it then ends wherever its last stages, on the far side, threw it: so a
+    flow heading for rest is cut short of it, at FLOW_AIM of the way its rate at the start
+    predicts, and again from there (the located step's cuts), each stage on its own side,
+    until rest is within MIN_FRACTION of the step; a flow whose rate did not predict it
+    (it turned towards rest within the step) is cut at the cubic Hermite root of Q.
     """
-    s = roots.NO_CROSSING
-    at_rest = False
-    if q0 != 0.0 and (q1 == 0.0 or (q1 < 0.0) != (q0 < 0.0)):
-        s = roots.first_root(q0, h * r0, q1, h * r1, 0.0)
-        if s == roots.NO_CROSSING:  # (round-off at a tangency) the secant of Q
-            s = q0 / (q0 - q1)
-        at_rest = True
-    elif q0 != 0.0 and (r0 < 0.0) != (q0 < 0.0) and abs(q0) <= abs(h * r0):
-        s = -q0 / (h * r0)
-        at_rest = not s > roots.MIN_FRACTION
-    elif q0 == 0.0 and q1 == 0.0 and (r0 > 0.0) != (r1 > 0.0):
+    if q0 != 0.0:
+        if (r0 < 0.0) != (q0 < 0.0) and abs(q0) <= abs(h * r0):
+            s = FLOW_AIM * (-q0 / (h * r0))
+            if not s > roots.MIN_FRACTION:
+                return 0.0, True
+            return s, False
+        if q1 == 0.0 or (q1 < 0.0) != (q0 < 0.0):
+            s = roots.first_root(q0, h * r0, q1, h * r1, 0.0)
+            if s == roots.NO_CROSSING:  # (round-off at a tangency) the secant of Q
+                s = q0 / (q0 - q1)
+            if not s > roots.MIN_FRACTION:
+                return 0.0, True
+            return min(s, 1.0), True
+    elif q1 == 0.0 and (r0 > 0.0) != (r1 > 0.0):
         s = r0 / (r0 - r1)  # the head overcomes the losses: the secant of the margin
-    if not s > roots.MIN_FRACTION:
-        return (0.0, True) if at_rest else (roots.NO_CROSSING, False)
-    return min(s, 1.0), at_rest
+        if s > roots.MIN_FRACTION:
+            return min(s, 1.0), False
+    return roots.NO_CROSSING, False
 
 
 @kernel

@@ -147,7 +147,12 @@ def test_generated_steps_and_outputs_equal_numbas_bit_for_bit(equations):
         ya, yb = np.array(y + [0.0, 0.0]), np.array(y + [0.0, 0.0])
         wa, wb = np.zeros((10, ya.size)), np.zeros((10, ya.size))
         h_max = fmu_ode.max_step(
-            model, 0.0, list(ya), list(u), list(p), [[0.0] * len(ya)] * fmu_ode.WORK_ROWS
+            model,
+            0.0,
+            list(ya),
+            list(u),
+            list(p),
+            [[0.0] * len(ya) for _ in range(fmu_ode.WORK_ROWS)],
         )
         t, step = 0.0, 1e-4
         for _ in range(300):

@@ -116,17 +116,40 @@ def _off_operating_point(scale_pump, scale_turbine):
 @pytest.mark.parametrize("scale_pump, scale_turbine", [(0.5, 1.0), (1.0, 3.0)])
 def test_converter_off_its_operating_point_at_any_host_step(scale_pump, scale_turbine):
     """Inputs held at other speeds (pump halved: the clutch releases the stator; turbine
-    tripled: the flow stops and stays at rest, held by its losses): coarse host steps
-    give the fine answer.  Before the clutch switches and the flow's rest were located,
-    the outputs were off by 4 % (pump halved) and 14 % (turbine tripled, 1e-4 s)."""
+    tripled: the flow stops and stays at rest, held by its losses): every host step from
+    1e-5 s to one step of 0.05 s gives the 1 us answer to 1e-3 of each output's value
+    (measured: 3.2e-4 at most).  Before the clutch's switches and the flow's rest were
+    located and the converter's step bound was an accuracy bound, they were off by up to
+    4 % (pump halved) and 160 % (turbine tripled)."""
     end = _off_operating_point(scale_pump, scale_turbine)
     fine, y_fine = end(1e-6)
-    scale = np.maximum(np.abs(fine), 1e-9)
     if scale_turbine > 1.0:
         assert y_fine[tc.Q] == 0.0  # at rest exactly, not chattering about 0
-        steps, tol = (1e-5, 1e-4), 1e-2
-    else:
-        steps, tol = (1e-5, 1e-4, 1e-3, 1e-2, 0.05), 6e-3
-    for host_step in steps:
+    scale = np.maximum(np.abs(fine), 1e-9)
+    for host_step in (1e-5, 1e-4, 1e-3, 1e-2, 0.05):
         out, _ = end(host_step)
-        assert np.max(np.abs(out - fine) / scale) < tol, host_step
+        assert np.max(np.abs(out - fine) / scale) < 1e-3, host_step
+
+
+def test_a_flow_at_rest_stays_at_rest_while_its_losses_hold_it():
+    """At Q = 0 the loss term is a reaction within [-loss, loss] (dry friction): a head the
+    losses can hold leaves the flow at rest (dQ = 0, no hydraulic torque, the stator
+    coasting); a head beyond them starts it, the way the head drives it."""
+    p = TorqueConverterParams().pack()
+    n_p = 400.0
+    # pump well ahead of the turbine: the head beats the losses, the flow starts forward
+    *_, dq, t_st, a_free, margin = tc.motion(n_p, 0.3 * n_p, 0.0, 0.0, 0.0, 0.0, p)
+    assert margin > 0.0 and dq > 0.0
+    # turbine ahead (overrun): somewhere in between the losses hold the flow at rest
+    held = []
+    for ratio in np.linspace(1.0, 3.0, 41):
+        dn_p, dn_t, dn_st, dq, t_st, a_free, margin = tc.motion(
+            n_p, ratio * n_p, 10.0, 0.0, 5.0, -7.0, p
+        )
+        if margin <= 0.0:
+            held.append(ratio)
+            assert (dq, dn_st, t_st) == (0.0, 0.0, 0.0)
+            assert dn_p == 5.0 / p[tc.J_P] and dn_t == -7.0 / p[tc.J_T]  # shafts only
+        else:
+            assert dq != 0.0
+    assert held, "the losses never hold the flow at rest in overrun"

@@ -734,8 +734,11 @@ static int construct(Component *c)
     PyObject *queue = none ? api.PyObject_Call(get_queue, none, NULL) : NULL;
     xdecref(none);
     xdecref(get_queue);
-    PyObject *shape = queue ? call_attr(instance, "_state_shape", api.PyTuple_New(0), NULL)
-                            : NULL;
+    /* a slave of PythonFMU's API without ours (no _state_shape) runs, without FMU states:
+     * its counts stay -1, and a state of it is refused as one of another FMU */
+    int ours = queue != NULL && api.PyObject_HasAttrString(instance, "_state_shape");
+    PyObject *shape = ours ? call_attr(instance, "_state_shape", api.PyTuple_New(0), NULL)
+                           : NULL;
     PyObject *n_in = shape ? api.PySequence_GetItem(shape, 0) : NULL;
     PyObject *n_val = n_in ? api.PySequence_GetItem(shape, 1) : NULL;
     c->n_inputs = n_in ? (int)api.PyLong_AsLong(n_in) : -1;
@@ -743,7 +746,7 @@ static int construct(Component *c)
     xdecref(n_val);
     xdecref(n_in);
     xdecref(shape);
-    if (queue == NULL || n_val == NULL || api.PyErr_Occurred()) {
+    if (queue == NULL || (ours && n_val == NULL) || api.PyErr_Occurred()) {
         xdecref(queue);
         api.Py_DecRef(instance);
         return -1;
