@@ -65,7 +65,7 @@ def floor_system(real: SystemDescription, tmp: Path) -> SystemDescription:
     from pythonfmu.builder import FmuBuilder
 
     from fmu import bundle, export_library
-    from fmu.build import install_library
+    from fmu.pythonfmu_pair import install_library
 
     library = export_library.build(tmp / "prhts_fmi2.so")
     components = {}

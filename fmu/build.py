@@ -6,127 +6,18 @@ Usage: python -m fmu.build [--native] [--out DIR]
 """
 
 import argparse
-import importlib.util
 import sys
-import tempfile
-import zipfile
 from pathlib import Path
 
-from pythonfmu.builder import FmuBuilder
+from prhts.cli_parser import Parser
 
-from . import bundle, export_library, reproducible
-from .model_description import complete
-
-# PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
-# docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
-# compiler is there, binaries/win64/<model>.dll, from the same sources.
-SUFFIX = {"linux64": ".so", "win64": ".dll"}
+from . import export_library, pythonfmu_pair
+from .native import build as native
 
 
-def declared_slave(model: str):
-    """The slave of ``model``, instantiated once in place: what it declares (units,
-    dependencies, start minimums) for the model description and the native twin."""
-    script = bundle.script(model)
-    name = f"_units_{model}"
-    try:
-        spec = importlib.util.spec_from_file_location(name, script)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return getattr(module, model)(instance_name="units", resources=str(script.parent))
-    finally:
-        sys.modules.pop(name, None)
-
-
-def _declarations(model: str) -> tuple[dict, dict, dict]:
-    """The unit of every variable, the inputs each output reads directly (declared next
-    to the output, in ``add_output``) and the exact start value of every Real parameter
-    and input."""
-    slave = declared_slave(model)
-    starts = {name: hold[0] for name, hold in slave.inputs.items()}
-    for var in slave.vars.values():
-        value = getattr(slave, var.name, None)
-        if var.causality.name == "parameter" and isinstance(value, float):
-            starts[var.name] = value
-    return slave.units, slave.dependencies, starts
-
-
-def install_library(
-    fmu: Path, model: str, libraries: dict, description=None, resources: dict | None = None
-) -> None:
-    """Rewrite the PythonFMU-built ``fmu`` with our export ``libraries`` (platform ->
-    file) as its only binaries (``binaries/linux64/<model>.so``, ...); ``description(xml
-    bytes, the other entries) -> bytes`` may rewrite its modelDescription.xml, and
-    ``resources`` (path -> bytes) replaces its resources.  The FMU's bytes depend on its
-    contents only (``reproducible.write_zip``)."""
-    binaries = {
-        f"binaries/{platform}/{model}{SUFFIX[platform]}": Path(library).read_bytes()
-        for platform, library in libraries.items()
-    }
-    with zipfile.ZipFile(fmu) as src:
-        entries = {
-            item.filename: src.read(item.filename)
-            for item in src.infolist()
-            if not item.is_dir()
-            and not item.filename.startswith("binaries/")  # PythonFMU's: replaced by ours
-            and not (resources is not None and item.filename.startswith("resources/"))
-        }
-    entries.update(binaries, **(resources or {}))
-    xml = entries.pop("modelDescription.xml")
-    content = {name: entries[name] for name in sorted(entries)}
-    if description is not None:
-        xml = description(xml, content)
-    reproducible.write_zip(fmu, {"modelDescription.xml": xml, **content})
-
-
-def build(model: str, dest: Path, libraries: dict) -> Path:
-    """Build one FMU with our export ``libraries`` (platform -> file) and complete its
-    model description; return the FMU path."""
-    dest.mkdir(parents=True, exist_ok=True)
-    script = bundle.script(model)
-    units, dependencies, starts = _declarations(model)
-    with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
-        staged = Path(tmp) / f"{model}.py"  # (the builder wants the script alone in a folder)
-        staged.write_bytes(script.read_bytes())
-        fmu = FmuBuilder.build_FMU(
-            staged,
-            dest=dest,
-            needsExecutionTool=False,
-            canGetAndSetFMUstate=True,
-            canSerializeFMUstate=True,
-            canInterpolateInputs=True,
-        )
-        sys.modules.pop(model, None)
-    install_library(
-        Path(fmu),
-        model,
-        libraries,
-        lambda xml, content: complete(xml, units, dependencies, content, starts),
-        bundle.runtime_resources(model),
-    )
-    return Path(fmu)
-
-
-def build_pair(out: Path) -> list[Path]:
-    """Both PythonFMU FMUs into ``out``, with our export library for linux64 and, when the
-    mingw-w64 cross compiler is there, win64."""
-    with tempfile.TemporaryDirectory(prefix="prhts_export_") as tmp:
-        libraries = {"linux64": export_library.build(Path(tmp) / "prhts_fmi2.so")}
-        if export_library.windows_compiler() is not None:
-            libraries["win64"] = export_library.build(Path(tmp) / "prhts_fmi2.dll", "win64")
-        else:
-            print(
-                f"warning: no {export_library.MINGW}: the FMUs get no win64 binary "
-                "(apt-get install gcc-mingw-w64-x86-64)",
-                file=sys.stderr,
-            )
-        return [build(model, out, libraries) for model in bundle.MODELS]
-
-
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     # the command line of `prhts build-fmus`: the project's one parser (one-line errors, exit
-    # 2, every default once), imported here so that building an FMU needs no orchestration
-    from orchestration.cliutil import Parser
-
+    # 2, every default once)
     parser = Parser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument(
         "--out",
@@ -144,12 +35,10 @@ def main(argv=None) -> int:
     )
     args = parser.parse_args(argv)
     if args.native:
-        from .native import build as native
-
         build_all, errors = native.build_all, (native.NativeBuildError,)
         default, failed, target = "build/fmu-native", "the native FMUs", "the native FMUs"
     else:
-        build_all, errors = build_pair, ()
+        build_all, errors = pythonfmu_pair.build_pair, ()
         default, failed, target = "build/fmu", "the FMUs' export library", "the FMUs"
     out = getattr(args, "out", None) or Path(default)
     try:  # an output folder that cannot be made is bad input, refused before any work

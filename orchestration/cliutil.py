@@ -1,4 +1,5 @@
-"""What every command line of the project shares: one-line errors, defaults in --help."""
+"""What the orchestration's command lines share besides the parser (prhts/cli_parser.py):
+argument types, progress on stderr, early checks of output files."""
 
 import argparse
 import contextlib
@@ -10,32 +11,6 @@ from pathlib import Path
 from .errors import CoSimulationError
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
-
-
-class DefaultsOnce(argparse.ArgumentDefaultsHelpFormatter):
-    """Every default in --help exactly once: not added where the help already says it,
-    nor for flags and options whose default is "not given" (None)."""
-
-    def _get_help_string(self, action):
-        text = action.help or ""
-        unset = action.default is None or action.default is False or action.default == []
-        # (by identity: a default of 0 equals False, and is shown)
-        if "default" in text or unset or action.default is argparse.SUPPRESS:
-            return text
-        return super()._get_help_string(action)
-
-
-class Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose bad-argument message is one line (``error: ...``, exit 2)
-    and whose help shows every default once."""
-
-    def __init__(self, *args, **kwargs):
-        kwargs.setdefault("formatter_class", DefaultsOnce)
-        super().__init__(*args, **kwargs)
-
-    def error(self, message: str):
-        print(f"error: {self.prog}: {message}", file=sys.stderr)
-        raise SystemExit(2)
 
 
 def positive_int(text: str) -> int:

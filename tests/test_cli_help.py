@@ -7,7 +7,7 @@ import importlib
 import pytest
 
 from orchestration.cli import COMMANDS
-from orchestration.cliutil import Parser
+from prhts.cli_parser import Parser
 
 MODULES = sorted(
     {module for module, _ in COMMANDS.values()}

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from prhts import __version__
 
-from .. import bundle, export_library, reproducible
+from .. import bundle, export_library, pythonfmu_pair, reproducible
 from . import generate
 
 HERE = Path(__file__).resolve().parent
@@ -69,9 +69,7 @@ def sources(model: str, xml: bytes) -> tuple[dict, str]:
 
 
 def _start_minimums(model: str) -> dict:
-    from ..build import declared_slave
-
-    return declared_slave(model).start_minimums
+    return pythonfmu_pair.declared_slave(model).start_minimums
 
 
 def compile_library(files: dict, out: Path, platform: str) -> Path:
@@ -129,10 +127,8 @@ def model_description(xml: bytes, identifier: str, guid: str, source_files: list
 
 def python_description(model: str) -> bytes:
     """The model description of the PythonFMU FMU of ``model`` (built without binaries)."""
-    from ..build import build as build_python_fmu
-
     with tempfile.TemporaryDirectory(prefix=f"prhts_twin_{model}_") as tmp:
-        fmu = build_python_fmu(model, Path(tmp), {})
+        fmu = pythonfmu_pair.build(model, Path(tmp), {})
         with zipfile.ZipFile(fmu) as z:
             return z.read("modelDescription.xml")
 

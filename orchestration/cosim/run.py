@@ -11,8 +11,9 @@ import sys
 from pathlib import Path
 
 from prhts import SystemParams
+from prhts.cli_parser import Parser
 
-from ..cliutil import Parser, Status
+from ..cliutil import Status
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes

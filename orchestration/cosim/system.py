@@ -7,8 +7,8 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from prhts import SystemParams, solve_operating_point
+from prhts.cli_parser import Parser
 
-from ..cliutil import Parser
 from ..defaults import (
     DEFAULT_FMU_DIR,
     DEFAULT_NATIVE_FMU_DIR,

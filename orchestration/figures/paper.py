@@ -26,10 +26,11 @@ from prhts.analysis import amplitude_spectrum, classify
 from prhts.analysis.classify import criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.analysis.settle import settle
+from prhts.cli_parser import Parser
 from prhts.engine import MonolithicEngine
 from prhts.numerics import REFERENCE_STEPS
 
-from ..cliutil import Parser, Status, positive_int
+from ..cliutil import Status, positive_int
 from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_SSP
 from ..errors import CoSimulationError

@@ -49,7 +49,7 @@ def end_errors(path: Path, interval: float, fine, stop: float = STOP) -> dict[st
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ..cliutil import Parser
+    from prhts.cli_parser import Parser
 
     parser = Parser(
         description="each FMU in FMPy's simulate_fmu at host communication steps from 1e-5 s "

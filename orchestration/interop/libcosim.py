@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliutil import Parser, positive_int
+from prhts.cli_parser import Parser
+
+from ..cliutil import positive_int
 from ..cosim.algorithms import DelayedFeedthrough
 from ..cosim.master import CoSimulation
 from ..cosim.recorder import Recorder

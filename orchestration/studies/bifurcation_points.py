@@ -25,9 +25,9 @@ from prhts import SystemParams
 from prhts import gear_train as gt
 from prhts.analysis import detect_period
 from prhts.analysis import floquet as fq
+from prhts.cli_parser import Parser
 from prhts.monolithic import poincare_section
 
-from ..cliutil import Parser
 from ..defaults import DEFAULT_CALIBRATION_DIR
 from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes

@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from prhts import SystemParams
+from prhts.cli_parser import Parser
 
-from ..cliutil import Parser, positive_int
+from ..cliutil import positive_int
 from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes
 from .calibrate import sequence_boundaries

@@ -34,10 +34,11 @@ import numpy as np
 from prhts import SystemParams
 from prhts.analysis import floquet as fq
 from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.cli_parser import Parser
 from prhts.monolithic import simulate
 from prhts.numerics import REFERENCE_STEPS
 
-from ..cliutil import Parser, json_object, positive_float
+from ..cliutil import json_object, positive_float
 from ..defaults import DEFAULT_CALIBRATION_DIR
 from .sample_points import OMEGA_ZETA_SWEEP  # the Omega of the paper's zeta sweep
 

@@ -38,9 +38,10 @@ from prhts import SystemParams
 from prhts import monolithic as mono
 from prhts.analysis import Classification, classify
 from prhts.analysis.lyapunov import largest_lyapunov
+from prhts.cli_parser import Parser
 from prhts.engine import MonolithicEngine, Section, poincare
 
-from ..cliutil import Parser, Status
+from ..cliutil import Status
 from ..cosim.master import ALGORITHMS, CoSimulation
 from ..cosim.recorder import Recorder
 from ..cosim.ssp import require_ssp

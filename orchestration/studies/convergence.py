@@ -12,8 +12,8 @@ import numpy as np
 
 from prhts import SystemParams
 from prhts import monolithic as mono
+from prhts.cli_parser import Parser
 
-from ..cliutil import Parser
 from ..cosim import CoSimulation, Recorder, run_values
 from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from prhts.analysis.classify import criterion_text
+from prhts.cli_parser import Parser
 
-from ..cliutil import Parser
 from ..sweeps.store import fixed_parameters
 
 INCOMPLETE = ("failed", "pending")  # the labels of a point without a result

@@ -14,8 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from prhts import SystemParams, monolithic
+from prhts.cli_parser import Parser
 
-from ..cliutil import Parser, positive_int
+from ..cliutil import positive_int
 from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes
 

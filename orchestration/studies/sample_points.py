@@ -25,9 +25,10 @@ from prhts import SystemParams
 from prhts.analysis.classify import classify, criterion_text
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.analysis.settle import settle
+from prhts.cli_parser import Parser
 from prhts.engine import MonolithicEngine
 
-from ..cliutil import Parser, positive_int
+from ..cliutil import positive_int
 from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError

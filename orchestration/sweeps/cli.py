@@ -16,7 +16,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cliutil import FIGURE_SUFFIXES, Parser, check_output_file, positive_int
+from prhts.cli_parser import Parser
+
+from ..cliutil import FIGURE_SUFFIXES, check_output_file, positive_int
 from ..cosim.master import ALGORITHMS
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
 from ..errors import CoSimulationError
