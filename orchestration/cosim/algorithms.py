@@ -20,12 +20,24 @@ those inputs are set, so direct feedthrough is resolved at every exchange (excep
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Iterable
+from typing import Protocol
 
 from ..errors import CoSimulationError
 
-if TYPE_CHECKING:
-    from .master import CoSimulation
+
+class CoupledFMUs(Protocol):
+    """What an algorithm steps: the master (master.CoSimulation) as the algorithms see it.
+    A protocol, not the master's class: the master imports the algorithms, not the reverse."""
+
+    units: dict  # component name -> FmuUnit
+    transfers: list  # one per connection: source and target unit, the value exchanged
+
+    def exchange(self, transfers: list, rate_mode: str, h: float) -> None: ...
+
+    def read(self, transfers: list) -> dict: ...
+
+    def write(self, entries: Iterable) -> None: ...
 
 
 class MasterAlgorithm:
@@ -34,7 +46,7 @@ class MasterAlgorithm:
     name = ""
     needs_rates = False  # sets input derivatives: needs FMUs that interpolate their inputs
 
-    def step(self, sim: CoSimulation, t0: float, h: float) -> None:
+    def step(self, sim: CoupledFMUs, t0: float, h: float) -> None:
         raise NotImplementedError
 
 
