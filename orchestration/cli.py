@@ -30,7 +30,7 @@ COMMANDS = {
     "build-fmus": ("fmu.build", "build the two FMUs"),
     "ssp": ("orchestration.cosim.system", "write the SSP file of the coupled system"),
     "run": ("orchestration.cosim.run", "one co-simulation run: CSV and figure"),
-    "sweep": ("orchestration.sweeps.cli", "bifurcation sweep of one parameter"),
+    "sweep": ("orchestration.sweep", "bifurcation sweep of one parameter"),
     "figures": ("orchestration.figures.paper", "every figure of the paper's section 4"),
     "study": ("orchestration.studies.convergence", "co-simulation convergence study"),
     "check": ("orchestration.studies.check", "co-simulation vs monolithic reference at a point"),
