@@ -5,8 +5,9 @@
 #                     results/bifurcation_Omega.png (co-simulation engine, 41 points,
 #                     labels by Lyapunov exponent), checked point by point against the
 #                     monolithic reference (results/label_agreement.txt)
-#   ./build.sh test   lint; build the wheel, install it into a fresh venv (build/test-venv)
-#                     and run the test suite against the installed package
+#   ./build.sh test   lint (ruff; lint-imports: the packages' layers); build the wheel,
+#                     install it into a fresh venv (build/test-venv) and run the test
+#                     suite against the installed package
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -99,11 +100,14 @@ case "${1:-main}" in
             results/Omega_sweep_cosim.nc --out results/label_agreement.txt
         ;;
     test)
-        # lint with the pinned ruff (the version the test extra pins)
+        # lint with the pinned ruff and import-linter (the versions the test extra pins)
         ruff_pin=$(grep -o '"ruff==[^"]*"' pyproject.toml | tr -d '"')
-        .venv/bin/python -m pip install --quiet "$ruff_pin"
+        linter_pin=$(grep -o '"import-linter==[^"]*"' pyproject.toml | tr -d '"')
+        .venv/bin/python -m pip install --quiet "$ruff_pin" "$linter_pin"
         .venv/bin/ruff check .
         .venv/bin/ruff format --check .
+        # the layers orchestration > fmu > prhts, no import cycles ([tool.importlinter])
+        .venv/bin/lint-imports --no-cache --no-logo
         # the package as a user gets it: a wheel in a fresh venv, not this source tree
         rm -rf build/wheel build/test-venv
         .venv/bin/python -m pip wheel --quiet --no-deps --wheel-dir build/wheel .
