@@ -1,6 +1,6 @@
-"""The one command-line parser of the project: one-line errors, each default once in --help.
+"""The command-line parser the commands share: one-line errors, each default once in --help.
 
-Here, in the bottom layer, so that every command may use it: the ``prhts`` subcommands of
+In the bottom layer so that every layer may use it: the ``prhts`` subcommands of
 orchestration/ and ``python -m fmu.build`` alike (orchestration/cliutil.py has the rest of
 what the orchestration's commands share).
 """
