@@ -35,6 +35,28 @@ def test_any_communication_step_gives_the_fine_answer(fmu_paths, fine, model, in
     assert max(errors.values()) <= 0.01, errors
 
 
+@pytest.mark.parametrize("scale", [{"omega_turbine": 3.0}, {"omega_pump": 0.5}], ids=str)
+def test_the_converter_off_its_operating_point_at_any_host_step(fmu_paths, scale):
+    """Inputs held away from the start state's speeds (the flow stops and stays at rest;
+    the clutch releases the stator): FMPy's simulate_fmu at every host step gives the
+    fine answer to 1e-3 of each output's largest value (measured: 3.2e-4 at most; before
+    the converter's events were located, 1.6 and 4e-2)."""
+    path = fmu_paths["TorqueConverter"]
+    start = host_steps.held_inputs(path, scale)
+    fine = host_steps.fine_run(path, start=start)
+    for interval in host_steps.INTERVALS:
+        errors = host_steps.end_errors(path, interval, fine, start=start)
+        assert max(errors.values()) <= 1e-3, (interval, errors)
+
+
+def test_host_steps_refuses_an_unknown_input_and_a_bad_factor(fmu_paths):
+    path = str(fmu_paths["TorqueConverter"])
+    for bad in ("tau_sun=2", "omega_pump=x"):
+        with pytest.raises(SystemExit) as exit_:
+            host_steps.main([path, "--scale", bad])
+        assert exit_.value.code == 2
+
+
 @pytest.fixture
 def fmpy_derivative_slots(monkeypatch):
     """FMPy 0.3.32's Input keeps 9 derivative slots per group of continuous inputs,
