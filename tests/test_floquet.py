@@ -127,8 +127,11 @@ def test_neimark_sacker_and_fold_located_where_multipliers_cross():
 
 @pytest.mark.parametrize("omega,periods", [(1.1, 1), (1.2, 2)], ids=["P1", "P2"])
 def test_benettin_exponent_of_a_periodic_orbit_is_its_floquet_multiplier(omega, periods):
-    """λ T = log|μ_max| within 10 %: the aligned separation follows the slowest direction
-    (μ_max = 0.9999 per period, a driveline mode: about -1.1e-5 per τ)."""
+    """λ T = log|μ_max| within 5 % from any random first direction: the aligned separation
+    follows the slowest direction (μ_max = 0.9999 per period, a driveline mode: about
+    -1.1e-5 per τ).  The next multiplier is close (0.9984 at P1, 0.9971 at P2), so the
+    alignment takes long: after 3000 periods seeds 1-6 were off by up to 73 %, after 8000
+    by 1.3 % at most."""
     from prhts.analysis.lyapunov import largest_lyapunov
     from prhts.engine import MonolithicEngine
 
@@ -136,12 +139,13 @@ def test_benettin_exponent_of_a_periodic_orbit_is_its_floquet_multiplier(omega, 
     pmap = fq.PRHTSMap(params, y_template=fq.attractor_state(params, 3000))
     orbit = fq.shoot(pmap, pmap.reduce(pmap.y_template), periods)
     assert orbit.stable and orbit.residual < 1e-8
-    engine = MonolithicEngine(params)
-    engine.set_state(pmap.expand(orbit.z)[0])
-    lam = largest_lyapunov(engine, periods=3000, seed=1).exponent
     tau_per_period = params.gear.omega_n * params.gear.mesh_period
     expected = np.log(np.max(np.abs(orbit.multipliers))) / (periods * tau_per_period)
-    assert lam == pytest.approx(expected, rel=0.1), (lam, expected)
+    for seed in (1, 2, 3, 4):
+        engine = MonolithicEngine(params)
+        engine.set_state(pmap.expand(orbit.z)[0])
+        lam = largest_lyapunov(engine, periods=3000, seed=seed, align=8000).exponent
+        assert lam == pytest.approx(expected, rel=0.05), (seed, lam, expected)
     # counted from the first period, as before the alignment, it is far off
     unaligned = largest_lyapunov(
         MonolithicEngine(params), y0=pmap.expand(orbit.z)[0], periods=3000, seed=1, align=0

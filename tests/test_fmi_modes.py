@@ -131,11 +131,18 @@ def test_a_state_of_initialization_mode_restores_after_an_output_was_read(gear):
     holds no integrated state and restores into that mode."""
     host = Host(gear)
     _into(host, "initialization")
-    host.get("x")  # (the start state the parameters so far imply)
+    read = host.get("x", "omega_sun")  # (the start state the parameters so far imply)
+    (tau_sun,) = host.get("tau_sun")
     state = host.fmu.getFMUstate()
-    host.fmu.setFMUstate(state)
+    host.set(tau_sun=0.5 * tau_sun)  # changes what the step will do
+    host.fmu.setFMUstate(state)  # and the state takes it back
+    assert host.get("x", "omega_sun") == read and host.get("tau_sun") == [tau_sun]
     host.fmu.exitInitializationMode()
     host.fmu.doStep(0.0, H)
+    plain = Host(gear, "plain")
+    _into(plain, "stepComplete")
+    assert host.get("x", "omega_sun") == plain.get("x", "omega_sun")  # bit for bit
+    plain.close()
     host.close()
 
 
