@@ -192,3 +192,61 @@ def test_a_python_host_older_than_3_10_gets_one_clear_message(fmu_paths, tmp_pat
     assert proc.stdout.startswith("instance False"), proc.stdout
     assert "the host's Python cannot run the FMU: it is Python 3.9" in proc.stdout
     assert "needs 3.10 or newer" in proc.stdout
+
+
+def _other_prefix(host) -> str | None:
+    """The prefix of a Python of another minor version than the one the clean C host
+    runs the FMU in, or None."""
+    found = re.search(r"the slave runs in Python 3\.(\d+)\.", host().stdout)
+    assert found, "the C host reports no Python"
+    for minor, lib in sorted(LIBPYTHONS.items()):
+        prefix = Path(lib).parent.parent
+        if (
+            minor >= 10
+            and minor != int(found[1])
+            and (prefix / "lib" / f"python3.{minor}").is_dir()
+        ):
+            return str(prefix)
+    return None
+
+
+@pytest.mark.parametrize("where", ["nonexistent", "another version's prefix"])
+def test_a_pythonhome_without_the_standard_library_is_refused(host, where, tmp_path):
+    """PYTHONHOME that holds no standard library of the Python found (a missing folder, or
+    another minor version's prefix): fmi2Instantiate returns NULL with a line that says so;
+    the host goes on (before: "Fatal Python error: init_fs_encoding" ended it)."""
+    home = str(tmp_path / "nonexistent") if where == "nonexistent" else _other_prefix(host)
+    if home is None:
+        pytest.skip("no Python of another minor version on this machine")
+    proc = host({"PYTHONHOME": home})
+    out = proc.stdout + proc.stderr
+    assert "Fatal Python error" not in out, out
+    assert proc.returncode == 1 and "instantiate failed" in proc.stdout, out
+    assert f"PYTHONHOME={home} holds no standard library of Python 3." in out, out
+
+
+def test_the_hosts_python_environment_does_not_reach_the_fmu(host, tmp_path):
+    """PYTHONPATH with modules that shadow the standard library's (encodings, json: each
+    would end the process) and another Python's site-packages, PYTHONSTARTUP and
+    PYTHONNOUSERSITE: the interpreter the FMU starts ignores the host's PYTHON* variables,
+    and runs the FMU as without them."""
+    shadow = tmp_path / "shadow"
+    (shadow / "encodings").mkdir(parents=True)
+    (shadow / "encodings" / "__init__.py").write_text("import os\nos._exit(41)\n")
+    (shadow / "json.py").write_text("import os\nos._exit(42)\n")
+    (shadow / "numpy.py").write_text("import os\nos._exit(43)\n")
+    paths = [str(shadow)] + glob.glob("/usr/lib/python3*/dist-packages")
+    other = _other_prefix(host)
+    if other is not None:
+        paths += glob.glob(os.path.join(other, "lib", "python3.*", "site-packages"))
+    plain = host()
+    assert plain.returncode == 0, plain.stdout + plain.stderr
+    proc = host({"PYTHONPATH": os.pathsep.join(paths), "PYTHONSTARTUP": str(shadow / "json.py")})
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    values = [line for line in proc.stdout.splitlines() if line.startswith("values ")]
+    assert values and values == [v for v in plain.stdout.splitlines() if v.startswith("values ")]
+    for minor, lib in sorted(LIBPYTHONS.items()):  # (the flag is honoured by each minor)
+        if minor >= 10:
+            named = host({"PRHTS_FMU_LIBPYTHON": lib, "PYTHONPATH": str(shadow)})
+            assert named.returncode == 0 and "done" in named.stdout, named.stdout + named.stderr

@@ -70,6 +70,7 @@ struct python_api {
     PY_API(X)
 #undef X
     void (*Py_SetPythonHome)(const wchar_t *); /* optional: deprecated since 3.11 */
+    int *Py_IgnoreEnvironmentFlag;              /* optional: deprecated since 3.12 */
     PyObject *None;
     int minor; /* 3.<minor> */
     int ready; /* every function above is bound (python_ready succeeded once) */

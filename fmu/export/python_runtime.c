@@ -11,13 +11,16 @@
  *    (PATH), then the Pythons registered under Software\Python\PythonCore.  A library of
  *    Python < 3.10, or one that lacks a function, is passed over (and named in the
  *    error if none is usable).
- *  - Its home (the standard library) is derived from the library's own location, unless
- *    PYTHONHOME is set: <prefix>/lib/python3.<minor> above it (Linux), or its folder with
- *    Lib\ (Windows).  It is checked to exist before the interpreter starts, as
- *    Py_InitializeEx aborts the process on a missing standard library.
+ *  - Its home (the standard library) is PYTHONHOME if set, else derived from the library's
+ *    own location: <prefix>/lib/python3.<minor> above it (Linux), or its folder with Lib\
+ *    (Windows).  Either is checked to hold that minor version's standard library before
+ *    the interpreter starts, as Py_InitializeEx ends the process without one.
  *  - The interpreter is started with Py_InitializeEx(0) (no signal handlers: the host's
  *    signals stay the host's), which depends on no struct layout of any minor version,
- *    and the GIL is released: every entry point takes it.
+ *    and the GIL is released: every entry point takes it.  It ignores the host's PYTHON*
+ *    variables (Py_IgnoreEnvironmentFlag, python -E: a PYTHONPATH meant for another
+ *    program or Python must not shadow the standard library or the FMU's imports); the
+ *    home is told with Py_SetPythonHome.
  */
 #ifndef _WIN32
 #define _GNU_SOURCE /* dladdr */
@@ -163,6 +166,7 @@ static const char *bind_api(lib_t lib)
     PY_API(X)
 #undef X
     *(void **)(&api.Py_SetPythonHome) = lib_sym(lib, "Py_SetPythonHome");
+    api.Py_IgnoreEnvironmentFlag = (int *)lib_sym(lib, "Py_IgnoreEnvironmentFlag");
     api.None = (PyObject *)lib_sym(lib, "_Py_NoneStruct");
     if (api.None == NULL)
         return "it lacks _Py_NoneStruct";
@@ -175,32 +179,63 @@ static const char *bind_api(lib_t lib)
     return NULL;
 }
 
-/* The standard library's prefix of the libpython at lib_file (minor version known):
- * Linux <prefix>/lib/python3.<minor>/encodings above the library's folder, Windows the
- * library's folder with Lib\encodings, or with python3<minor>.zip (the embeddable
- * distribution: the standard library zipped beside the DLL).  0 and `home` set, or -1. */
-static int find_home(const char *lib_file)
+#ifdef _WIN32
+#define STDLIB_PROBE "Lib\\encodings or python3%d.zip"
+#define HOME_LIST "" /* (PYTHONHOME is one folder) */
+#else
+#define STDLIB_PROBE "lib/python3.%d/encodings"
+#define HOME_LIST ":" /* prefix:exec_prefix */
+#endif
+
+/* Whether dir holds the standard library of the bound minor version: Linux
+ * lib/python3.<minor>/encodings, Windows Lib\encodings or python3<minor>.zip (the
+ * embeddable distribution: the standard library zipped beside the DLL). */
+static int has_stdlib(const char *dir)
 {
+    char probe[sizeof home + 64];
+#ifdef _WIN32
+    snprintf(probe, sizeof probe, "%s\\python3%d.zip", dir, api.minor);
+    if (is_file(probe))
+        return 1;
+    snprintf(probe, sizeof probe, "%s\\Lib\\encodings\\__init__.py", dir);
+#else
+    snprintf(probe, sizeof probe, "%s/lib/python3.%d/encodings/__init__.py", dir, api.minor);
+#endif
+    return is_file(probe);
+}
+
+/* The standard library's prefix of the libpython at lib_file (minor version known), into
+ * `home`: PYTHONHOME if set, else the first folder above the library's that holds it.
+ * NULL, or why there is none. */
+static const char *find_home(const char *lib_file)
+{
+    static char why[sizeof home + 256];
+    const char *given = getenv("PYTHONHOME");
+    if (given != NULL && *given != '\0') {
+        char prefix[sizeof home];
+        snprintf(prefix, sizeof prefix, "%.*s", (int)strcspn(given, HOME_LIST), given);
+        if (!has_stdlib(prefix)) {
+            char probe[64];
+            snprintf(probe, sizeof probe, STDLIB_PROBE, api.minor);
+            snprintf(why, sizeof why,
+                     "PYTHONHOME=%.2048s holds no standard library of Python 3.%d (no %s "
+                     "there); unset it, or set it to that Python's prefix",
+                     given, api.minor, probe);
+            return why;
+        }
+        snprintf(home, sizeof home, "%s", given);
+        return NULL;
+    }
     char dir[sizeof home];
     snprintf(dir, sizeof dir, "%s", lib_file);
-    char probe[sizeof home + 64];
     for (char *cut = strrchr(dir, SEP); cut != NULL && cut != dir; cut = strrchr(dir, SEP)) {
         *cut = '\0'; /* one folder up */
-#ifdef _WIN32
-        snprintf(probe, sizeof probe, "%s\\python3%d.zip", dir, api.minor);
-        int found = is_file(probe);
-        snprintf(probe, sizeof probe, "%s\\Lib\\encodings\\__init__.py", dir);
-        found = found || is_file(probe);
-#else
-        snprintf(probe, sizeof probe, "%s/lib/python3.%d/encodings/__init__.py", dir, api.minor);
-        int found = is_file(probe);
-#endif
-        if (found) {
+        if (has_stdlib(dir)) {
             snprintf(home, sizeof home, "%s", dir);
-            return 0;
+            return NULL;
         }
     }
-    return -1;
+    return "its standard library (encodings) was not found above it; set PYTHONHOME";
 }
 
 /* Try one candidate; 1: loaded and bound (and its home found), 0: passed over (why
@@ -213,8 +248,8 @@ static int try_library(const char *name)
     }
     const char *why = bind_api(lib);
     char *file = why ? NULL : lib_path((void *)api.Py_GetVersion);
-    if (why == NULL && getenv("PYTHONHOME") == NULL && (file == NULL || find_home(file) != 0))
-        why = "its standard library (encodings) was not found above it; set PYTHONHOME";
+    if (why == NULL)
+        why = find_home(file ? file : name);
     if (why != NULL) {
         size_t used = strlen(problem);
         snprintf(problem + used, sizeof problem - used, "%s%s: %s", used ? "; " : "",
@@ -224,7 +259,7 @@ static int try_library(const char *name)
         return 0;
     }
     snprintf(origin, sizeof origin, "Python %s from %.2048s (home %.1800s)", version(),
-             file ? file : name, home[0] ? home : "from PYTHONHOME");
+             file ? file : name, home);
     free(file);
     return 1;
 }
@@ -371,17 +406,19 @@ int python_ready(char *why, size_t n)
     int rc = 0;
     lock_init();
     if (!api.Py_IsInitialized()) {
-        if (home[0] != '\0' && getenv("PYTHONHOME") == NULL) {
+        if (home[0] != '\0') { /* (checked by find_home) */
             static wchar_t *whome; /* (Python keeps the pointer) */
             if (whome == NULL)
                 whome = api.Py_DecodeLocale(home, NULL);
             if (whome != NULL && api.Py_SetPythonHome != NULL) {
                 api.Py_SetPythonHome(whome);
+                if (api.Py_IgnoreEnvironmentFlag != NULL) /* (see the top) */
+                    *api.Py_IgnoreEnvironmentFlag = 1;
             } else {
 #ifdef _WIN32
                 _putenv_s("PYTHONHOME", home);
 #else
-                setenv("PYTHONHOME", home, 0);
+                setenv("PYTHONHOME", home, 1);
 #endif
             }
         }
