@@ -51,6 +51,7 @@ typedef int PyGILState_STATE; /* an enum in CPython: passed as an int */
     X(PyObject *, PySequence_GetItem, (PyObject *, Py_ssize_t))                             \
     X(int, PySequence_DelSlice, (PyObject *, Py_ssize_t, Py_ssize_t))                       \
     X(PyObject *, PySys_GetObject, (const char *))                                          \
+    X(int, PySys_SetObject, (const char *, PyObject *))                                     \
     X(PyObject *, PyImport_ImportModule, (const char *))                                    \
     X(PyObject *, PyUnicode_FromString, (const char *))                                     \
     X(PyObject *, PyUnicode_DecodeFSDefault, (const char *))                                \
@@ -74,6 +75,7 @@ struct python_api {
     PyObject *None;
     int minor; /* 3.<minor> */
     int ready; /* every function above is bound (python_ready succeeded once) */
+    int embedded; /* the interpreter was started by this library (a copy of it): no host's */
 };
 
 extern struct python_api api;

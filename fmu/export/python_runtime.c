@@ -43,7 +43,7 @@ struct python_api api;
 #define MAX_MINOR 20 /* newest minor version looked for by name */
 
 #ifdef _WIN32
-#define WIN32_LEAN_AND_MEAN /* (InitOnce, SRW locks, RegGetValue: Windows 7 and newer) */
+#define WIN32_LEAN_AND_MEAN /* (SRW locks, RegGetValue: Windows 7 and newer) */
 #include <windows.h>
 typedef HMODULE lib_t;
 #define SEP '\\'
@@ -78,22 +78,36 @@ static int is_file(const char *path)
     DWORD a = GetFileAttributesA(path);
     return a != INVALID_FILE_ATTRIBUTES && !(a & FILE_ATTRIBUTE_DIRECTORY);
 }
-static INIT_ONCE once = INIT_ONCE_STATIC_INIT;
 static SRWLOCK lock = SRWLOCK_INIT;
-static void load_api(void);
-static BOOL CALLBACK run_once(PINIT_ONCE o, PVOID p, PVOID *c)
+static HANDLE shared; /* see lock_init */
+static void lock_init(void)
 {
-    (void)o, (void)p, (void)c;
-    load_api();
-    return TRUE;
+    AcquireSRWLockExclusive(&lock);
+    char name[64];
+    snprintf(name, sizeof name, "Local\\prhts-python-%lu", (unsigned long)GetCurrentProcessId());
+    shared = CreateMutexA(NULL, FALSE, name);
+    if (shared != NULL)
+        WaitForSingleObject(shared, INFINITE); /* (abandoned: ours too) */
 }
-static void call_once(void) { InitOnceExecuteOnce(&once, run_once, NULL, NULL); }
-static void lock_init(void) { AcquireSRWLockExclusive(&lock); }
-static void unlock_init(void) { ReleaseSRWLockExclusive(&lock); }
+static void unlock_init(void)
+{
+    if (shared != NULL) {
+        ReleaseMutex(shared);
+        CloseHandle(shared);
+    }
+    shared = NULL;
+    ReleaseSRWLockExclusive(&lock);
+}
 #else
 #include <dlfcn.h>
+#include <errno.h>
 #include <limits.h>
 #include <pthread.h>
+#include <stddef.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <time.h>
+#include <unistd.h>
 typedef void *lib_t;
 #define SEP '/'
 static lib_t lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_GLOBAL); }
@@ -119,12 +133,35 @@ static int is_file(const char *path)
         fclose(f);
     return f != NULL;
 }
-static pthread_once_t once = PTHREAD_ONCE_INIT;
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
-static void load_api(void);
-static void call_once(void) { pthread_once(&once, load_api); }
-static void lock_init(void) { pthread_mutex_lock(&lock); }
-static void unlock_init(void) { pthread_mutex_unlock(&lock); }
+static int shared = -1; /* see lock_init */
+static void lock_init(void)
+{
+    pthread_mutex_lock(&lock);
+    /* an abstract Unix socket named after the process, bound by the holder: the kernel
+     * makes the bind atomic, and drops the name with the socket or the process (nothing
+     * is left behind, whatever happens); waiters poll every millisecond */
+    struct sockaddr_un a = {.sun_family = AF_UNIX};
+    int n = snprintf(a.sun_path + 1, sizeof a.sun_path - 1, "prhts-python-%ld", (long)getpid());
+    socklen_t size = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + 1 + (size_t)n);
+    shared = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    while (shared >= 0 && bind(shared, (struct sockaddr *)&a, size) != 0) {
+        if (errno != EADDRINUSE) { /* (no sockets here: this copy's mutex only) */
+            close(shared);
+            shared = -1;
+            break;
+        }
+        struct timespec pause = {0, 1000 * 1000};
+        nanosleep(&pause, NULL);
+    }
+}
+static void unlock_init(void)
+{
+    if (shared >= 0)
+        close(shared);
+    shared = -1;
+    pthread_mutex_unlock(&lock);
+}
 #endif
 
 static char problem[2048];
@@ -396,16 +433,50 @@ static void load_api(void)
                  "); install one, or set PRHTS_FMU_LIBPYTHON to its shared library");
 }
 
+/* The attribute of sys by which the copy of this library that started Python tells the
+ * other copies in the process (each FMU's binary is one, with statics of its own) that it
+ * did, and which Python it is. */
+#define STARTED_HERE "_prhts_started"
+
+/* Python started here: tell the other copies (GIL held; an error is only cleared). */
+static void mark_started(void)
+{
+    PyObject *text = api.PyUnicode_FromString(origin);
+    if (text == NULL || api.PySys_SetObject(STARTED_HERE, text) != 0)
+        api.PyErr_Clear();
+    if (text != NULL)
+        api.Py_DecRef(text);
+}
+
+/* Python was running already: started by another copy (then its origin is taken), or the
+ * host's own. */
+static void ask_who_started(void)
+{
+    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyObject *mark = api.PySys_GetObject(STARTED_HERE); /* borrowed */
+    Py_ssize_t size;
+    const char *text = mark ? api.PyUnicode_AsUTF8AndSize(mark, &size) : NULL;
+    if (text != NULL) {
+        api.embedded = 1;
+        snprintf(origin, sizeof origin, "%s", text);
+    }
+    api.PyErr_Clear();
+    api.PyGILState_Release(gil);
+}
+
 int python_ready(char *why, size_t n)
 {
-    call_once();
+    static int loaded, asked;
+    int rc = 0;
+    lock_init(); /* (every copy's: one at a time finds, binds and starts Python) */
+    if (!loaded) {
+        load_api();
+        loaded = 1;
+    }
     if (!api.ready) {
         snprintf(why, n, "%s", problem);
-        return -1;
-    }
-    int rc = 0;
-    lock_init();
-    if (!api.Py_IsInitialized()) {
+        rc = -1;
+    } else if (!api.Py_IsInitialized()) {
         if (home[0] != '\0') { /* (checked by find_home) */
             static wchar_t *whome; /* (Python keeps the pointer) */
             if (whome == NULL)
@@ -424,11 +495,16 @@ int python_ready(char *why, size_t n)
         }
         api.Py_InitializeEx(0);
         if (api.Py_IsInitialized()) {
+            api.embedded = asked = 1;
+            mark_started();
             api.PyEval_SaveThread(); /* release the GIL: every call takes it */
         } else {
             snprintf(why, n, "cannot initialise Python %s", version());
             rc = -1;
         }
+    } else if (!asked) {
+        ask_who_started();
+        asked = 1;
     }
     unlock_init();
     return rc;
