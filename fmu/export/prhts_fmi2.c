@@ -26,7 +26,8 @@
  *    record their mode here too.
  *  - Errors: a Python exception is an fmi2Error, logged through the FMI logger (unless the
  *    slave has logged an error-level reason itself during the call); the instance stays
- *    usable.  fmi2Fatal only for an instance that is broken (fmi2Reset could not construct
+ *    usable.  A KeyboardInterrupt or SystemExit in a Python host is raised in the host
+ *    again when the call has returned (hand_back_to_host).  fmi2Fatal only for an instance that is broken (fmi2Reset could not construct
  *    its slave again); fmi2Instantiate returns NULL, with a log line, when the slave
  *    cannot be constructed.
  *  - Log messages the slave queues (Fmi2Slave.log -> log_queue) are forwarded after every
@@ -243,9 +244,60 @@ static void drain(Component *c)
         api.PyErr_Clear();
 }
 
-/* The pending Python exception as "Type: text" (malloc'd), and clear it. */
+/* A KeyboardInterrupt or SystemExit (a BaseException that is no Exception) raised in a
+ * Python host's own interpreter is the host's: it is kept (`handed`, under the GIL) and
+ * raised there again once the FMI call has returned (a pending call, scheduled as the call
+ * lets go of the GIL: the host's Python logger may still run before; the interpreter runs
+ * it in its main thread, where its signal handlers run too).  The call itself fails as with
+ * any other error.  An interpreter started here has no host to hand it to. */
+static PyObject **handed; /* type, value, traceback */
+
+static int raise_again(void *arg)
+{
+    PyObject **e = arg;
+    api.PyErr_Restore(e[0], e[1], e[2]);
+    free(e);
+    return -1;
+}
+
+static void drop_handed(void)
+{
+    for (int i = 0; i < 3; i++)
+        xdecref(handed[i]);
+    free(handed);
+    handed = NULL;
+}
+
+static void hand_back_to_host(void)
+{
+    if (api.embedded || handed != NULL || api.PyErr_Occurred() == NULL ||
+        api.PyErr_ExceptionMatches(api.Exception))
+        return;
+    handed = malloc(3 * sizeof *handed);
+    if (handed == NULL)
+        return;
+    api.PyErr_Fetch(&handed[0], &handed[1], &handed[2]);
+    api.PyErr_NormalizeException(&handed[0], &handed[1], &handed[2]);
+    for (int i = 0; i < 3; i++)
+        if (handed[i] != NULL)
+            api.Py_IncRef(handed[i]);
+    api.PyErr_Restore(handed[0], handed[1], handed[2]); /* (pending still: its text is logged) */
+}
+
+/* The end of an entry point's GIL section (PyGILState_Release), with what is handed back. */
+static void release_gil(PyGILState_STATE gil)
+{
+    if (handed != NULL && api.Py_AddPendingCall(raise_again, handed) != 0)
+        drop_handed(); /* (the queue is full) */
+    handed = NULL;
+    api.PyGILState_Release(gil);
+}
+
+/* The pending Python exception as "Type: text" (malloc'd), and clear it (handed back to a
+ * Python host first if it is the host's: hand_back_to_host). */
 static char *exception_text(void)
 {
+    hand_back_to_host();
     PyObject *type = NULL, *value = NULL, *tb = NULL;
     api.PyErr_Fetch(&type, &value, &tb);
     if (type == NULL)
@@ -989,7 +1041,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         xdecref(c->cls);
         xdecref(c->instance_error);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     if (!ok) {
         free_component(c);
         return NULL;
@@ -1010,7 +1062,7 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
         xdecref(c->cls);
         xdecref(c->instance_error);
         c->cls = c->instance_error = NULL;
-        api.PyGILState_Release(gil);
+        release_gil(gil);
     } /* else the interpreter is gone, and with it what the slave held */
     while (c->states != NULL) /* states the host did not free end with the instance */
         drop_state(c, c->states);
@@ -1032,7 +1084,7 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tole
                        pack(3, api.PyFloat_FromDouble(startTime), stop, tol), 0);
     if (st == fmi2OK)
         c->last_time = startTime;
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1047,7 +1099,7 @@ static fmi2Status transition(fmi2Component comp, const char *fmi, const char *me
         return st;
     PyGILState_STATE gil = api.PyGILState_Ensure();
     st = invoke_status(c, fmi, method, api.PyTuple_New(0), next);
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1103,7 +1155,7 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component comp)
     } else {
         drain(c);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1141,7 +1193,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunica
             st = fmi2Discard;
         }
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1274,7 +1326,7 @@ static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueRef
         }
         api.Py_DecRef(r);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1328,7 +1380,7 @@ static fmi2Status set_values(fmi2Component comp, enum kind k, const fmi2ValueRef
     } else {
         st = invoke_status(c, fmi, SETTERS[k], pack(2, vr_list(vr, nvr), list), 0);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1447,7 +1499,7 @@ static void drop_state(Component *c, State *state)
     if (api.ready && api.Py_IsInitialized()) {
         PyGILState_STATE gil = api.PyGILState_Ensure();
         xdecref(state->obj);
-        api.PyGILState_Release(gil);
+        release_gil(gil);
     }
     free(state);
 }
@@ -1466,7 +1518,7 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUsta
     int mode = state_mode(c->mode, c->initialized); /* (taken first: invoke may move it) */
     PyObject *r = invoke(c, "fmi2GetFMUstate", "_get_fmu_state", api.PyTuple_New(0), 0);
     st = r ? put_state(c, "fmi2GetFMUstate", FMUstate, r, mode) : fmi2Error;
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1493,7 +1545,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstat
                        restored_mode(c->mode, state->mode));
     if (st == fmi2OK && taken_initialized)
         c->initialized = 1;
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1562,7 +1614,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUst
     } else {
         st = fmi2Error;
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1599,7 +1651,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate F
     } else {
         st = fmi2Error;
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1648,7 +1700,7 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp,
     PyObject *data = api.PyBytes_FromStringAndSize(size ? serializedState : "", (Py_ssize_t)size);
     PyObject *r = invoke(c, "fmi2DeSerializeFMUstate", "_fmu_state_from_bytes", pack(1, data), 0);
     st = r ? deserialized(c, FMUstate, r) : fmi2Error;
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1708,7 +1760,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
     PyObject *args = orders ? pack(3, vr_list(vr, nvr), orders, value_list(c, REAL, value, nvr))
                             : NULL;
     st = invoke_status(c, fmi, "set_real_input_derivatives", args, 0);
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 

@@ -31,6 +31,7 @@ typedef int PyGILState_STATE; /* an enum in CPython: passed as an int */
     X(void, PyErr_NormalizeException, (PyObject **, PyObject **, PyObject **))              \
     X(void, PyErr_Restore, (PyObject *, PyObject *, PyObject *))                            \
     X(PyObject *, PyErr_Occurred, (void))                                                   \
+    X(int, Py_AddPendingCall, (int (*)(void *), void *))                                    \
     X(int, PyErr_ExceptionMatches, (PyObject *))                                            \
     X(void, PyErr_Clear, (void))                                                            \
     X(PyObject *, PyObject_Str, (PyObject *))                                               \
@@ -73,6 +74,7 @@ struct python_api {
     void (*Py_SetPythonHome)(const wchar_t *); /* optional: deprecated since 3.11 */
     int *Py_IgnoreEnvironmentFlag;              /* optional: deprecated since 3.12 */
     PyObject *None;
+    PyObject *Exception; /* PyExc_Exception */
     int minor; /* 3.<minor> */
     int ready; /* every function above is bound (python_ready succeeded once) */
     int embedded; /* the interpreter was started by this library (a copy of it): no host's */

@@ -207,6 +207,10 @@ static const char *bind_api(lib_t lib)
     api.None = (PyObject *)lib_sym(lib, "_Py_NoneStruct");
     if (api.None == NULL)
         return "it lacks _Py_NoneStruct";
+    PyObject **exception = (PyObject **)lib_sym(lib, "PyExc_Exception");
+    if (exception == NULL)
+        return "it lacks PyExc_Exception";
+    api.Exception = *exception;
     api.minor = minor_of(api.Py_GetVersion());
     if (api.minor < MIN_MINOR) {
         snprintf(why, sizeof why, "it is Python %s, the FMU needs 3.%d or newer", version(),

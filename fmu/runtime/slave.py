@@ -59,7 +59,9 @@ class InstanceError(FmuError):
 def guarded(method):
     """Mark an entry point that the export library calls: any exception becomes one
     logged error (the library then returns fmi2Error and logs nothing more).  Nested
-    guarded calls pass errors through to the outermost one."""
+    guarded calls pass errors through to the outermost one.  KeyboardInterrupt and
+    SystemExit (no Exception) are the host's: they pass through as they are, and the
+    library hands them back to a Python host."""
     fmi_name = method.__name__
 
     def call(self, *args):
@@ -67,7 +69,7 @@ def guarded(method):
         self._in_call = True
         try:
             return method(self, *args)
-        except BaseException as err:  # noqa: BLE001 - every error must reach the host as a status
+        except Exception as err:  # noqa: BLE001 - every error must reach the host as a status
             if not outer:
                 raise
             message = str(err) if isinstance(err, FmuError) else f"{type(err).__name__}: {err}"
