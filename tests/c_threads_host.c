@@ -9,7 +9,7 @@
  *   c_threads_host fork <binary> <uri> <guid> <vr>
  *       a second thread runs a long fmi2DoStep (in Python) while the main thread forks; the
  *       child makes, steps and frees an instance of its own and prints "child ok" (an alarm
- *       ends it after 60 s, should it hang), the parent then "parent ok".
+ *       ends it after 20 s, should it hang), the parent then "parent ok".
  */
 #include <dlfcn.h>
 #include <pthread.h>
@@ -157,7 +157,7 @@ int main(int argc, char **argv)
         fflush(stdout);
         pid_t pid = fork();
         if (pid == 0) {
-            alarm(60);
+            alarm(20);
             int rc = run(&fmus[0], "child", 0);
             printf("child %s\n", rc == 0 ? "ok" : "failed");
             fflush(stdout);

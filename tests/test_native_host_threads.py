@@ -59,3 +59,15 @@ def test_two_fmus_instantiated_at_once_from_two_threads(threads_host):
     assert not failed, f"{len(failed)} of 10 processes failed: {failed[0]}"
     for proc in results:
         assert "thread 0 ok" in proc.stdout and "thread 1 ok" in proc.stdout, proc.stdout
+
+
+def test_a_fork_while_another_thread_is_in_python(threads_host):
+    """The main thread forks while a second thread is in a long fmi2DoStep in Python
+    (holding the GIL): the fork waits for the GIL, Python is told of it (PyOS_BeforeFork,
+    PyOS_AfterFork_Child), and the child makes, steps and frees an instance of its own
+    (before: the child hung on the GIL of a thread it does not have, 5 of 5)."""
+    for _ in range(3):
+        proc = threads_host("fork", "PlanetaryGearTrain", timeout=60)
+        out = proc.stdout + proc.stderr
+        assert proc.returncode == 0, out
+        assert "child ok" in out and "long step: status 0" in out and "parent ok" in out, out

@@ -73,6 +73,9 @@ struct python_api {
 #undef X
     void (*Py_SetPythonHome)(const wchar_t *); /* optional: deprecated since 3.11 */
     int *Py_IgnoreEnvironmentFlag;              /* optional: deprecated since 3.12 */
+    void (*PyOS_BeforeFork)(void);              /* (none on Windows: no fork) */
+    void (*PyOS_AfterFork_Parent)(void);
+    void (*PyOS_AfterFork_Child)(void);
     PyObject *None;
     PyObject *Exception; /* PyExc_Exception */
     int minor; /* 3.<minor> */

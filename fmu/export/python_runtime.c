@@ -204,6 +204,9 @@ static const char *bind_api(lib_t lib)
 #undef X
     *(void **)(&api.Py_SetPythonHome) = lib_sym(lib, "Py_SetPythonHome");
     api.Py_IgnoreEnvironmentFlag = (int *)lib_sym(lib, "Py_IgnoreEnvironmentFlag");
+    *(void **)(&api.PyOS_BeforeFork) = lib_sym(lib, "PyOS_BeforeFork");
+    *(void **)(&api.PyOS_AfterFork_Parent) = lib_sym(lib, "PyOS_AfterFork_Parent");
+    *(void **)(&api.PyOS_AfterFork_Child) = lib_sym(lib, "PyOS_AfterFork_Child");
     api.None = (PyObject *)lib_sym(lib, "_Py_NoneStruct");
     if (api.None == NULL)
         return "it lacks _Py_NoneStruct";
@@ -468,6 +471,38 @@ static void ask_who_started(void)
     api.PyGILState_Release(gil);
 }
 
+#ifndef _WIN32
+/* A native host that forks (fork(), which Python is not told of, unlike os.fork) while
+ * another of its threads holds the GIL would leave the child a GIL that no thread of the
+ * child ever releases.  As os.fork does, the forking thread takes the GIL first (it waits
+ * for the thread in Python to let go of it: Python switches threads every few
+ * milliseconds, a compiled RK4 step holds it to its end) and tells Python of the fork.  Only
+ * for an interpreter started here: a Python host's is its own business. */
+static PyGILState_STATE fork_gil;
+static void before_fork(void)
+{
+    fork_gil = api.PyGILState_Ensure();
+    api.PyOS_BeforeFork();
+}
+static void after_fork_parent(void)
+{
+    api.PyOS_AfterFork_Parent();
+    api.PyGILState_Release(fork_gil);
+}
+static void after_fork_child(void)
+{
+    api.PyOS_AfterFork_Child(); /* (the child's one thread holds the GIL, others are gone) */
+    api.PyGILState_Release(fork_gil);
+}
+static void handle_forks(void)
+{
+    if (api.PyOS_BeforeFork && api.PyOS_AfterFork_Parent && api.PyOS_AfterFork_Child)
+        pthread_atfork(before_fork, after_fork_parent, after_fork_child);
+}
+#else
+static void handle_forks(void) {}
+#endif
+
 int python_ready(char *why, size_t n)
 {
     static int loaded, asked;
@@ -501,6 +536,7 @@ int python_ready(char *why, size_t n)
         if (api.Py_IsInitialized()) {
             api.embedded = asked = 1;
             mark_started();
+            handle_forks();
             api.PyEval_SaveThread(); /* release the GIL: every call takes it */
         } else {
             snprintf(why, n, "cannot initialise Python %s", version());
