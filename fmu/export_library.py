@@ -69,7 +69,11 @@ def command(out: Path, platform: str = "linux64") -> list[str]:
         ]
     # e.g. "-fsanitize=address,undefined -fno-sanitize-recover=all" (docs/pythonfmu_faults.md)
     extra = os.environ.get(EXTRA_FLAGS_ENV, "").split()
-    return [compiler(), *FLAGS, *extra, *sources, "-ldl", "-lpthread"]
+    # libdl and libpthread needed by name: before glibc 2.34 the dl* functions
+    # python_runtime.c binds (their GLIBC_2.2.5 versions, for manylinux2014) and the pthread
+    # ones are there, not in libc (since 2.34 both are empty stubs)
+    libs = ["-Wl,--no-as-needed", "-l:libdl.so.2", "-l:libpthread.so.0"]
+    return [compiler(), *FLAGS, *extra, *sources, *libs]
 
 
 def build(out: Path, platform: str = "linux64") -> Path:

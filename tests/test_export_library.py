@@ -58,6 +58,35 @@ def test_fmu_carries_our_linux64_and_win64_binaries(fmu_paths, model, tmp_path):
     assert all(s.startswith("fmi2") for s in exported), exported
 
 
+MANYLINUX2014_GLIBC = (2, 17)  # (CentOS 7's glibc)
+
+
+@pytest.mark.parametrize("pair", ["python", "native"])
+def test_linux64_binaries_need_no_glibc_above_2_17(request, pair, tmp_path):
+    """manylinux2014: no dynamic symbol of any linux64 FMU binary has a GLIBC_ version above
+    2.17 (the PythonFMU pair's dl* functions were bound to GLIBC_2.34, where they moved
+    into libc, and so needed glibc 2.34)."""
+    if shutil.which("objdump") is None:
+        pytest.skip("no objdump")
+    paths = request.getfixturevalue("fmu_paths" if pair == "python" else "native_paths")
+    too_new = {}
+    for fmu in paths.values():
+        with zipfile.ZipFile(fmu) as z:
+            for name in z.namelist():
+                if name.startswith("binaries/linux64/") and name.endswith(".so"):
+                    lib = tmp_path / Path(name).name
+                    lib.write_bytes(z.read(name))
+                    table = subprocess.run(
+                        ["objdump", "-T", str(lib)], capture_output=True, text=True, check=True
+                    ).stdout
+                    for major, minor, symbol in re.findall(
+                        r"\(GLIBC_(\d+)\.(\d+)[.\d]*\)\s+(\S+)", table
+                    ):
+                        if (int(major), int(minor)) > MANYLINUX2014_GLIBC:
+                            too_new.setdefault(name, []).append(f"{symbol}@{major}.{minor}")
+    assert not too_new, too_new
+
+
 def test_error_is_fmi2Error_and_the_instance_survives_collections(fmu_paths):
     """PythonFMU 0.7 released the instance once too often per exception (fault 1): five
     errors and collections in a row crashed the process."""

@@ -100,6 +100,16 @@ static void unlock_init(void)
 }
 #else
 #include <dlfcn.h>
+#if defined(__GLIBC__) && defined(__x86_64__)
+/* manylinux2014 (glibc 2.17): glibc 2.34 moved the dl* functions into libc under a new
+ * version; the original one, which every glibc since 2.2.5 has (libdl.so.2 before 2.34,
+ * libc's compatibility symbols since), is bound instead. */
+__asm__(".symver dlopen,dlopen@GLIBC_2.2.5");
+__asm__(".symver dlsym,dlsym@GLIBC_2.2.5");
+__asm__(".symver dlclose,dlclose@GLIBC_2.2.5");
+__asm__(".symver dlerror,dlerror@GLIBC_2.2.5");
+__asm__(".symver dladdr,dladdr@GLIBC_2.2.5");
+#endif
 #include <errno.h>
 #include <limits.h>
 #include <pthread.h>
