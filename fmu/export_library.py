@@ -9,6 +9,7 @@ Python C API it calls itself (``python_api.h``) and finds a libpython where the 
 """
 
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -69,11 +70,17 @@ def command(out: Path, platform: str = "linux64") -> list[str]:
         ]
     # e.g. "-fsanitize=address,undefined -fno-sanitize-recover=all" (docs/pythonfmu_faults.md)
     extra = os.environ.get(EXTRA_FLAGS_ENV, "").split()
-    # libdl and libpthread needed by name: before glibc 2.34 the dl* functions
-    # python_runtime.c binds (their GLIBC_2.2.5 versions, for manylinux2014) and the pthread
-    # ones are there, not in libc (since 2.34 both are empty stubs)
-    libs = ["-Wl,--no-as-needed", "-l:libdl.so.2", "-l:libpthread.so.0"]
-    return [compiler(), *FLAGS, *extra, *sources, *libs]
+    return [compiler(), *FLAGS, *extra, *sources, *system_libraries()]
+
+
+def system_libraries() -> list[str]:
+    """The linux64 library's link flags for libdl and libpthread.  With glibc they are
+    needed by name: before glibc 2.34 the dl* functions python_runtime.c binds (their
+    GLIBC_2.2.5 versions, for manylinux2014) and the pthread ones are there, not in libc
+    (since 2.34 both are empty stubs, and -ldl finds only the static, empty libdl.a)."""
+    if platform.libc_ver()[0] == "glibc":
+        return ["-Wl,--no-as-needed", "-l:libdl.so.2", "-l:libpthread.so.0"]
+    return ["-ldl", "-lpthread"]
 
 
 def build(out: Path, platform: str = "linux64") -> Path:

@@ -27,9 +27,9 @@
  *  - Errors: a Python exception is an fmi2Error, logged through the FMI logger (unless the
  *    slave has logged an error-level reason itself during the call); the instance stays
  *    usable.  A KeyboardInterrupt or SystemExit in a Python host is raised in the host
- *    again when the call has returned (hand_back_to_host).  fmi2Fatal only for an instance that is broken (fmi2Reset could not construct
- *    its slave again); fmi2Instantiate returns NULL, with a log line, when the slave
- *    cannot be constructed.
+ *    again when the call has returned (hand_back_to_host).  fmi2Fatal only for an
+ *    instance that is broken (fmi2Reset could not construct its slave again);
+ *    fmi2Instantiate returns NULL, with a log line, when the slave cannot be constructed.
  *  - Log messages the slave queues (Fmi2Slave.log -> log_queue) are forwarded after every
  *    call: warnings and errors always, OK-level messages when logging is on (loggingOn or
  *    fmi2SetDebugLogging, optionally restricted to categories).
