@@ -149,10 +149,10 @@ int main(int argc, char **argv)
             return 1;
         pthread_t t;
         pthread_create(&t, NULL, long_step, NULL);
+        struct timespec tick = {0, 1000 * 1000}, pause = {0, 300 * 1000 * 1000};
         while (!stepping)
-            ;
-        struct timespec pause = {0, 300 * 1000 * 1000}; /* well inside the long step */
-        nanosleep(&pause, NULL);
+            nanosleep(&tick, NULL);
+        nanosleep(&pause, NULL); /* well inside the long step */
         printf("forking\n");
         fflush(stdout);
         pid_t pid = fork();

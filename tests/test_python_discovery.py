@@ -226,16 +226,16 @@ def test_a_pythonhome_without_the_standard_library_is_refused(host, where, tmp_p
 
 
 def test_the_hosts_python_environment_does_not_reach_the_fmu(host, tmp_path):
-    """PYTHONPATH with modules that shadow the standard library's (encodings, json: each
-    would end the process) and another Python's site-packages, PYTHONSTARTUP and
-    PYTHONNOUSERSITE: the interpreter the FMU starts ignores the host's PYTHON* variables,
-    and runs the FMU as without them."""
+    """PYTHONPATH with modules that shadow the standard library's and numpy (encodings, json,
+    numpy: each would end the process), the tests' site-packages and another Python's, and
+    PYTHONSTARTUP: the interpreter the FMU starts ignores the host's PYTHON* variables, and
+    runs the FMU as without them (with each libpython 3.10-3.13 of the machine)."""
     shadow = tmp_path / "shadow"
     (shadow / "encodings").mkdir(parents=True)
     (shadow / "encodings" / "__init__.py").write_text("import os\nos._exit(41)\n")
     (shadow / "json.py").write_text("import os\nos._exit(42)\n")
     (shadow / "numpy.py").write_text("import os\nos._exit(43)\n")
-    paths = [str(shadow)] + glob.glob("/usr/lib/python3*/dist-packages")
+    paths = [str(shadow), sysconfig.get_paths()["purelib"]]  # (the tests' own numpy, numba)
     other = _other_prefix(host)
     if other is not None:
         paths += glob.glob(os.path.join(other, "lib", "python3.*", "site-packages"))
