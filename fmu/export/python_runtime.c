@@ -233,27 +233,29 @@ static const char *bind_api(lib_t lib)
     return NULL;
 }
 
+/* where a prefix holds the standard library (STDLIB_WHERE: with the minor version) */
 #ifdef _WIN32
-#define STDLIB_PROBE "Lib\\encodings or python3%d.zip"
+#define STDLIB_ZIP "python3%d.zip" /* (python.org's embeddable distribution: beside the DLL) */
+#define STDLIB_DIR "Lib\\encodings"
+#define STDLIB_WHERE STDLIB_DIR " or " STDLIB_ZIP
 #define HOME_LIST "" /* (PYTHONHOME is one folder) */
 #else
-#define STDLIB_PROBE "lib/python3.%d/encodings"
+#define STDLIB_DIR "lib/python3.%d/encodings"
+#define STDLIB_WHERE STDLIB_DIR
 #define HOME_LIST ":" /* prefix:exec_prefix */
 #endif
 
-/* Whether dir holds the standard library of the bound minor version: Linux
- * lib/python3.<minor>/encodings, Windows Lib\encodings or python3<minor>.zip (the
- * embeddable distribution: the standard library zipped beside the DLL). */
+/* Whether dir holds the standard library of the bound minor version (STDLIB_WHERE). */
 static int has_stdlib(const char *dir)
 {
     char probe[sizeof home + 64];
 #ifdef _WIN32
-    snprintf(probe, sizeof probe, "%s\\python3%d.zip", dir, api.minor);
+    snprintf(probe, sizeof probe, "%s\\" STDLIB_ZIP, dir, api.minor);
     if (is_file(probe))
         return 1;
-    snprintf(probe, sizeof probe, "%s\\Lib\\encodings\\__init__.py", dir);
+    snprintf(probe, sizeof probe, "%s\\" STDLIB_DIR "\\__init__.py", dir);
 #else
-    snprintf(probe, sizeof probe, "%s/lib/python3.%d/encodings/__init__.py", dir, api.minor);
+    snprintf(probe, sizeof probe, "%s/" STDLIB_DIR "/__init__.py", dir, api.minor);
 #endif
     return is_file(probe);
 }
@@ -270,7 +272,7 @@ static const char *find_home(const char *lib_file)
         snprintf(prefix, sizeof prefix, "%.*s", (int)strcspn(given, HOME_LIST), given);
         if (!has_stdlib(prefix)) {
             char probe[64];
-            snprintf(probe, sizeof probe, STDLIB_PROBE, api.minor);
+            snprintf(probe, sizeof probe, STDLIB_WHERE, api.minor);
             snprintf(why, sizeof why,
                      "PYTHONHOME=%.2048s holds no standard library of Python 3.%d (no %s "
                      "there); unset it, or set it to that Python's prefix",
