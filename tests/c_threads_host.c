@@ -6,6 +6,10 @@
  *   c_threads_host two <binary> <uri> <guid> <vr> <binary> <uri> <guid> <vr>
  *       both FMUs instantiated at the same moment from two threads (a barrier), then each
  *       initialised, stepped and freed; prints "thread <i> ok" per thread.
+ *   c_threads_host forkstart <binary> <uri> <guid> <vr>
+ *       the main thread forks C_HOST_FORK_DELAY_US (default 2000) after a second thread
+ *       has begun to instantiate, initialise and step the FMU (starting Python); the child
+ *       instantiates it: "child ok", or "child refused" with the log line.
  *   c_threads_host fork <binary> <uri> <guid> <vr>
  *       a second thread runs a long fmi2DoStep (in Python) while the main thread forks; the
  *       child makes, steps and frees an instance of its own and prints "child ok" (an alarm
@@ -129,10 +133,10 @@ static void *long_step(void *arg)
 
 int main(int argc, char **argv)
 {
+    pthread_barrier_init(&barrier, NULL, 2);
     if (argc == 10 && strcmp(argv[1], "two") == 0) {
         if (load(&fmus[0], argv + 2) != 0 || load(&fmus[1], argv + 6) != 0)
             return 2;
-        pthread_barrier_init(&barrier, NULL, 2);
         pthread_t t[2];
         void *rc[2];
         for (long i = 0; i < 2; i++)
@@ -140,6 +144,30 @@ int main(int argc, char **argv)
         for (int i = 0; i < 2; i++)
             pthread_join(t[i], &rc[i]);
         return rc[0] == NULL && rc[1] == NULL ? 0 : 1;
+    }
+    if (argc == 6 && strcmp(argv[1], "forkstart") == 0) {
+        if (load(&fmus[0], argv + 2) != 0)
+            return 2;
+        pthread_t t;
+        pthread_create(&t, NULL, two_thread, (void *)0); /* (its barrier: this thread) */
+        pthread_barrier_wait(&barrier);
+        const char *delay = getenv("C_HOST_FORK_DELAY_US"); /* (Python starts in ~10 ms) */
+        struct timespec pause = {0, 1000 * (delay ? strtol(delay, NULL, 10) : 2000)};
+        nanosleep(&pause, NULL);
+        pid_t pid = fork();
+        if (pid == 0) {
+            alarm(20);
+            fmi2Component c = fmus[0].instantiate("child", fmi2CoSimulation, fmus[0].guid,
+                                                  fmus[0].uri, &callbacks, fmi2False, fmi2False);
+            printf("child %s\n", c != NULL ? "ok" : "refused");
+            fflush(stdout);
+            _exit(0);
+        }
+        int status = 0;
+        waitpid(pid, &status, 0);
+        pthread_join(t, NULL);
+        printf("child status %d\nparent ok\n", status);
+        return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : 1;
     }
     if (argc == 6 && strcmp(argv[1], "fork") == 0) {
         if (load(&fmus[0], argv + 2) != 0)

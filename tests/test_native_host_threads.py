@@ -42,9 +42,9 @@ def threads_host(fmu_paths, tmp_path_factory):
         binary = unpacked / "binaries" / "linux64" / f"{model}.so"
         args[model] = [str(binary), (unpacked / "resources").as_uri(), guid, compiled]
 
-    def run(mode, *models, timeout=120):
+    def run(mode, *models, timeout=120, env=None):
         cmd = [str(exe), mode] + [a for m in models for a in args[m]]
-        env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp)}
+        env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp), **(env or {})}
         return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
 
     return run
@@ -63,11 +63,28 @@ def test_two_fmus_instantiated_at_once_from_two_threads(threads_host):
 
 def test_a_fork_while_another_thread_is_in_python(threads_host):
     """The main thread forks while a second thread is in a long fmi2DoStep in Python
-    (holding the GIL): the fork waits for the GIL, Python is told of it (PyOS_BeforeFork,
-    PyOS_AfterFork_Child), and the child makes, steps and frees an instance of its own
-    (before: the child hung on the GIL of a thread it does not have, 5 of 5)."""
+    (holding the GIL): the fork waits for that call to end, takes the GIL and tells Python
+    (PyOS_BeforeFork, PyOS_AfterFork_Child), and the child makes, steps and frees an
+    instance of its own (before: the child hung on the GIL of a thread it does not have, 5
+    of 5)."""
     for _ in range(3):
         proc = threads_host("fork", "PlanetaryGearTrain", timeout=60)
         out = proc.stdout + proc.stderr
         assert proc.returncode == 0, out
         assert "child ok" in out and "long step: status 0" in out and "parent ok" in out, out
+
+
+@pytest.mark.parametrize("delay_us", [0, 2000, 10000, 30000, 100000])
+def test_a_fork_while_another_thread_starts_python(threads_host, delay_us):
+    """A fork at some moment of another thread's first fmi2Instantiate (finding and
+    starting Python, importing the FMU's package) and steps: the child's fmi2Instantiate
+    works, or (forked while Python was being started) returns NULL with a line that says
+    so; it never hangs (before: on the start-up lock, or on a module lock of the import)."""
+    proc = threads_host(
+        "forkstart", "PlanetaryGearTrain", timeout=60, env={"C_HOST_FORK_DELAY_US": str(delay_us)}
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and "child status 0" in out, out
+    assert "child ok" in out or (
+        "child refused" in out and "forked while another of its threads was starting Python" in out
+    ), out

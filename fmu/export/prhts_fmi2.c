@@ -284,6 +284,14 @@ static void hand_back_to_host(void)
     api.PyErr_Restore(handed[0], handed[1], handed[2]); /* (pending still: its text is logged) */
 }
 
+/* An entry point's GIL section: PyGILState_Ensure, and a call under way for a fork to
+ * wait for (python_api.h: calls_enter). */
+static PyGILState_STATE take_gil(void)
+{
+    calls_enter();
+    return api.PyGILState_Ensure();
+}
+
 /* The end of an entry point's GIL section (PyGILState_Release), with what is handed back. */
 static void release_gil(PyGILState_STATE gil)
 {
@@ -291,6 +299,7 @@ static void release_gil(PyGILState_STATE gil)
         drop_handed(); /* (the queue is full) */
     handed = NULL;
     api.PyGILState_Release(gil);
+    calls_leave();
 }
 
 /* The pending Python exception as "Type: text" (malloc'd), and clear it (handed back to a
@@ -1023,7 +1032,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         free_component(c);
         return NULL;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     int ok = find_class(c, why, sizeof why) == 0;
     if (ok && construct(c) != 0) {
         char *text = exception_text();
@@ -1056,7 +1065,7 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
     if (c == NULL)
         return;
     if (api.ready && api.Py_IsInitialized()) {
-        PyGILState_STATE gil = api.PyGILState_Ensure();
+        PyGILState_STATE gil = take_gil();
         drain(c);
         release_slave(c);
         xdecref(c->cls);
@@ -1077,7 +1086,7 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tole
     fmi2Status st = usable(c, "fmi2SetupExperiment", MODE_INSTANTIATED);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *stop = stopTimeDefined ? api.PyFloat_FromDouble(stopTime) : incref(api.None);
     PyObject *tol = toleranceDefined ? api.PyFloat_FromDouble(tolerance) : incref(api.None);
     st = invoke_status(c, "fmi2SetupExperiment", "setup_experiment",
@@ -1097,7 +1106,7 @@ static fmi2Status transition(fmi2Component comp, const char *fmi, const char *me
     fmi2Status st = usable(c, fmi, allowed);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     st = invoke_status(c, fmi, method, api.PyTuple_New(0), next);
     release_gil(gil);
     return st;
@@ -1138,7 +1147,7 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component comp)
     fmi2Status st = usable(c, "fmi2Reset", MODE_ANY);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     drain(c);
     release_slave(c);
     c->mode = MODE_INSTANTIATED;
@@ -1171,7 +1180,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunica
     fmi2Status st = usable(c, "fmi2DoStep", MODE_STEP_COMPLETE);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *r = invoke(c, "fmi2DoStep", "do_step",
                          pack(2, api.PyFloat_FromDouble(currentCommunicationPoint),
                               api.PyFloat_FromDouble(communicationStepSize)),
@@ -1297,7 +1306,7 @@ static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueRef
         st = arrays_ok(c, fmi, nvr, vr, out);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     if (k == STRING) {
         free_strings(c);
         c->strings = calloc(nvr ? nvr : 1, sizeof *c->strings);
@@ -1373,7 +1382,7 @@ static fmi2Status set_values(fmi2Component comp, enum kind k, const fmi2ValueRef
         st = arrays_ok(c, fmi, nvr, vr, values);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *list = value_list(c, k, values, nvr);
     if (list == NULL && !api.PyErr_Occurred()) {
         st = fmi2Error; /* logged by value_list */
@@ -1497,7 +1506,7 @@ static void drop_state(Component *c, State *state)
         }
     }
     if (api.ready && api.Py_IsInitialized()) {
-        PyGILState_STATE gil = api.PyGILState_Ensure();
+        PyGILState_STATE gil = take_gil();
         xdecref(state->obj);
         release_gil(gil);
     }
@@ -1514,7 +1523,7 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUsta
         logf_(c, fmi2Error, "fmi2GetFMUstate: NULL pointer to the state");
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     int mode = state_mode(c->mode, c->initialized); /* (taken first: invoke may move it) */
     PyObject *r = invoke(c, "fmi2GetFMUstate", "_get_fmu_state", api.PyTuple_New(0), 0);
     st = r ? put_state(c, "fmi2GetFMUstate", FMUstate, r, mode) : fmi2Error;
@@ -1539,7 +1548,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstat
     }
     /* the slave restores the content (and, in an instance not yet initialised, first its
      * start state from its own parameters), the library the mode */
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     st = invoke_status(c, "fmi2SetFMUstate", "_set_fmu_state",
                        pack(2, incref(state->obj), api.PyBool_FromLong(taken_initialized)),
                        restored_mode(c->mode, state->mode));
@@ -1603,7 +1612,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUst
         logf_(c, fmi2Error, "fmi2SerializedFMUstateSize: " NO_SIZE_POINTER);
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *b = serialized(c, "fmi2SerializedFMUstateSize", state);
     if (b != NULL) {
         char *data;
@@ -1632,7 +1641,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate F
         logf_(c, fmi2Error, "fmi2SerializeFMUstate: NULL buffer");
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *b = serialized(c, "fmi2SerializeFMUstate", state);
     if (b != NULL) {
         char *data;
@@ -1696,7 +1705,7 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp,
         logf_(c, fmi2Error, "fmi2DeSerializeFMUstate: %zu bytes is too large", size);
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *data = api.PyBytes_FromStringAndSize(size ? serializedState : "", (Py_ssize_t)size);
     PyObject *r = invoke(c, "fmi2DeSerializeFMUstate", "_fmu_state_from_bytes", pack(1, data), 0);
     st = r ? deserialized(c, FMUstate, r) : fmi2Error;
@@ -1746,7 +1755,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
     }
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *orders = api.PyList_New((Py_ssize_t)nvr);
     for (size_t i = 0; orders != NULL && i < nvr; i++) {
         PyObject *o = api.PyLong_FromLong(order[i]);

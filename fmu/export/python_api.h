@@ -14,6 +14,7 @@
 typedef struct _object PyObject;
 typedef intptr_t Py_ssize_t; /* ssize_t on Linux, __int64 on win64: both intptr_t */
 typedef int PyGILState_STATE; /* an enum in CPython: passed as an int */
+enum { PyGILState_LOCKED, PyGILState_UNLOCKED }; /* (its values, stable since 2.3) */
 #define PY_SSIZE_T_MAX INTPTR_MAX
 
 /* X(return type, name, parameter list) of every function called through `api` */
@@ -88,6 +89,11 @@ extern struct python_api api;
 /* Load the API (the process's own Python, else a libpython found here) and start the
  * interpreter if the process has none.  0: ready; -1 with the reason in `why`. */
 int python_ready(char *why, size_t n);
+
+/* Around every call into Python (before PyGILState_Ensure, after PyGILState_Release): a
+ * native host's fork waits for the calls under way to end (python_runtime.c). */
+void calls_enter(void);
+void calls_leave(void);
 
 /* Which Python runs the slaves (after python_ready succeeded), for the log. */
 const char *python_origin(void);

@@ -98,17 +98,25 @@ static void unlock_init(void)
     shared = NULL;
     ReleaseSRWLockExclusive(&lock);
 }
+static void watch_forks(void) {} /* (no fork) */
+static const int forked_while_held = 0;
 #else
 #include <dlfcn.h>
 #if defined(__GLIBC__) && defined(__x86_64__)
-/* manylinux2014 (glibc 2.17): glibc 2.34 moved the dl* functions into libc under a new
- * version; the original one, which every glibc since 2.2.5 has (libdl.so.2 before 2.34,
- * libc's compatibility symbols since), is bound instead. */
+/* manylinux2014 (glibc 2.17): glibc 2.34 moved the dl* and pthread functions into libc
+ * under a new version; the original one, which every glibc since 2.2.5 has (libdl.so.2 and
+ * libpthread.so.0 before 2.34, libc's compatibility symbols since), is bound instead
+ * (tests/test_export_library.py lists what is left above 2.17). */
 __asm__(".symver dlopen,dlopen@GLIBC_2.2.5");
 __asm__(".symver dlsym,dlsym@GLIBC_2.2.5");
 __asm__(".symver dlclose,dlclose@GLIBC_2.2.5");
 __asm__(".symver dlerror,dlerror@GLIBC_2.2.5");
 __asm__(".symver dladdr,dladdr@GLIBC_2.2.5");
+__asm__(".symver pthread_mutex_trylock,pthread_mutex_trylock@GLIBC_2.2.5");
+__asm__(".symver pthread_rwlock_init,pthread_rwlock_init@GLIBC_2.2.5");
+__asm__(".symver pthread_rwlock_rdlock,pthread_rwlock_rdlock@GLIBC_2.2.5");
+__asm__(".symver pthread_rwlock_wrlock,pthread_rwlock_wrlock@GLIBC_2.2.5");
+__asm__(".symver pthread_rwlock_unlock,pthread_rwlock_unlock@GLIBC_2.2.5");
 #endif
 #include <errno.h>
 #include <limits.h>
@@ -172,6 +180,21 @@ static void unlock_init(void)
     shared = -1;
     pthread_mutex_unlock(&lock);
 }
+/* A child forked while another thread held the lock would find it held for ever (that
+ * thread is not in the child), and the parent's name bound while the child lives: the
+ * child starts with the lock free and closes its copy of the socket (and python_ready
+ * refuses to go on from a start that thread left half done). */
+static int forked_while_held;
+static void free_lock_in_child(void)
+{
+    if (pthread_mutex_trylock(&lock) != 0)
+        forked_while_held = 1;
+    pthread_mutex_init(&lock, NULL);
+    if (shared >= 0)
+        close(shared);
+    shared = -1;
+}
+static void watch_forks(void) { pthread_atfork(NULL, NULL, free_lock_in_child); }
 #endif
 
 static char problem[2048];
@@ -485,42 +508,86 @@ static void ask_who_started(void)
 
 #ifndef _WIN32
 /* A native host that forks (fork(), which Python is not told of, unlike os.fork) while
- * another of its threads holds the GIL would leave the child a GIL that no thread of the
- * child ever releases.  As os.fork does, the forking thread takes the GIL first (it waits
- * for the thread in Python to let go of it: Python switches threads every few
- * milliseconds, a compiled RK4 step holds it to its end) and tells Python of the fork.  Only
- * for an interpreter started here: a Python host's is its own business. */
+ * another of its threads is in a call into Python would leave the child a GIL that no
+ * thread of the child ever releases, and whatever that call held half done (an import's
+ * module lock: the child's next import of it waits for ever).  So a fork waits for the calls
+ * under way (`calls`: each holds it for reading, the fork for writing), then takes the GIL
+ * and tells Python of the fork, as os.fork does; the child goes on from a state no call is
+ * in.  A fork from within a call (the host's logger) cannot wait for itself: it goes on.
+ * Only in a process whose interpreter was started here (by any copy): a Python host forks
+ * holding the GIL, which a call under way may be waiting for; its forks are its own. */
+static pthread_rwlock_t calls = PTHREAD_RWLOCK_INITIALIZER;
+static __thread int in_call; /* this thread's calls under way (nested: a logger's) */
+void calls_enter(void)
+{
+    if (in_call++ == 0)
+        pthread_rwlock_rdlock(&calls);
+}
+void calls_leave(void)
+{
+    if (--in_call == 0)
+        pthread_rwlock_unlock(&calls);
+}
+static int started_here; /* this copy started Python: it tells Python of forks */
+static int fork_waited;  /* the fork took `calls` */
 static PyGILState_STATE fork_gil;
 static void before_fork(void)
 {
-    fork_gil = api.PyGILState_Ensure();
-    api.PyOS_BeforeFork();
+    fork_waited = in_call == 0 && pthread_rwlock_wrlock(&calls) == 0;
+    if (started_here) { /* (its handler is the first registered: it runs after the others') */
+        fork_gil = api.PyGILState_Ensure();
+        api.PyOS_BeforeFork();
+    }
 }
-static void after_fork_parent(void)
+static void after_fork(int child)
 {
-    api.PyOS_AfterFork_Parent();
-    api.PyGILState_Release(fork_gil);
+    if (started_here && child) {
+        api.PyOS_AfterFork_Child(); /* (this thread holds the GIL, the others are gone) */
+        /* this thread's state stays (the child's main thread's): a release could delete
+         * the last one left, and 3.11 cannot make a first one again ("init_threadstate:
+         * thread state already initialized") */
+        if (fork_gil == PyGILState_LOCKED)
+            api.PyGILState_Release(fork_gil);
+        else
+            api.PyEval_SaveThread();
+    } else if (started_here) {
+        api.PyOS_AfterFork_Parent();
+        api.PyGILState_Release(fork_gil);
+    }
+    if (fork_waited && child) /* (glibc's unlock goes by thread id, which the child's differs) */
+        pthread_rwlock_init(&calls, NULL);
+    else if (fork_waited)
+        pthread_rwlock_unlock(&calls);
 }
-static void after_fork_child(void)
+static void after_fork_parent(void) { after_fork(0); }
+static void after_fork_child(void) { after_fork(1); }
+/* Python runs in a process without a Python of its own (started: by this copy). */
+static void handle_forks(int started)
 {
-    api.PyOS_AfterFork_Child(); /* (the child's one thread holds the GIL, others are gone) */
-    api.PyGILState_Release(fork_gil);
-}
-static void handle_forks(void)
-{
-    if (api.PyOS_BeforeFork && api.PyOS_AfterFork_Parent && api.PyOS_AfterFork_Child)
-        pthread_atfork(before_fork, after_fork_parent, after_fork_child);
+    started_here = started && api.PyOS_BeforeFork && api.PyOS_AfterFork_Parent &&
+                   api.PyOS_AfterFork_Child;
+    pthread_atfork(before_fork, after_fork_parent, after_fork_child);
 }
 #else
-static void handle_forks(void) {}
+void calls_enter(void) {}
+void calls_leave(void) {}
+static void handle_forks(int started) { (void)started; }
 #endif
 
 int python_ready(char *why, size_t n)
 {
-    static int loaded, asked;
+    static int loaded, complete; /* (complete: this copy's start, all of it) */
     int rc = 0;
     lock_init(); /* (every copy's: one at a time finds, binds and starts Python) */
+    if (forked_while_held && !complete) {
+        snprintf(why, n, "this process was forked while another of its threads was starting "
+                         "Python: it cannot be started in the child (instantiate an FMU before "
+                         "forking, or in the child only)");
+        unlock_init();
+        return -1;
+    }
     if (!loaded) {
+        watch_forks();
         load_api();
         loaded = 1;
     }
@@ -546,17 +613,20 @@ int python_ready(char *why, size_t n)
         }
         api.Py_InitializeEx(0);
         if (api.Py_IsInitialized()) {
-            api.embedded = asked = 1;
+            api.embedded = 1;
             mark_started();
-            handle_forks();
+            handle_forks(1);
             api.PyEval_SaveThread(); /* release the GIL: every call takes it */
+            complete = 1;
         } else {
             snprintf(why, n, "cannot initialise Python %s", version());
             rc = -1;
         }
-    } else if (!asked) {
+    } else if (!complete) {
         ask_who_started();
-        asked = 1;
+        if (api.embedded)
+            handle_forks(0);
+        complete = 1;
     }
     unlock_init();
     return rc;
