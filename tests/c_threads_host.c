@@ -15,15 +15,23 @@
  *       child makes, steps and frees an instance of its own and prints "child ok" (an alarm
  *       ends it after 20 s, should it hang), the parent then "parent ok".
  */
+#ifdef _WIN32 /* (the "two" mode only; threads from mingw-w64's winpthreads, linked static) */
+#include <windows.h>
+#define dlopen(path, flags) ((void *)LoadLibraryA(path))
+#define dlsym(lib, name) ((void *)GetProcAddress((HMODULE)(lib), name))
+#define dlerror() "LoadLibrary failed"
+#else
 #include <dlfcn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#endif
 #include <pthread.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
 #include <time.h>
-#include <unistd.h>
 
 #include "prhts_fmi2.h"
 
@@ -111,13 +119,14 @@ static Fmu fmus[2];
 
 static void *two_thread(void *arg)
 {
-    long i = (long)arg;
+    intptr_t i = (intptr_t)arg;
     int rc = run(&fmus[i], i ? "second" : "first", 1);
-    printf("thread %ld %s\n", i, rc == 0 ? "ok" : "failed");
+    printf("thread %d %s\n", (int)i, rc == 0 ? "ok" : "failed");
     fflush(stdout);
-    return (void *)(long)rc;
+    return (void *)(intptr_t)rc;
 }
 
+#ifndef _WIN32
 static fmi2Component busy;
 static volatile int stepping;
 
@@ -131,6 +140,8 @@ static void *long_step(void *arg)
     return NULL;
 }
 
+#endif
+
 int main(int argc, char **argv)
 {
     pthread_barrier_init(&barrier, NULL, 2);
@@ -139,12 +150,13 @@ int main(int argc, char **argv)
             return 2;
         pthread_t t[2];
         void *rc[2];
-        for (long i = 0; i < 2; i++)
+        for (intptr_t i = 0; i < 2; i++)
             pthread_create(&t[i], NULL, two_thread, (void *)i);
         for (int i = 0; i < 2; i++)
             pthread_join(t[i], &rc[i]);
         return rc[0] == NULL && rc[1] == NULL ? 0 : 1;
     }
+#ifndef _WIN32
     if (argc == 6 && strcmp(argv[1], "forkstart") == 0) {
         if (load(&fmus[0], argv + 2) != 0)
             return 2;
@@ -197,6 +209,7 @@ int main(int argc, char **argv)
         printf("child status %d\nparent ok\n", status);
         return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : 1;
     }
+#endif
     fprintf(stderr, "usage: see the comment at the top of c_threads_host.c\n");
     return 2;
 }

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmu_host import Host, model_description
-from wine import windows_c_host
+from wine import windows_c_host, wine
 
 HERE = Path(__file__).resolve().parent
 # the Windows CPythons of the Wine runs, one folder per minor version (./build.sh puts them)
@@ -197,3 +197,53 @@ def test_a_windows_host_runs_each_fmu_in_a_windows_python_like_linux64(
     assert windows.size == linux.size == len(vrs) > 3
     assert np.all(np.isfinite(windows))
     np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=0)
+
+
+def test_two_fmus_instantiated_at_once_from_two_threads_of_a_windows_host(fmu_paths, tmp_path):
+    """tests/c_threads_host.c's "two" mode built for Windows, under Wine, with the Windows
+    CPython 3.11: both FMUs instantiated at the same moment from two threads start one
+    interpreter between them (the named mutex Local\\prhts-python-<pid>; before: a page
+    fault or "Fatal Python error" in 5 of 5 runs)."""
+    from fmu import export_library
+
+    launcher, cc = wine(), export_library.windows_compiler()
+    if launcher is None or cc is None:
+        pytest.skip("no Wine or no mingw-w64 here (./build.sh test installs both)")
+    windows_python, dll = _windows_python("11")
+    exe = tmp_path / "c_threads_host.exe"
+    subprocess.run(
+        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.EXPORT}", "-o", str(exe)]
+        + [str(HERE / "c_threads_host.c"), "-static", "-lpthread"],
+        check=True,
+    )
+    args = []
+    for model in MODELS:
+        with zipfile.ZipFile(fmu_paths[model]) as z:
+            z.extractall(tmp_path / model)
+            xml = z.read("modelDescription.xml").decode()
+        binary = tmp_path / model / "binaries" / "win64" / f"{model}.dll"
+        args += [
+            "Z:" + str(binary).replace("/", "\\"),
+            "file:///Z:" + (tmp_path / model / "resources").as_posix(),
+            re.search(r' guid="([^"]+)"', xml)[1],
+            re.search(r'name="compiled"[^>]*valueReference="(\d+)"', xml)[1],
+        ]
+    env = {
+        "PATH": "/usr/bin:/bin",
+        "HOME": str(tmp_path),
+        "WINEPREFIX": str(tmp_path / "prefix"),
+        "WINEDEBUG": "-all",
+        "PRHTS_FMU_LIBPYTHON": windows_python + "\\" + dll,
+    }
+    for _ in range(5):
+        proc = subprocess.run(
+            [launcher, str(exe), "two", *args],
+            capture_output=True,
+            stdin=subprocess.DEVNULL,
+            text=True,
+            env=env,
+            timeout=300,
+        )
+        out = proc.stdout + proc.stderr
+        assert proc.returncode == 0, out
+        assert "thread 0 ok" in out and "thread 1 ok" in out, out
