@@ -21,6 +21,9 @@
  *    variables (Py_IgnoreEnvironmentFlag, python -E: a PYTHONPATH meant for another
  *    program or Python must not shadow the standard library or the FMU's imports); the
  *    home is told with Py_SetPythonHome.
+ *  - Each FMU's binary is a copy of this library, with statics of its own: finding and
+ *    starting Python is done under a lock every copy in the process shares (lock_init),
+ *    and a native host's fork() waits for the calls into Python under way (handle_forks).
  */
 #ifndef _WIN32
 #define _GNU_SOURCE /* dladdr */
