@@ -26,9 +26,10 @@
  *    record their mode here too.
  *  - Errors: a Python exception is an fmi2Error, logged through the FMI logger (unless the
  *    slave has logged an error-level reason itself during the call); the instance stays
- *    usable.  fmi2Fatal only for an instance that is broken (fmi2Reset could not construct
- *    its slave again); fmi2Instantiate returns NULL, with a log line, when the slave
- *    cannot be constructed.
+ *    usable.  A KeyboardInterrupt or SystemExit in a Python host is raised in the host
+ *    again when the call has returned (hand_back_to_host).  fmi2Fatal only for an
+ *    instance that is broken (fmi2Reset could not construct its slave again);
+ *    fmi2Instantiate returns NULL, with a log line, when the slave cannot be constructed.
  *  - Log messages the slave queues (Fmi2Slave.log -> log_queue) are forwarded after every
  *    call: warnings and errors always, OK-level messages when logging is on (loggingOn or
  *    fmi2SetDebugLogging, optionally restricted to categories).
@@ -247,9 +248,69 @@ static void drain(Component *c)
         api.PyErr_Clear();
 }
 
-/* The pending Python exception as "Type: text" (malloc'd), and clear it. */
+/* A KeyboardInterrupt or SystemExit (a BaseException that is no Exception) raised in a
+ * Python host's own interpreter is the host's: it is kept (`handed`, under the GIL) and
+ * raised there again once the FMI call has returned (a pending call, scheduled as the call
+ * lets go of the GIL: the host's Python logger may still run before; the interpreter runs
+ * it in its main thread, where its signal handlers run too).  The call itself fails as with
+ * any other error.  An interpreter started here has no host to hand it to. */
+static PyObject **handed; /* type, value, traceback */
+
+static int raise_again(void *arg)
+{
+    PyObject **e = arg;
+    api.PyErr_Restore(e[0], e[1], e[2]);
+    free(e);
+    return -1;
+}
+
+static void drop_handed(void)
+{
+    for (int i = 0; i < 3; i++)
+        xdecref(handed[i]);
+    free(handed);
+    handed = NULL;
+}
+
+static void hand_back_to_host(void)
+{
+    if (api.embedded || handed != NULL || api.PyErr_Occurred() == NULL ||
+        api.PyErr_ExceptionMatches(api.Exception))
+        return;
+    handed = malloc(3 * sizeof *handed);
+    if (handed == NULL)
+        return;
+    api.PyErr_Fetch(&handed[0], &handed[1], &handed[2]);
+    api.PyErr_NormalizeException(&handed[0], &handed[1], &handed[2]);
+    for (int i = 0; i < 3; i++)
+        if (handed[i] != NULL)
+            api.Py_IncRef(handed[i]);
+    api.PyErr_Restore(handed[0], handed[1], handed[2]); /* (pending still: its text is logged) */
+}
+
+/* An entry point's GIL section: PyGILState_Ensure, and a call under way for a fork to
+ * wait for (python_api.h: calls_enter). */
+static PyGILState_STATE take_gil(void)
+{
+    calls_enter();
+    return api.PyGILState_Ensure();
+}
+
+/* The end of an entry point's GIL section (PyGILState_Release), with what is handed back. */
+static void release_gil(PyGILState_STATE gil)
+{
+    if (handed != NULL && api.Py_AddPendingCall(raise_again, handed) != 0)
+        drop_handed(); /* (the queue is full) */
+    handed = NULL;
+    api.PyGILState_Release(gil);
+    calls_leave();
+}
+
+/* The pending Python exception as "Type: text" (malloc'd), and clear it (handed back to a
+ * Python host first if it is the host's: hand_back_to_host). */
 static char *exception_text(void)
 {
+    hand_back_to_host();
     PyObject *type = NULL, *value = NULL, *tb = NULL;
     api.PyErr_Fetch(&type, &value, &tb);
     if (type == NULL)
@@ -1000,7 +1061,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         free_component(c);
         return NULL;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     int ok = find_class(c, why, sizeof why) == 0;
     if (ok && construct(c) != 0) {
         char *text = exception_text();
@@ -1018,7 +1079,7 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         xdecref(c->cls);
         xdecref(c->instance_error);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     if (!ok) {
         free_component(c);
         return NULL;
@@ -1033,13 +1094,13 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component comp)
     if (c == NULL)
         return;
     if (api.ready && api.Py_IsInitialized()) {
-        PyGILState_STATE gil = api.PyGILState_Ensure();
+        PyGILState_STATE gil = take_gil();
         drain(c);
         release_slave(c);
         xdecref(c->cls);
         xdecref(c->instance_error);
         c->cls = c->instance_error = NULL;
-        api.PyGILState_Release(gil);
+        release_gil(gil);
     } /* else the interpreter is gone, and with it what the slave held */
     while (c->states != NULL) /* states the host did not free end with the instance */
         drop_state(c, c->states);
@@ -1054,14 +1115,14 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tole
     fmi2Status st = usable(c, "fmi2SetupExperiment", MODE_INSTANTIATED);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *stop = stopTimeDefined ? api.PyFloat_FromDouble(stopTime) : incref(api.None);
     PyObject *tol = toleranceDefined ? api.PyFloat_FromDouble(tolerance) : incref(api.None);
     st = invoke_status(c, "fmi2SetupExperiment", "setup_experiment",
                        pack(3, api.PyFloat_FromDouble(startTime), stop, tol), 0);
     if (st == fmi2OK)
         c->last_time = startTime;
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1074,9 +1135,9 @@ static fmi2Status transition(fmi2Component comp, const char *fmi, const char *me
     fmi2Status st = usable(c, fmi, allowed);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     st = invoke_status(c, fmi, method, api.PyTuple_New(0), next);
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1115,7 +1176,7 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component comp)
     fmi2Status st = usable(c, "fmi2Reset", MODE_ANY);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     drain(c);
     release_slave(c);
     c->mode = MODE_INSTANTIATED;
@@ -1132,7 +1193,7 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component comp)
     } else {
         drain(c);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1148,7 +1209,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunica
     fmi2Status st = usable(c, "fmi2DoStep", MODE_STEP_COMPLETE);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *r = invoke(c, "fmi2DoStep", "do_step",
                          pack(2, api.PyFloat_FromDouble(currentCommunicationPoint),
                               api.PyFloat_FromDouble(communicationStepSize)),
@@ -1170,7 +1231,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunica
             st = fmi2Discard;
         }
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1274,7 +1335,7 @@ static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueRef
         st = arrays_ok(c, fmi, nvr, vr, out);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     if (k == STRING) {
         free_strings(c);
         c->strings = calloc(nvr ? nvr : 1, sizeof *c->strings);
@@ -1303,7 +1364,7 @@ static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueRef
         }
         api.Py_DecRef(r);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1350,14 +1411,14 @@ static fmi2Status set_values(fmi2Component comp, enum kind k, const fmi2ValueRef
         st = arrays_ok(c, fmi, nvr, vr, values);
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *list = value_list(c, k, values, nvr);
     if (list == NULL && !api.PyErr_Occurred()) {
         st = fmi2Error; /* logged by value_list */
     } else {
         st = invoke_status(c, fmi, SETTERS[k], pack(2, vr_list(vr, nvr), list), 0);
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1560,11 +1621,11 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUsta
         logf_(c, fmi2Error, "fmi2GetFMUstate: NULL pointer to the state");
         return fmi2Error;
     }
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     int mode = state_mode(c->mode, c->initialized); /* (taken first: invoke may move it) */
     PyObject *r = invoke(c, "fmi2GetFMUstate", "_get_fmu_state", api.PyTuple_New(0), 0);
     st = r ? put_state(c, "fmi2GetFMUstate", FMUstate, r, mode) : fmi2Error;
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1585,7 +1646,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstat
     }
     /* the slave restores the content (and, in an instance not yet initialised, first its
      * start state from the state's parameters), the library the mode */
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *content = pack(6, api.PyFloat_FromDouble(s.time),
                              api.PyFloat_FromDouble(s.start_time), api.PyFloat_FromDouble(s.h_max),
                              list_of(s.inputs, 3 * s.n_inputs), list_of(s.y, s.n_y),
@@ -1597,7 +1658,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstat
         c->initialized |= taken_initialized;
         c->last_time = s.time; /* fmi2LastSuccessfulTime: the restored state's */
     }
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 
@@ -1740,7 +1801,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
     }
     if (st != fmi2OK)
         return st;
-    PyGILState_STATE gil = api.PyGILState_Ensure();
+    PyGILState_STATE gil = take_gil();
     PyObject *orders = api.PyList_New((Py_ssize_t)nvr);
     for (size_t i = 0; orders != NULL && i < nvr; i++) {
         PyObject *o = api.PyLong_FromLong(order[i]);
@@ -1754,7 +1815,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp,
     PyObject *args = orders ? pack(3, vr_list(vr, nvr), orders, value_list(c, REAL, value, nvr))
                             : NULL;
     st = invoke_status(c, fmi, "set_real_input_derivatives", args, 0);
-    api.PyGILState_Release(gil);
+    release_gil(gil);
     return st;
 }
 

@@ -14,6 +14,7 @@
 typedef struct _object PyObject;
 typedef intptr_t Py_ssize_t; /* ssize_t on Linux, __int64 on win64: both intptr_t */
 typedef int PyGILState_STATE; /* an enum in CPython: passed as an int */
+enum { PyGILState_LOCKED, PyGILState_UNLOCKED }; /* (its values, stable since 2.3) */
 #define PY_SSIZE_T_MAX INTPTR_MAX
 
 /* X(return type, name, parameter list) of every function called through `api` */
@@ -31,6 +32,7 @@ typedef int PyGILState_STATE; /* an enum in CPython: passed as an int */
     X(void, PyErr_NormalizeException, (PyObject **, PyObject **, PyObject **))              \
     X(void, PyErr_Restore, (PyObject *, PyObject *, PyObject *))                            \
     X(PyObject *, PyErr_Occurred, (void))                                                   \
+    X(int, Py_AddPendingCall, (int (*)(void *), void *))                                    \
     X(int, PyErr_ExceptionMatches, (PyObject *))                                            \
     X(void, PyErr_Clear, (void))                                                            \
     X(PyObject *, PyObject_Str, (PyObject *))                                               \
@@ -51,6 +53,7 @@ typedef int PyGILState_STATE; /* an enum in CPython: passed as an int */
     X(PyObject *, PySequence_GetItem, (PyObject *, Py_ssize_t))                             \
     X(int, PySequence_DelSlice, (PyObject *, Py_ssize_t, Py_ssize_t))                       \
     X(PyObject *, PySys_GetObject, (const char *))                                          \
+    X(int, PySys_SetObject, (const char *, PyObject *))                                     \
     X(PyObject *, PyImport_ImportModule, (const char *))                                    \
     X(PyObject *, PyUnicode_FromString, (const char *))                                     \
     X(PyObject *, PyUnicode_DecodeFSDefault, (const char *))                                \
@@ -70,9 +73,15 @@ struct python_api {
     PY_API(X)
 #undef X
     void (*Py_SetPythonHome)(const wchar_t *); /* optional: deprecated since 3.11 */
+    int *Py_IgnoreEnvironmentFlag;              /* optional: deprecated since 3.12 */
+    void (*PyOS_BeforeFork)(void);              /* (none on Windows: no fork) */
+    void (*PyOS_AfterFork_Parent)(void);
+    void (*PyOS_AfterFork_Child)(void);
     PyObject *None;
+    PyObject *Exception; /* PyExc_Exception */
     int minor; /* 3.<minor> */
     int ready; /* every function above is bound (python_ready succeeded once) */
+    int embedded; /* the interpreter was started by this library (a copy of it): no host's */
 };
 
 extern struct python_api api;
@@ -80,6 +89,11 @@ extern struct python_api api;
 /* Load the API (the process's own Python, else a libpython found here) and start the
  * interpreter if the process has none.  0: ready; -1 with the reason in `why`. */
 int python_ready(char *why, size_t n);
+
+/* Around every call into Python (before PyGILState_Ensure, after PyGILState_Release): a
+ * native host's fork waits for the calls under way to end (python_runtime.c). */
+void calls_enter(void);
+void calls_leave(void);
 
 /* Which Python runs the slaves (after python_ready succeeded), for the log. */
 const char *python_origin(void);
