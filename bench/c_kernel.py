@@ -48,18 +48,19 @@ class CKernel:
         self.command = f"gcc {optimization} -ffp-contract=off"
         self._lib = ctypes.CDLL(str(lib))
         dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-        L, D = ctypes.c_long, ctypes.c_double
-        self._lib.prhts_rhs.argtypes = [D, dptr, L, dptr, L, dptr, L, dptr, L]
+        L, D = ctypes.c_int64, ctypes.c_double  # (the generated C's int64_t)
+        F = ctypes.c_char_p  # (the fault buffer: None, not wanted here)
+        self._lib.prhts_rhs.argtypes = [D, dptr, L, dptr, L, dptr, L, dptr, L, F]
         self._lib.prhts_rhs.restype = None
         self._lib.prhts_rk4.argtypes = [dptr, L, D, D, L, L, dptr, L, dptr, L]
-        self._lib.prhts_rk4.argtypes += [dptr, L, L, dptr, L, dptr, L, L]
+        self._lib.prhts_rk4.argtypes += [dptr, L, L, dptr, L, dptr, L, L, F]
         self._lib.prhts_rk4.restype = None
         self._row = np.empty(system.N_OUTPUTS)
         self._out = np.empty((1, system.N_OUTPUTS))
 
     def rhs(self, t: float, y: np.ndarray, pg: np.ndarray, pc: np.ndarray) -> np.ndarray:
         dy = np.empty_like(y)
-        self._lib.prhts_rhs(t, y, y.size, pg, pg.size, pc, pc.size, dy, dy.size)
+        self._lib.prhts_rhs(t, y, y.size, pg, pg.size, pc, pc.size, dy, dy.size, None)
         return dy
 
     def rk4(self, y, t0, dt, n_steps, pg, pc, work) -> None:
@@ -68,5 +69,5 @@ class CKernel:
         row, out = self._row, self._out
         self._lib.prhts_rk4(
             y, y.size, t0, dt, n_steps, 0, pg, pg.size, pc, pc.size,
-            work, rows, cols, row, row.size, out, out.shape[0], out.shape[1],
+            work, rows, cols, row, row.size, out, out.shape[0], out.shape[1], None,
         )  # fmt: skip

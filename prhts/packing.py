@@ -36,6 +36,11 @@ GEAR_RULES = {
         "n_planets = {n_planets})"
     ),
     6: "GearTrainParams.n_planets = {n_planets}: neighbouring planets would overlap",
+    7: (
+        "GearTrainParams: the ring's tip circle lies inside its base circle (pressure_angle = "
+        "{pressure_angle} rad, z_sun = {z_sun}, z_planet = {z_planet}): the ring's teeth have "
+        "no involute flank to mesh on; a larger pressure angle or ring is needed"
+    ),
 }
 CONVERTER_RULES = {
     1: (
@@ -171,6 +176,12 @@ def gear_consistency(
     if mesh_harmonics != int(mesh_harmonics):
         return 2
     h_max = int(mesh_harmonics)
+    # (before the contact ratios, which take the root of r_tip^2 - r_base^2: the sun's and
+    # the planet's tips are outside their base circles at any angle, the internal ring's
+    # only above acos(1 - 2 / z_ring), 13.54 deg for the default 72 teeth)
+    r_r = module * (z_sun + 2 * z_planet) / 2
+    if not r_r - module > r_r * math.cos(pressure_angle):
+        return 7
     sun, ring = contact_ratios(module, z_sun, z_planet, pressure_angle)
     if not _lowest_stiffness(k_sp, sun, h_max, epsilon) > 0:
         return 3

@@ -58,13 +58,10 @@ def fmpy_derivative_slots(monkeypatch):
     monkeypatch.setattr(simulation.Input, "__init__", init)
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_set_input_derivatives_is_accepted_by_fmpy(fmu_paths, fmpy_derivative_slots, model):
-    """canInterpolateInputs: FMPy's simulate_fmu(..., set_input_derivatives=True) runs
-    them, with a ramp on the first input, and the ramp moves the result."""
-    md = read_model_description(str(fmu_paths[model]))
-    assert md.coSimulation.canInterpolateInputs
-    assert not [v.name for v in md.modelVariables if v.name.endswith("_rate")]
+def ramp_run(path, ramp: bool):
+    """FMPy's simulate_fmu of the FMU at ``path`` to 2 ms, with (``ramp``) the first input
+    ramped by 5 % through set_input_derivatives=True, or with no input signal."""
+    md = read_model_description(str(path))
     inputs = [v for v in md.modelVariables if v.causality == "input"]
     starts = [float(v.start) for v in inputs]
     ramp_end = [starts[0] * 1.05, *starts[1:]]  # the first input ramps, the others are held
@@ -72,16 +69,23 @@ def test_set_input_derivatives_is_accepted_by_fmpy(fmu_paths, fmpy_derivative_sl
         [(0.0, *starts), (2e-3, *ramp_end)],
         dtype=[("time", float)] + [(v.name, float) for v in inputs],
     )
-    runs = [
-        simulate_fmu(
-            str(fmu_paths[model]),
-            stop_time=2e-3,
-            output_interval=1e-4,
-            input=signal if ramp else None,
-            set_input_derivatives=ramp,
-        )
-        for ramp in (True, False)
-    ]
+    return simulate_fmu(
+        str(path),
+        stop_time=2e-3,
+        output_interval=1e-4,
+        input=signal if ramp else None,
+        set_input_derivatives=ramp,
+    )
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_set_input_derivatives_is_accepted_by_fmpy(fmu_paths, fmpy_derivative_slots, model):
+    """canInterpolateInputs: FMPy's simulate_fmu(..., set_input_derivatives=True) runs
+    them, with a ramp on the first input, and the ramp moves the result."""
+    md = read_model_description(str(fmu_paths[model]))
+    assert md.coSimulation.canInterpolateInputs
+    assert not [v.name for v in md.modelVariables if v.name.endswith("_rate")]
+    runs = [ramp_run(fmu_paths[model], ramp) for ramp in (True, False)]
     out = host_steps.outputs(fmu_paths[model])[0]
     assert np.all(np.isfinite(runs[0][out]))
     assert runs[0][out][-1] != runs[1][out][-1]

@@ -6,6 +6,9 @@ and, built for win64, in a Windows host under Wine with linux64's results.
 """
 
 import ctypes
+import dataclasses
+import inspect
+import json
 import math
 import os
 import re
@@ -16,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from fmu_host import Host
@@ -25,7 +29,7 @@ from fmu.native import generate, translate
 from orchestration.interop import host_steps
 from prhts import fmu_ode
 from prhts.operating_point import initial_state, solve_operating_point
-from prhts.parameters import SystemParams
+from prhts.parameters import GearTrainParams, SystemParams
 from tests import test_fmus_in_any_host as any_host
 from tests.test_fmus_in_any_host import fmpy_derivative_slots  # noqa: F401 (a fixture)
 
@@ -86,9 +90,124 @@ def test_translated_arithmetic_keeps_pythons_semantics(tmp_path, a, b, n):
     tr = translate.Translator()
     tr.root(_python_semantics, (translate.DOUBLE, translate.DOUBLE, translate.LONG), "f")
     lib = _compile(tr.source(), tmp_path)
-    lib.f.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_long]
+    lib.f.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_int64, ctypes.c_char_p]
     lib.f.restype = ctypes.c_double
-    assert lib.f(a, b, n) == _python_semantics(a, b, n)
+    assert lib.f(a, b, n, None) == _python_semantics(a, b, n)
+
+
+def _late_types(n):
+    """x1 takes x10's float type only after ten inference passes."""
+    x1, x2, x3, x4, x5, x6, x7, x8, x9, x10 = 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+    for _ in range(n):
+        x1 = x2
+        x2 = x3
+        x3 = x4
+        x4 = x5
+        x5 = x6
+        x6 = x7
+        x7 = x8
+        x8 = x9
+        x9 = x10
+        x10 = 0.5
+    return x1
+
+
+def test_type_inference_runs_to_a_fixed_point(tmp_path):
+    tr = translate.Translator()
+    assert tr.root(_late_types, (translate.LONG,), "f") == translate.DOUBLE
+    lib = _compile(tr.source(), tmp_path)
+    lib.f.argtypes = [ctypes.c_int64, ctypes.c_char_p]
+    lib.f.restype = ctypes.c_double
+    assert lib.f(10, None) == _late_types(10) == 0.5
+
+
+def _bump(v):
+    v[0] += 1.0
+    return v[0]
+
+
+def _chained(v):
+    if 0.0 < _bump(v) < 10.0:
+        return v[0]
+    return -1.0
+
+
+def test_a_chained_comparison_evaluates_its_middle_operand_once(tmp_path):
+    tr = translate.Translator()
+    tr.root(_chained, (translate.VEC,), "f")
+    lib = _compile(tr.source(), tmp_path)
+    lib.f.argtypes = [ctypes.POINTER(ctypes.c_double), ctypes.c_int64, ctypes.c_char_p]
+    lib.f.restype = ctypes.c_double
+    v = np.zeros(1)
+    assert lib.f(_ptr(v), 1, None) == _chained([0.0]) == 1.0
+
+
+def _wide(n):
+    return n * 4294967296 + len_bits(n)
+
+
+def len_bits(n):
+    return n << 33
+
+
+def test_python_ints_are_64_bit_on_every_platform(tmp_path):
+    """int64_t, never long (32 bits on win64), in the generated code and its roots."""
+    tr = translate.Translator()
+    tr.root(_wide, (translate.LONG,), "f")
+    source = tr.source() + tr.prototypes()
+    assert not re.search(r"\blong\b", source), source
+    lib = _compile(tr.source(), tmp_path)
+    lib.f.argtypes = [ctypes.c_int64, ctypes.c_char_p]
+    lib.f.restype = ctypes.c_int64
+    assert lib.f(3, None) == _wide(3)
+
+
+def _raises(x, n):
+    """Each case one place where Python raises (x, n select it)."""
+    if n == 0:
+        return math.sqrt(x)
+    if n == 1:
+        return math.log(x)
+    if n == 2:
+        return float(int(x))
+    if n == 3:
+        return float(math.floor(x))
+    if n == 4:
+        return 1.0 / x
+    if n == 5:
+        return float(7 % int(x))
+    return math.cos(x)
+
+
+@pytest.mark.parametrize(
+    "x, n, error",
+    [
+        (-1.0, 0, "ValueError: math domain error"),
+        (0.0, 1, "ValueError: math domain error"),
+        (math.nan, 2, "ValueError: cannot convert float NaN to integer"),
+        (math.inf, 3, "OverflowError: cannot convert float infinity to integer"),
+        (0.0, 4, "ZeroDivisionError"),
+        (0.0, 5, "ZeroDivisionError"),
+        (math.inf, 6, "ValueError: math domain error"),
+    ],
+)
+def test_where_python_raises_the_generated_code_reports_the_error(tmp_path, x, n, error):
+    """Python's domain errors are kept: the call records them (Python's exception, its
+    words, the source line), the next call starts clean; no undefined C on the way."""
+    with pytest.raises((ValueError, ArithmeticError)) as raised:
+        _raises(x, n)
+    assert error.startswith(type(raised.value).__name__)
+    tr = translate.Translator("t")
+    tr.root(_raises, (translate.DOUBLE, translate.LONG), "f")
+    lib = _compile(tr.source(), tmp_path)
+    lib.f.argtypes = [ctypes.c_double, ctypes.c_int64, ctypes.c_char_p]
+    lib.f.restype = ctypes.c_double
+    buffer = ctypes.create_string_buffer(240)  # (PRHTS_FAULT_LEN)
+    lib.f(x, n, buffer)
+    fault = buffer.value.decode()
+    assert fault.startswith(error), fault
+    assert re.search(r"test_native_fmus\._raises, line \d+\)$", fault), fault
+    assert lib.f(2.0, n, buffer) == _raises(2.0, n) and buffer.value == b""
 
 
 def _compile(source: str, tmp_path: Path):
@@ -126,10 +245,10 @@ def test_generated_steps_and_outputs_equal_numbas_bit_for_bit(equations):
         fmu_ode.outputs(model, t, y, u, p, out, scratch)
 
     lib = equations
-    L, D, P = ctypes.c_long, ctypes.c_double, ctypes.POINTER(ctypes.c_double)
-    lib.prhts_advance.argtypes = [L, D, P, L, D, L, D, P, L, P, L, P, L, L]
+    L, D, P = ctypes.c_int64, ctypes.c_double, ctypes.POINTER(ctypes.c_double)
+    lib.prhts_advance.argtypes = [L, D, P, L, D, L, D, P, L, P, L, P, L, L, ctypes.c_char_p]
     lib.prhts_advance.restype = L
-    lib.prhts_outputs.argtypes = [L, D, P, L, P, L, P, L, P, L, P, L]
+    lib.prhts_outputs.argtypes = [L, D, P, L, P, L, P, L, P, L, P, L, ctypes.c_char_p]
     op = solve_operating_point(SystemParams())
     pg, pc, y0 = initial_state(SystemParams(), op)
     ng = len(y0) - 6
@@ -154,7 +273,7 @@ def test_generated_steps_and_outputs_equal_numbas_bit_for_bit(equations):
             assert advance(model, t, ya, step, 8, h_max, u, p, wa) == 0
             code = lib.prhts_advance(
                 model, t, _ptr(yb), yb.size, step, 8, h_max, _ptr(u), u.size, _ptr(p), p.size,
-                _ptr(wb), 10, yb.size,
+                _ptr(wb), 10, yb.size, None,
             )  # fmt: skip
             assert code == 0
             t += step
@@ -175,8 +294,79 @@ def test_generated_steps_and_outputs_equal_numbas_bit_for_bit(equations):
             n,
             _ptr(s),
             s.size,
+            None,
         )
         assert np.array_equal(oa, ob)
+
+
+def _fields(gear: GearTrainParams) -> dict:
+    return {f.name: getattr(gear, f.name) for f in dataclasses.fields(gear)}
+
+
+def _native_gear_start(lib, fields: dict, omega_c, omega_r, tau_sun):
+    """prhts_gear_consistency, prhts_pack_gear and prhts_gear_start (the generated
+    packing and start state) on the field values: (rule code, p, y, the fault of each)."""
+    from prhts import gear_train as gt
+    from prhts import packing
+
+    values = {**fields, "omega_carrier": omega_c, "omega_ring": omega_r}
+
+    def args(function):
+        names = [n for n in inspect.signature(function).parameters if n != "p"]
+        kinds = [ctypes.c_int64 if isinstance(values[n], int) else ctypes.c_double for n in names]
+        return [k(values[n]) for k, n in zip(kinds, names, strict=True)]
+
+    fault = ctypes.create_string_buffer(240)  # (PRHTS_FAULT_LEN)
+    lib.prhts_gear_consistency.restype = ctypes.c_int64
+    code = lib.prhts_gear_consistency(*args(packing.gear_consistency), fault)
+    faults = [fault.value]
+    p = np.zeros(gt.n_params(values["n_planets"]))
+    y = np.zeros(gt.n_states(values["n_planets"]) + fmu_ode.N_PORTS)
+    lib.prhts_pack_gear(*args(packing.pack_gear), _ptr(p), ctypes.c_int64(p.size), fault)
+    faults.append(fault.value)
+    lib.prhts_gear_start(_ptr(p), ctypes.c_int64(p.size), ctypes.c_double(tau_sun), _ptr(y),
+                         ctypes.c_int64(y.size), fault)  # fmt: skip
+    faults.append(fault.value)
+    return code, p, y, faults
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {"n_planets": 4, "z_sun": 20, "z_planet": 28},
+        {"n_planets": 5, "z_sun": 30, "z_planet": 25, "mesh_harmonics": 3},
+        {"mesh_harmonics": 4, "pin_error": 2e-5, "te_sun": 1e-5, "phase_ring": -1.0},
+        {"n_planets": 4, "z_sun": 20, "z_planet": 28, "mesh_harmonics": 2, "pin_error": -3e-5},
+    ],
+)
+def test_generated_packing_and_start_state_equal_pythons_bit_for_bit(equations, changes):
+    """GearTrainParams.pack and gear_train.static_state against the generated C, off the
+    defaults too: other planet counts (phased meshes), stiffness harmonics, a pin error."""
+    from prhts import gear_train as gt
+
+    gear = GearTrainParams().replace(**changes)
+    omega_c, omega_r, tau_sun = 180.0, 120.0, 350.0
+    code, p, y, faults = _native_gear_start(equations, _fields(gear), omega_c, omega_r, tau_sun)
+    assert code == 0 and faults == [b"", b"", b""]
+    expected_p = gear.pack(omega_c, omega_r)
+    assert p.tolist() == expected_p
+    expected_y = gt.static_state(expected_p, tau_sun) + [0.0] * fmu_ode.N_PORTS
+    assert y.tolist() == expected_y
+
+
+def test_the_generated_packing_reports_pythons_math_domain_error(equations):
+    """At 12 deg the default ring's tip circle lies inside its base circle: Python's
+    contact ratio takes the root of a negative number and raises; the generated C reports
+    it (and the consistency rule refuses the geometry first, in both)."""
+    from prhts import packing
+
+    values = {**_fields(GearTrainParams()), "pressure_angle": math.radians(12.0)}
+    with pytest.raises(ValueError, match="math domain error"):
+        packing.pack_gear(**values, omega_carrier=1.0, omega_ring=1.0, p=[0.0] * 64)
+    code, _, _, faults = _native_gear_start(equations, values, 1.0, 1.0, 0.0)
+    assert code == 7, "the geometry rule"
+    assert faults[1].decode().startswith("ValueError: math domain error (prhts.packing._arm")
 
 
 # --- the FMUs ------------------------------------------------------------------------------
@@ -492,6 +682,83 @@ def test_a_bad_start_state_is_an_error_at_initialisation_not_a_crash(native_path
         h.close()
 
 
+@pytest.mark.parametrize("degrees", [10.0, 12.0, 13.5])
+def test_both_pairs_refuse_a_ring_tip_inside_its_base_circle_in_the_same_words(
+    fmu_paths, native_paths, degrees
+):
+    """Inside the declared range of pressure_angle, below acos(1 - 2 / z_ring) (13.54 deg
+    for the default teeth), the gear geometry has no ring flank: both twins refuse it at
+    fmi2ExitInitializationMode with the rule's words (the native one used to step on)."""
+    words = []
+    for path in (fmu_paths["PlanetaryGearTrain"], native_paths["PlanetaryGearTrain"]):
+        h = Host(path, "alpha")
+        try:
+            with pytest.raises(FMICallException):
+                h.init(pressure_angle=math.radians(degrees))
+            line = [text for _, text in h.log if "tip circle" in text]
+            assert line, h.messages()
+            words.append(re.sub(r"pressure_angle = [0-9.e-]+", "", line[-1]))
+        finally:
+            h.close()
+    assert words[0] == words[1]
+    assert "the ring's tip circle lies inside its base circle" in words[0]
+
+
+_MANY_READS = """
+import ctypes, json, sys, time
+from fmu_host import Host
+
+h = Host(sys.argv[1], "reads")
+h.fmu.setupExperiment(startTime=0.0)
+h.fmu.enterInitializationMode()
+h.set(**json.loads(sys.argv[2]))
+names = [v.name for v in h.md.modelVariables
+         if v.type == "Real" and v.causality in ("output", "calculatedParameter")]
+single = [h.fmu.getReal([h.vr[n]])[0] for n in names]
+vrs = ([h.vr[n] for n in names] * (100_000 // len(names) + 1))[:100_000]
+vr, out = (ctypes.c_uint * len(vrs))(*vrs), (ctypes.c_double * len(vrs))()
+start = time.perf_counter()  # (the FMU's time, not the host's conversions)
+status = h.fmu.fmi2GetReal(h.fmu.component, vr, len(vrs), out)
+elapsed = time.perf_counter() - start
+assert status == 0, h.messages()
+many = list(out)
+h.set(**json.loads(sys.argv[3]))  # a parameter set since: its start state, not the cached one
+moved = h.fmu.getReal([h.vr[n] for n in names])
+h.close()
+print(json.dumps([elapsed, single, many, moved, names]))
+"""
+
+
+@pytest.mark.parametrize("pair, bound", [("python", 10.0), ("native", 0.03)])
+@pytest.mark.parametrize("model", MODELS)
+def test_many_reads_before_initialisation_compute_the_start_state_once(
+    fmu_paths, native_paths, tmp_path, pair, bound, model
+):
+    """fmi2GetReal of 10^5 outputs and calculated parameters in Initialization Mode: the
+    start state is computed once per change of the parameters, not once per value
+    reference (it took 0.4-2 ms each in the PythonFMU pair: 10^6 references did not return
+    in 600 s); the values equal those of single reads, and a parameter set afterwards
+    moves them."""
+    path = (fmu_paths if pair == "python" else native_paths)[model]
+    before, after = (
+        ({"Omega": 1.3, "mesh_harmonics": 3}, {"zeta": 0.07})
+        if model == "PlanetaryGearTrain"
+        else ({"omega_pump_start": 420.0}, {"omega_pump_start": 450.0})
+    )
+    script = tmp_path / "reads.py"
+    script.write_text(_MANY_READS)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), str(HERE.parent)])}
+    proc = subprocess.run(
+        [os.sys.executable, str(script), str(path), json.dumps(before), json.dumps(after)],
+        capture_output=True, text=True, timeout=max(10 * bound, 120), env=env,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    elapsed, single, many, moved, names = json.loads(proc.stdout.splitlines()[-1])
+    assert many == (single * (100_000 // len(single) + 1))[:100_000]
+    assert moved != single, "the start state of the parameter set after the reads"
+    assert elapsed < bound, f"{elapsed:.3f} s for 10^5 references"
+
+
 def test_calculated_parameters_equal_the_twins(fmu_paths, native_paths):
     names = ("max_internal_step", "omega_n", "mesh_period")
     a, b = (
@@ -550,5 +817,14 @@ def test_any_communication_step_gives_the_fine_answer(native_paths, model):
 
 @pytest.mark.usefixtures("fmpy_derivative_slots")
 @pytest.mark.parametrize("model", MODELS)
-def test_fmpy_sets_input_derivatives_on_them(native_paths, model):
-    any_host.test_set_input_derivatives_is_accepted_by_fmpy(native_paths, None, model)
+def test_fmpy_sets_input_derivatives_on_them_as_on_their_twins(fmu_paths, native_paths, model):
+    """canInterpolateInputs: FMPy's simulate_fmu with set_input_derivatives=True and a ramp
+    on the first input runs the native FMU to every output of its PythonFMU twin's run
+    (bound 1e-12 relative, as above)."""
+    md = read_model_description(str(native_paths[model]))
+    assert md.coSimulation.canInterpolateInputs
+    native = any_host.ramp_run(native_paths[model], True)
+    twin = any_host.ramp_run(fmu_paths[model], True)
+    for name in host_steps.outputs(native_paths[model]):
+        assert np.all(np.isfinite(native[name])), name
+        assert np.allclose(native[name], twin[name], rtol=1e-12, atol=0.0), name

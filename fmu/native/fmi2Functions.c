@@ -47,12 +47,19 @@ typedef struct {
     double values[PRHTS_MAX_VALUES];
     double inputs[3 * PRHTS_MAX_INPUTS]; /* value, rate, time set */
     double p[PRHTS_MAX_P];
-    long n_p;
+    int64_t n_p;
     double y[PRHTS_MAX_Y], y_next[PRHTS_MAX_Y];
-    long n_y;
+    int64_t n_y;
     double h_max;
     double work[PRHTS_WORK_ROWS * PRHTS_MAX_Y];
     double out[PRHTS_MAX_OUTPUTS], scratch[PRHTS_MAX_Y];
+    /* before initialisation: the start state of the values, inputs and start time set so
+     * far with its outputs, computed once per change of them (set_values and the other
+     * setters clear start_ready): a host may read every output one reference at a time */
+    int start_ready;
+    double start_p[PRHTS_MAX_P], start_y[PRHTS_MAX_Y], start_h, start_out[PRHTS_MAX_OUTPUTS];
+    int64_t start_n_p, start_n_y;
+    char fault[PRHTS_FAULT_LEN]; /* the last equation call's error where Python raises */
     State *states;
 } Instance;
 
@@ -208,8 +215,8 @@ static int bad_input(const Instance *c, char *msg, size_t len)
 /* --- the start state ------------------------------------------------------------------------ */
 /* p, y and h_max of the start state the parameter values define, at the start time (each
  * input's hold restarts there); 0, or -1 with the reason in msg */
-static int start_state(Instance *c, double *p, long *n_p, double *y, long *n_y, double *h_max,
-                       char *msg, size_t len)
+static int start_state(Instance *c, double *p, int64_t *n_p, double *y, int64_t *n_y,
+                       double *h_max, char *msg, size_t len)
 {
     double substeps = c->values[M->substeps_slot];
     if (!(substeps >= 1 && substeps <= M->max_substeps)) {
@@ -220,7 +227,7 @@ static int start_state(Instance *c, double *p, long *n_p, double *y, long *n_y, 
         return -1;
     if (M->start(c->values, p, n_p, y, n_y, msg, len) != 0)
         return -1;
-    for (long j = 0; j < *n_y; j++)
+    for (int64_t j = 0; j < *n_y; j++)
         if (!isfinite(y[j])) {
             snprintf(msg, len, "the start state is not finite");
             return -1;
@@ -230,7 +237,11 @@ static int start_state(Instance *c, double *p, long *n_p, double *y, long *n_y, 
     for (int i = 0; i < M->n_inputs; i++)
         u[3 * i + 2] = c->start_time;
     *h_max = prhts_max_step(M->ode_model, c->start_time, y, *n_y, u, 3 * M->n_inputs, p, *n_p,
-                            c->work, PRHTS_WORK_ROWS, *n_y);
+                            c->work, PRHTS_WORK_ROWS, *n_y, c->fault);
+    if (c->fault[0] != '\0') {
+        snprintf(msg, len, "the internal step bound: %s", c->fault);
+        return -1;
+    }
     if (!(*h_max > 0) || isnan(*h_max)) {
         snprintf(msg, len, "the internal step bound is not positive (%g s)", *h_max);
         return -1;
@@ -254,18 +265,25 @@ static int initialize(Instance *c, const char *function)
     return 1;
 }
 
-/* outputs of the current state, or (before initialisation) of the start state */
-static int evaluate_outputs(Instance *c, const char *function, const char *name)
+/* 1, or 0 after logging where the outputs just computed met what Python refuses (the
+ * PythonFMU slave's words: the variable read, then the exception) */
+static int outputs_faultless(Instance *c, const char *function, const char *name)
 {
-    if (c->initialized) {
-        prhts_outputs(M->ode_model, c->time, c->y, c->n_y, c->inputs, 3 * M->n_inputs, c->p,
-                      c->n_p, c->out, M->n_outputs, c->scratch, PRHTS_MAX_Y);
+    if (c->fault[0] == '\0')
         return 1;
-    }
-    double p[PRHTS_MAX_P], y[PRHTS_MAX_Y], h;
-    long n_p, n_y;
+    fail(c, function, "%s: %s", name, c->fault);
+    return 0;
+}
+
+/* before initialisation: the start state and its outputs in c->start_*, computed if the
+ * values, inputs or start time changed since; 1, or 0 after logging why not */
+static int cached_start(Instance *c, const char *function, const char *name)
+{
     char msg[800];
-    if (start_state(c, p, &n_p, y, &n_y, &h, msg, sizeof msg) != 0) {
+    if (c->start_ready)
+        return 1;
+    if (start_state(c, c->start_p, &c->start_n_p, c->start_y, &c->start_n_y, &c->start_h, msg,
+                    sizeof msg) != 0) {
         fail(c, function, "%s: no start state for these parameters: %s", name, msg);
         return 0;
     }
@@ -273,8 +291,26 @@ static int evaluate_outputs(Instance *c, const char *function, const char *name)
     memcpy(u, c->inputs, sizeof u);
     for (int i = 0; i < M->n_inputs; i++)
         u[3 * i + 2] = c->start_time;
-    prhts_outputs(M->ode_model, c->start_time, y, n_y, u, 3 * M->n_inputs, p, n_p, c->out,
-                  M->n_outputs, c->scratch, PRHTS_MAX_Y);
+    prhts_outputs(M->ode_model, c->start_time, c->start_y, c->start_n_y, u, 3 * M->n_inputs,
+                  c->start_p, c->start_n_p, c->start_out, M->n_outputs, c->scratch, PRHTS_MAX_Y,
+                  c->fault);
+    if (!outputs_faultless(c, function, name))
+        return 0;
+    c->start_ready = 1;
+    return 1;
+}
+
+/* outputs of the current state, or (before initialisation) of the start state */
+static int evaluate_outputs(Instance *c, const char *function, const char *name)
+{
+    if (c->initialized) {
+        prhts_outputs(M->ode_model, c->time, c->y, c->n_y, c->inputs, 3 * M->n_inputs, c->p,
+                      c->n_p, c->out, M->n_outputs, c->scratch, PRHTS_MAX_Y, c->fault);
+        return outputs_faultless(c, function, name);
+    }
+    if (!cached_start(c, function, name))
+        return 0;
+    memcpy(c->out, c->start_out, sizeof c->out);
     return 1;
 }
 
@@ -285,14 +321,9 @@ static int calculated(Instance *c, const char *function, const char *name, int i
         *value = M->calculated(index, c->p, c->h_max);
         return 1;
     }
-    double p[PRHTS_MAX_P], y[PRHTS_MAX_Y], h;
-    long n_p, n_y;
-    char msg[800];
-    if (start_state(c, p, &n_p, y, &n_y, &h, msg, sizeof msg) != 0) {
-        fail(c, function, "%s: no start state for these parameters: %s", name, msg);
+    if (!cached_start(c, function, name))
         return 0;
-    }
-    *value = M->calculated(index, p, h);
+    *value = M->calculated(index, c->start_p, c->start_h);
     return 1;
 }
 
@@ -403,6 +434,7 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean
                     "stop time must be finite and >= the start time (got %.17g)", stopTime);
     c->start_time = startTime;
     c->time = startTime;
+    c->start_ready = 0;
     return fmi2OK;
 }
 
@@ -524,6 +556,7 @@ static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueR
         return fail(c, function, "%zu value references but no array", nvr);
     if (!settable(c, function, vr, nvr))
         return fmi2Error;
+    c->start_ready = 0; /* (a set may stop part-way: what is set stays set) */
     for (size_t i = 0; i < nvr; i++) {
         const prhts_variable *v = variable(c, function, vr[i], type);
         double x = values[i];
@@ -693,6 +726,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component component,
     }
     for (size_t i = 0; i < nvr; i++)
         c->inputs[3 * index[i] + 1] = value[i];
+    c->start_ready = 0;
     return fmi2OK;
 }
 
@@ -738,8 +772,10 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
     char why[300];
     if (bad_input(c, why, sizeof why))
         return fail(c, f, "%s", why);
-    long substeps = (long)c->values[M->substeps_slot];
-    double n = prhts_internal_steps(step, substeps, c->h_max);
+    int64_t substeps = (int64_t)c->values[M->substeps_slot];
+    double n = prhts_internal_steps(step, substeps, c->h_max, c->fault);
+    if (c->fault[0] != '\0')
+        return fail(c, f, "a step of %.17g s: %s", step, c->fault);
     if (!(n <= M->max_internal_steps))
         return fail(c, f,
                     "a step of %.17g s needs %.3g internal RK4 steps of at most %.3g s "
@@ -752,14 +788,18 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
         c->time = t;
     }
     memcpy(c->y_next, c->y, sizeof(double) * (size_t)c->n_y);
-    long code = prhts_advance(M->ode_model, t, c->y_next, c->n_y, step, substeps, c->h_max,
-                              c->inputs, 3 * M->n_inputs, c->p, c->n_p, c->work, PRHTS_WORK_ROWS,
-                              c->n_y);
+    int64_t code = prhts_advance(M->ode_model, t, c->y_next, c->n_y, step, substeps, c->h_max,
+                                 c->inputs, 3 * M->n_inputs, c->p, c->n_p, c->work,
+                                 PRHTS_WORK_ROWS, c->n_y, c->fault);
+    if (c->fault[0] != '\0') { /* as the PythonFMU slave words an exception of the step */
+        c->mode = MODE_ERROR;
+        return fail(c, f, "step from t = %.17g s failed: %s", t, c->fault);
+    }
     if (code != 0) {
         c->mode = MODE_ERROR;
-        return fail(c, f, "step from t = %.17g s failed (code %ld)", t, code);
+        return fail(c, f, "step from t = %.17g s failed (code %d)", t, (int)code);
     }
-    for (long j = 0; j < c->n_y; j++)
+    for (int64_t j = 0; j < c->n_y; j++)
         if (!isfinite(c->y_next[j])) {
             c->mode = MODE_ERROR;
             return fail(c, f, "state became non-finite at t = %.17g s", t + step);
@@ -911,12 +951,12 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     if (c->initialized && st.n_y == 0)
         return fail(c, f, STATE_BEFORE_INIT);
     if (c->initialized && st.n_y != c->n_y)
-        return fail(c, f, "the FMU state has %ld states, this instance %ld", (long)st.n_y,
-                    c->n_y);
+        return fail(c, f, "the FMU state has %d states, this instance %d", (int)st.n_y,
+                    (int)c->n_y);
     /* FMI 2.0 (2.1.8): the state includes the parameters.  Its packed parameters follow
      * from them; its step bound (of the start state it was initialised on) it carries. */
     double values[PRHTS_MAX_VALUES], p[PRHTS_MAX_P], y[PRHTS_MAX_Y];
-    long n_p = c->n_p, n_y = st.n_y;
+    int64_t n_p = c->n_p, n_y = st.n_y;
     char msg[800];
     size_t n_bytes = sizeof(double) * (size_t)st.n_values; /* (<= PRHTS_MAX_VALUES: checked) */
     memcpy(values, st.values, n_bytes);
@@ -925,7 +965,8 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     if (repack && M->start(values, p, &n_p, y, &n_y, msg, sizeof msg) != 0)
         return fail(c, f, "the FMU state's parameters: %s", msg);
     if (n_y != st.n_y)
-        return fail(c, f, "the FMU state has %ld states, its parameters %ld", (long)st.n_y, n_y);
+        return fail(c, f, "the FMU state has %d states, its parameters %d", (int)st.n_y,
+                    (int)n_y);
     memcpy(c->values, values, n_bytes);
     memcpy(c->inputs, st.inputs, sizeof(double) * 3 * (size_t)st.n_inputs);
     c->time = st.time;
@@ -941,6 +982,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
         c->initialized = 1;
     }
     c->mode = restored_mode(c->mode, st.mode);
+    c->start_ready = 0;
     return fmi2OK;
 }
 

@@ -9,6 +9,7 @@
 #define PRHTS_NATIVE_MODEL_H
 
 #include <stddef.h>
+#include <stdint.h> /* Python ints are int64_t in the generated C (translate.py) */
 
 /* the largest buffers any model needs (generate.py checks its models against them) */
 #define PRHTS_MAX_VALUES 64   /* parameter values */
@@ -53,7 +54,7 @@ typedef struct {
 typedef struct {
     const char *identifier;
     const char *guid;
-    long ode_model; /* fmu_ode.GEAR_TRAIN or TORQUE_CONVERTER */
+    int64_t ode_model; /* fmu_ode.GEAR_TRAIN or TORQUE_CONVERTER */
     int n_variables;
     const prhts_variable *variables;
     int n_values, n_inputs, n_outputs;
@@ -62,23 +63,16 @@ typedef struct {
     double time_tolerance;      /* slave.TIME_TOLERANCE */
     double max_internal_steps;  /* fmu_ode.MAX_INTERNAL_STEPS */
     /* packed parameters p and start state y (ports zeroed) from the parameter values;
-     * 0, or -1 with the reason in msg */
-    int (*start)(const double *values, double *p, long *n_p, double *y, long *n_y, char *msg,
-                 size_t len);
+     * 0, or -1 with the reason in msg (a rule broken, or where Python would have raised) */
+    int (*start)(const double *values, double *p, int64_t *n_p, double *y, int64_t *n_y,
+                 char *msg, size_t len);
     /* calculated parameter index from p and the internal step bound */
     double (*calculated)(int index, const double *p, double h_max);
 } prhts_model;
 
 extern const prhts_model prhts_model_info;
 
-/* the generated equations (equations.c) the layer calls */
-long prhts_advance(long model, double t, double *y, long y_n, double step, long substeps,
-                   double h_max, double *u, long u_n, double *p, long p_n, double *work,
-                   long work_rows, long work_cols);
-void prhts_outputs(long model, double t, double *y, long y_n, double *u, long u_n, double *p,
-                   long p_n, double *out, long out_n, double *scratch, long scratch_n);
-double prhts_max_step(long model, double t, double *y, long y_n, double *u, long u_n,
-                      double *p, long p_n, double *work, long work_rows, long work_cols);
-double prhts_internal_steps(double step, long substeps, double h_max);
+/* the generated equations (equations.c) the layer calls, each with a fault buffer last */
+#include "equations.h"
 
 #endif

@@ -139,6 +139,11 @@ class ModelSlave(Fmi2Slave):
         self.inputs = {}
         self.substeps = 8
         self.h_max = None  # the largest internal RK4 step, s (fmu_ode.max_step)
+        # before initialisation: whether self.p and self.y are the start state of the
+        # values set so far, and its step bound (None: not computed), kept until a value,
+        # a slope or the start time changes (_start_changed): a host may read every output
+        # one value reference at a time, each read would recompute it
+        self._start_ready, self._start_h_max = False, None
         self._input_vrs = {}  # value reference -> name of each Real input
         self._parameters = None  # (name, conversion) of each parameter (_parameter_names)
         defaults = self.params_class()
@@ -368,9 +373,15 @@ class ModelSlave(Fmi2Slave):
             values.append(value)
         return values
 
+    def _start_changed(self):
+        """What the start state depends on may have changed: computed again when read."""
+        self._start_ready, self._start_h_max = False, None
+
     def write(self, vrs, values, kind):
         if len(vrs) != len(values):
             self.fail(f"{len(vrs)} value references but {len(values)} values")
+        if not self.initialized:
+            self._start_changed()
         # the hot path of a co-simulation step: Real inputs between steps, each still
         # validated, without the general checks that cannot fail for them.  (The export
         # library calls this only where FMI allows a set: before Terminated or Error.)
@@ -455,6 +466,7 @@ class ModelSlave(Fmi2Slave):
             slopes.append((name, value))
         for name, value in slopes:  # all or nothing
             self.inputs[name][1] = value
+        self._start_changed()
 
     # --- life cycle --------------------------------------------------------------------
     @guarded
@@ -465,6 +477,7 @@ class ModelSlave(Fmi2Slave):
             self.fail(f"stop time must be finite and >= the start time (got {stop_time})")
         self.start_time = start_time
         self.time = start_time
+        self._start_changed()
 
     @guarded
     def enter_initialization_mode(self):
@@ -566,6 +579,7 @@ class ModelSlave(Fmi2Slave):
         """Restore ``state`` (as _get_fmu_state returns it, checked by the export library),
         taken after initialisation if ``taken_initialized``."""
         t, start_time, h_max, held, y, values = state
+        self._start_changed()
         # (one taken before initialisation is not restored into an initialised instance:
         # the export library refuses it)
         if self.initialized and len(y) != self.state_size:  # (the instance's buffers)
@@ -611,16 +625,18 @@ class ModelSlave(Fmi2Slave):
         Before fmi2ExitInitializationMode there is no integrated state yet, but hosts
         such as libcosim and ecos read outputs in Initialization Mode to pass them on as
         start inputs.  They get the start state implied by the parameters as set so far
-        (recomputed at each read, as they may still change); if those do not define one
+        (computed once per change of a value, a slope or the start time, as they may still
+        change); if those do not define one
         the read is an error that says why.
         """
-        if self.initialized:
+        if self.initialized or self._start_ready:
             return True
         try:
             self.start(self.parameters())
         except (ValueError, ArithmeticError) as err:
             self.y = None
             self.fail(f"no start state for these parameters: {err}")
+        self._start_ready = True
         return True
 
     @guarded
@@ -632,6 +648,7 @@ class ModelSlave(Fmi2Slave):
 
         ``check_size``: the state size a restored FMU state needs (checked first); its
         failure is an FmuError (the instance stays as it was)."""
+        self._start_changed()  # (self.p and self.y are the instance's own from here)
         try:
             self.check_substeps(self.substeps)
             self.check_inputs()
@@ -664,7 +681,11 @@ class ModelSlave(Fmi2Slave):
     def max_internal_step(self):
         """The calculated parameter: h_max, or before initialisation that of the start
         state the parameters set so far imply."""
-        return self.h_max if self.initialized else self._max_step()
+        if self.initialized:
+            return self.h_max
+        if self._start_h_max is None:  # (evaluable() has put the start state in place)
+            self._start_h_max = self._max_step()
+        return self._start_h_max
 
     @guarded
     def do_step(self, current_time, step_size):
