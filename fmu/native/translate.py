@@ -391,6 +391,7 @@ class _Body:
             decls.append(f"    {c_type(t)} {_cname(name)} = {init};\n")
         for name, t in self.held.items():
             decls.append(f"    {c_type(t)} {name} = 0;\n")
+        decls.append("    (void)prhts_fault_; /* (a function with no check passes it on only) */\n")
         return "".join(decls) + code
 
     def _new_temp(self) -> str:
