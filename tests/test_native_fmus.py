@@ -121,6 +121,24 @@ def test_type_inference_runs_to_a_fixed_point(tmp_path):
     assert lib.f(10, None) == _late_types(10) == 0.5
 
 
+def test_types_that_do_not_settle_are_an_error_naming_the_function(tmp_path, monkeypatch):
+    """A chain longer than the translator's passes: an error, not C of the wrong types."""
+    n = translate._MAX_PASSES + 2
+    body = "".join(f"        x{k} = x{k + 1}\n" for k in range(n)) + f"        x{n} = 0.5\n"
+    (tmp_path / "long_chain.py").write_text(
+        "def long_chain(m):\n"
+        + "".join(f"    x{k} = 0\n" for k in range(n + 1))
+        + "    for _ in range(m):\n"
+        + body
+        + "    return x0\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from long_chain import long_chain
+
+    with pytest.raises(translate.TranslationError, match="long_chain: the types of its locals"):
+        translate.Translator().root(long_chain, (translate.LONG,), "f")
+
+
 def _bump(v):
     v[0] += 1.0
     return v[0]
