@@ -626,8 +626,7 @@ class ModelSlave(Fmi2Slave):
         such as libcosim and ecos read outputs in Initialization Mode to pass them on as
         start inputs.  They get the start state implied by the parameters as set so far
         (computed once per change of a value, a slope or the start time, as they may still
-        change); if those do not define one
-        the read is an error that says why.
+        change); if those do not define one the read is an error that says why.
         """
         if self.initialized or self._start_ready:
             return True
