@@ -60,12 +60,17 @@ def _string(x):
     return "x"
 
 
+def _last(y):
+    return y[-1]
+
+
 @pytest.mark.parametrize(
     "function, types, message",
     [
         (_slice, (translate.VEC,), "slices are not supported"),
         (_for_else, (translate.LONG,), "for ... else is not supported"),
         (_string, (translate.DOUBLE,), "is not a number"),
+        (_last, (translate.VEC,), "negative indices are not supported"),
     ],
 )
 def test_the_translator_refuses_what_it_cannot_translate_naming_the_line(function, types, message):

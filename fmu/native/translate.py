@@ -713,6 +713,9 @@ class _Body:
         index = e.slice
         if isinstance(index, ast.Slice):
             self.fail(e, "slices are not supported (pass offsets)")
+        if isinstance(index, ast.UnaryOp) and isinstance(index.op, ast.USub):
+            # (Python counts y[-1] from the end; C would read before the array)
+            self.fail(e, "negative indices are not supported (index from len())")
         if t == VEC:
             i, ti = self.expr(index)
             if ti not in (LONG, BOOL, None):
