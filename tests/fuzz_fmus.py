@@ -546,8 +546,10 @@ class Expect:
                 and var[3] == "input"
             ):
                 return None  # refused at the next doStep or immediately: either is fine
-        if kind == "terminate" and known and mode not in ("stepComplete", "error"):
+        if kind == "terminate" and known and mode != "stepComplete":
             return f"terminate in mode {mode}"
+        if kind == "get" and known and mode == "instantiated":
+            return "a value read before Initialization Mode"
         if kind == "deserialize" and op[1] in INVALID_STATES:
             return "restoring an invalid serialized state"
         return None
@@ -600,7 +602,8 @@ def violations(case: dict, results: list, vars_by_model: dict) -> list:
         errors = [text for s, text in log if s == ERROR and text]
         if status >= ERROR and not errors:
             out.append(f"status {status} without an error log line: {op}")
-        if status >= ERROR and errors and op[0] in ("set", "get"):
+        by_mode = any(" not allowed in " in text for text in errors)  # (no variable's fault)
+        if status >= ERROR and errors and op[0] in ("set", "get") and not by_mode:
             var = expect.vars.get(op[2])
             names = [f"value reference {op[2]}"] + ([var[0]] if var else [])
             if not any(n in text for n in names for text in errors):

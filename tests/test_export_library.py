@@ -233,6 +233,44 @@ def test_wrong_guid_is_refused(fmu_paths):
     ]
 
 
+def test_another_fmus_resource_location_is_named_as_the_fault(fmu_paths):
+    """The right GUID with the resources of another FMU: the resource location is the
+    host's fault, and the message says so (it used to blame the GUID)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from orchestration.cosim.fmu_unit import make_callbacks
+
+    path = str(fmu_paths["TorqueConverter"])
+    md = read_model_description(path)
+    other = extract(str(fmu_paths["PlanetaryGearTrain"]))
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(path),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="resources",
+    )
+    log = []
+    callbacks = make_callbacks(log)
+    resources = (Path(other) / "resources").as_uri()
+    from ctypes import byref
+
+    from fmpy.fmi2 import fmi2CoSimulation
+
+    component = fmu.fmi2Instantiate(
+        b"resources", fmi2CoSimulation, md.guid.encode(), resources.encode(), byref(callbacks), 0, 1
+    )
+    assert not component
+    assert log == [
+        (
+            3,
+            f"fmi2Instantiate: the resource location {resources} is that of the FMU "
+            "PlanetaryGearTrain, not of this TorqueConverter (the host's fault: the folder "
+            "the FMU was unpacked into, with /resources)",
+        )
+    ]
+
+
 def test_a_python_host_runs_the_slave_in_its_own_interpreter(fmu_paths):
     """In a Python process the library binds the host's interpreter, never a libpython of
     its own finding (a second interpreter in one process)."""

@@ -25,10 +25,10 @@ ALLOWED = {
     "enterInitializationMode": {"instantiated"},
     "exitInitializationMode": {"initialization"},
     "doStep": {"stepComplete"},
-    "terminate": {"stepComplete", "error"},
+    "terminate": {"stepComplete"},
     "setReal": SETTABLE,
     "setRealInputDerivatives": SETTABLE,
-    "getReal": set(NAMES),
+    "getReal": set(NAMES) - {"instantiated"},
     "reset": set(NAMES),
 }
 

@@ -52,7 +52,7 @@ CASES = [
     (GEAR, _init, lambda h: h.fmu.getInteger([h.vr["x"]]), "x (value reference"),
     (CONV, _init, lambda h: h.fmu.setReal([h.vr["substeps"]], [8.0]), "substeps (value reference"),
     (CONV, _init, lambda h: h.fmu.getReal([10**6]), "unknown value reference 1000000"),
-    (CONV, _init, lambda h: h.fmu.getString([0]), "is a Real, not a String"),
+    (CONV, _init, lambda h: h.fmu.getString([0]), "is of type Real, not String"),
     (GEAR, _init, _garbage_state, "8 bytes that are not a serialized prhts FMU state"),
     (GEAR, _init, lambda h: h.fmu.doStep(0.0, float("nan")), "step size must be finite"),
     (CONV, _init, lambda h: h.fmu.doStep(float("inf"), 1e-5), "communication point must be"),
@@ -70,10 +70,10 @@ def test_illegal_call_is_an_error_with_a_reason(fmu_paths, model, before, call, 
     assert err.value.status == 3  # fmi2Error (PythonFMU 0.7 returned fmi2Fatal)
     errors = [m for s, m in host.log[n:] if s == 3]
     assert any(text in m for m in errors), host.log[n:]
-    # the instance is still valid: parameters read back, and once reset it runs again
-    assert host.fmu.getReal([host.vr["J_sun" if model == GEAR else "J_pump"]])[0] > 0
+    # the instance is still valid: once reset it runs again, and its parameters read back
     host.fmu.reset()
     _stepped(host)
+    assert host.fmu.getReal([host.vr["J_sun" if model == GEAR else "J_pump"]])[0] > 0
     host.close()
 
 

@@ -250,3 +250,16 @@ def test_the_hosts_python_environment_does_not_reach_the_fmu(host, tmp_path):
         if minor >= 10:
             named = host({"PRHTS_FMU_LIBPYTHON": lib, "PYTHONPATH": str(shadow)})
             assert named.returncode == 0 and "done" in named.stdout, named.stdout + named.stderr
+
+
+def test_a_python_2_named_explicitly_is_refused_for_its_version(host, tmp_path):
+    """A libpython of Python 2 (here a stand-in exporting only Py_GetVersion) is refused
+    for its version, not for the first function of ours it lacks."""
+    source = tmp_path / "py2.c"
+    source.write_text('const char *Py_GetVersion(void) { return "2.7.18 (default)"; }\n')
+    library = tmp_path / "libpython2.7.so.1.0"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
+    proc = host({"PRHTS_FMU_LIBPYTHON": str(library)})
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 1, out
+    assert "it is Python 2.7.18, the FMU needs 3.10 or newer" in out, out

@@ -26,6 +26,45 @@ enum {
     (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
 /* where fmi2SetXXX and fmi2SetRealInputDerivatives may set a variable */
 #define MODE_SETTABLE (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
+/* values are there to read from Initialization Mode on (FMI 2.0 section 4.2.4: not in
+ * Instantiated; in Error they may be the failed step's) */
+#define MODE_READABLE (MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
+
+/* The modes each function may be called in, once for both variants (FMI 2.0 section
+ * 4.2.4, Co-Simulation; the Modelica Reference-FMUs' masks): MODES(f) gives a function's
+ * name and mask from one token.  The setters enter in any mode and judge each variable by
+ * MODE_SETTABLE and its causality. */
+#define MODES(f) #f, MODES_##f
+#define MODES_fmi2SetDebugLogging MODE_ANY
+#define MODES_fmi2SetupExperiment MODE_INSTANTIATED
+#define MODES_fmi2EnterInitializationMode MODE_INSTANTIATED
+#define MODES_fmi2ExitInitializationMode MODE_INITIALIZATION
+#define MODES_fmi2Terminate MODE_STEP_COMPLETE
+#define MODES_fmi2Reset MODE_ANY
+#define MODES_fmi2GetReal MODE_READABLE
+#define MODES_fmi2GetInteger MODE_READABLE
+#define MODES_fmi2GetBoolean MODE_READABLE
+#define MODES_fmi2GetString MODE_READABLE
+#define MODES_fmi2SetReal MODE_ANY
+#define MODES_fmi2SetInteger MODE_ANY
+#define MODES_fmi2SetBoolean MODE_ANY
+#define MODES_fmi2SetString MODE_ANY
+#define MODES_fmi2SetRealInputDerivatives MODE_ANY
+#define MODES_fmi2GetRealOutputDerivatives MODE_READABLE
+#define MODES_fmi2DoStep MODE_STEP_COMPLETE
+#define MODES_fmi2CancelStep MODE_ANY
+#define MODES_fmi2GetStatus MODE_ANY
+#define MODES_fmi2GetRealStatus MODE_ANY
+#define MODES_fmi2GetIntegerStatus MODE_ANY
+#define MODES_fmi2GetBooleanStatus MODE_ANY
+#define MODES_fmi2GetStringStatus MODE_ANY
+#define MODES_fmi2GetDirectionalDerivative MODE_ANY
+#define MODES_fmi2GetFMUstate MODE_ANY
+#define MODES_fmi2SetFMUstate MODE_ANY
+#define MODES_fmi2FreeFMUstate MODE_ANY
+#define MODES_fmi2SerializedFMUstateSize MODE_ANY
+#define MODES_fmi2SerializeFMUstate MODE_ANY
+#define MODES_fmi2DeSerializeFMUstate MODE_ANY
 
 static inline const char *mode_name(int mode)
 {
@@ -160,6 +199,9 @@ static inline int log_categories_known(const char *const categories[], size_t n,
  * a non-empty string; the GUID is the model description's) */
 #define NEEDS_A_NAME "the instance needs a name"
 #define GUID_MISMATCH "GUID %s is not this FMU's %s (a model description of another build?)"
+#define RESOURCES_OF_ANOTHER                                                                   \
+    "the resource location %s is that of the FMU %s, not of this %s (the host's fault: the " \
+    "folder the FMU was unpacked into, with /resources)"
 
 /* x as Python's repr writes a float (the shortest digits that read back as x; positional
  * for exponents -4..15, with ".0" if integral), so that a value in a message reads the

@@ -734,12 +734,14 @@ static char *model_identifier(void)
 
 /* 0 if guid matches modelDescription.xml next to the resources (or it cannot be read),
  * else -1 with the expected GUID in `expected`. */
-static int check_guid(const char *resources, const char *guid, char *expected, size_t n)
+static int check_guid(const char *resources, const char *guid, char *expected, size_t n,
+                      const char *identifier, char *other, size_t n_other)
 {
     /* no GUID never matches; an unreadable model description (a host that unpacked only
      * binaries and resources) cannot be compared with, and is let pass */
     int missing = guid == NULL ? -1 : 0;
     snprintf(expected, n, "(no readable model description)");
+    other[0] = '\0';
     size_t len = strlen(resources) + 32;
     char *path = malloc(len);
     if (path == NULL)
@@ -753,6 +755,15 @@ static int check_guid(const char *resources, const char *guid, char *expected, s
     size_t got = fread(head, 1, sizeof head - 1, f);
     fclose(f);
     head[got] = '\0';
+    /* resources of another FMU (the host's resource location is the fault, not the GUID) */
+    const char *m = strstr(head, " modelIdentifier=\"");
+    const char *m_end = m != NULL ? strchr(m + 18, '"') : NULL;
+    if (m_end != NULL && identifier != NULL &&
+        (strlen(identifier) != (size_t)(m_end - m - 18) ||
+         strncmp(identifier, m + 18, (size_t)(m_end - m - 18)) != 0)) {
+        snprintf(other, n_other, "%.*s", (int)(m_end - m - 18), m + 18);
+        return -1;
+    }
     const char *g = strstr(head, " guid=\"");
     const char *end = g != NULL ? strchr(g + 7, '"') : NULL;
     if (end == NULL)
@@ -1044,12 +1055,19 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
         free_component(c);
         return NULL;
     }
-    if (check_guid(c->resources, guid, expected, sizeof expected) != 0) {
-        logf_(c, fmi2Error, "fmi2Instantiate: " GUID_MISMATCH, guid ? guid : "(none)", expected);
+    c->identifier = model_identifier();
+    char other[128];
+    if (check_guid(c->resources, guid, expected, sizeof expected, c->identifier, other,
+                   sizeof other) != 0) {
+        if (other[0] != '\0')
+            logf_(c, fmi2Error, "fmi2Instantiate: " RESOURCES_OF_ANOTHER, resourceLocation,
+                  other, c->identifier);
+        else
+            logf_(c, fmi2Error, "fmi2Instantiate: " GUID_MISMATCH, guid ? guid : "(none)",
+                  expected);
         free_component(c);
         return NULL;
     }
-    c->identifier = model_identifier();
     c->guid = strdup(guid);
     if (c->identifier == NULL || c->guid == NULL) {
         logf_(c, fmi2Error, "fmi2Instantiate: out of memory");
@@ -1112,7 +1130,7 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tole
                                             fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SetupExperiment", MODE_INSTANTIATED);
+    fmi2Status st = usable(c, MODES(fmi2SetupExperiment));
     if (st != fmi2OK)
         return st;
     PyGILState_STATE gil = take_gil();
@@ -1128,8 +1146,8 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tole
 
 /* A call without arguments, allowed in the modes `allowed`, that moves the instance to
  * `next` when it succeeds. */
-static fmi2Status transition(fmi2Component comp, const char *fmi, const char *method,
-                             int allowed, int next)
+static fmi2Status transition(fmi2Component comp, const char *fmi, int allowed,
+                             const char *method, int next)
 {
     Component *c = comp;
     fmi2Status st = usable(c, fmi, allowed);
@@ -1143,15 +1161,15 @@ static fmi2Status transition(fmi2Component comp, const char *fmi, const char *me
 
 PRHTS_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    return transition(c, "fmi2EnterInitializationMode", "enter_initialization_mode",
-                      MODE_INSTANTIATED, MODE_INITIALIZATION);
+    return transition(c, MODES(fmi2EnterInitializationMode), "enter_initialization_mode",
+                      MODE_INITIALIZATION);
 }
 
 PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 {
     Component *c = comp;
-    fmi2Status st = transition(c, "fmi2ExitInitializationMode", "exit_initialization_mode",
-                               MODE_INITIALIZATION, MODE_STEP_COMPLETE);
+    fmi2Status st = transition(c, MODES(fmi2ExitInitializationMode), "exit_initialization_mode",
+                               MODE_STEP_COMPLETE);
     if (st == fmi2OK)
         c->initialized = 1;
     return st;
@@ -1166,14 +1184,13 @@ PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component comp)
         logf_(c, fmi2OK, "fmi2Terminate: the Python interpreter has ended, and the slave with it");
         return fmi2OK;
     }
-    return transition(c, "fmi2Terminate", "terminate", MODE_STEP_COMPLETE | MODE_ERROR,
-                      MODE_TERMINATED);
+    return transition(c, MODES(fmi2Terminate), "terminate", MODE_TERMINATED);
 }
 
 PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component comp)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2Reset", MODE_ANY);
+    fmi2Status st = usable(c, MODES(fmi2Reset));
     if (st != fmi2OK)
         return st;
     PyGILState_STATE gil = take_gil();
@@ -1206,7 +1223,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunica
     if (c != NULL && c->native.handle != NULL && api.Py_IsInitialized() &&
         native_step(c, currentCommunicationPoint, communicationStepSize))
         return fmi2OK;
-    fmi2Status st = usable(c, "fmi2DoStep", MODE_STEP_COMPLETE);
+    fmi2Status st = usable(c, MODES(fmi2DoStep));
     if (st != fmi2OK)
         return st;
     PyGILState_STATE gil = take_gil();
@@ -1330,7 +1347,7 @@ static fmi2Status get_values(fmi2Component comp, enum kind k, const fmi2ValueRef
 {
     Component *c = comp;
     const char *fmi = GET_NAMES[k];
-    fmi2Status st = usable(c, fmi, MODE_ANY);
+    fmi2Status st = usable(c, fmi, MODE_READABLE); /* (MODES_fmi2Get*: all alike) */
     if (st == fmi2OK)
         st = arrays_ok(c, fmi, nvr, vr, out);
     if (st != fmi2OK)
@@ -1614,7 +1631,7 @@ static fmi2Status put_state(Component *c, const char *fmi, fmi2FMUstate *slot, P
 PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2GetFMUstate", MODE_ANY);
+    fmi2Status st = usable(c, MODES(fmi2GetFMUstate));
     if (st != fmi2OK)
         return st;
     if (FMUstate == NULL) {
@@ -1632,7 +1649,7 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUsta
 PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SetFMUstate", MODE_ANY);
+    fmi2Status st = usable(c, MODES(fmi2SetFMUstate));
     if (st != fmi2OK)
         return st;
     State *state = valid_state(c, "fmi2SetFMUstate", FMUstate);
@@ -1689,7 +1706,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUst
                                                    size_t *size)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SerializedFMUstateSize", MODE_ANY);
+    fmi2Status st = usable(c, MODES(fmi2SerializedFMUstateSize));
     if (st != fmi2OK)
         return st;
     State *state = valid_state(c, "fmi2SerializedFMUstateSize", FMUstate);
@@ -1707,7 +1724,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate F
                                               fmi2Byte serializedState[], size_t size)
 {
     Component *c = comp;
-    fmi2Status st = usable(c, "fmi2SerializeFMUstate", MODE_ANY);
+    fmi2Status st = usable(c, MODES(fmi2SerializeFMUstate));
     if (st != fmi2OK)
         return st;
     State *state = valid_state(c, "fmi2SerializeFMUstate", FMUstate);
@@ -1734,7 +1751,7 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp,
 {
     static const char *fmi = "fmi2DeSerializeFMUstate";
     Component *c = comp;
-    fmi2Status st = usable(c, fmi, MODE_ANY);
+    fmi2Status st = usable(c, fmi, MODES_fmi2DeSerializeFMUstate);
     if (st != fmi2OK)
         return st;
     if (FMUstate == NULL || (serializedState == NULL && size > 0)) {

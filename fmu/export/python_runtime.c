@@ -230,6 +230,15 @@ static int minor_of(const char *version)
 static const char *bind_api(lib_t lib)
 {
     static char why[256];
+    /* the version first: an old Python lacks functions, and its version is the reason */
+    *(void **)(&api.Py_GetVersion) = lib_sym(lib, "Py_GetVersion");
+    if (api.Py_GetVersion == NULL)
+        return "it lacks Py_GetVersion (not a libpython?)";
+    if (minor_of(api.Py_GetVersion()) < MIN_MINOR) {
+        snprintf(why, sizeof why, "it is Python %s, the FMU needs 3.%d or newer", version(),
+                 MIN_MINOR);
+        return why;
+    }
 #define X(ret, name, args)                                                                  \
     *(void **)(&api.name) = lib_sym(lib, #name);                                            \
     if (api.name == NULL) {                                                                 \
@@ -251,11 +260,6 @@ static const char *bind_api(lib_t lib)
         return "it lacks PyExc_Exception";
     api.Exception = *exception;
     api.minor = minor_of(api.Py_GetVersion());
-    if (api.minor < MIN_MINOR) {
-        snprintf(why, sizeof why, "it is Python %s, the FMU needs 3.%d or newer", version(),
-                 MIN_MINOR);
-        return why;
-    }
     return NULL;
 }
 

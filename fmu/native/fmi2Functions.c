@@ -108,9 +108,9 @@ static int allowed(Instance *c, const char *function, int modes)
     return 1;
 }
 
-#define ENTER(function, modes)                                                                 \
+#define ENTER(function)                                                                        \
     Instance *c = (Instance *)component;                                                       \
-    if (!allowed(c, function, modes))                                                          \
+    if (!allowed(c, MODES(function)))                                                          \
         return fmi2Error;
 
 static fmi2Status fail(Instance *c, const char *function, const char *fmt, ...)
@@ -406,7 +406,7 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component component)
 PRHTS_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn,
                                             size_t nCategories, const fmi2String categories[])
 {
-    ENTER("fmi2SetDebugLogging", MODE_ANY)
+    ENTER(fmi2SetDebugLogging)
     if (nCategories > 0 && categories == NULL)
         return fail(c, "fmi2SetDebugLogging", "%zu categories but no array", nCategories);
     const char *unknown = NULL;
@@ -424,7 +424,7 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean
                                             fmi2Real tolerance, fmi2Real startTime,
                                             fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    ENTER("fmi2SetupExperiment", MODE_INSTANTIATED)
+    ENTER(fmi2SetupExperiment)
     (void)toleranceDefined;
     (void)tolerance;
     if (!isfinite(startTime))
@@ -440,14 +440,14 @@ PRHTS_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean
 
 PRHTS_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component component)
 {
-    ENTER("fmi2EnterInitializationMode", MODE_INSTANTIATED)
+    ENTER(fmi2EnterInitializationMode)
     c->mode = MODE_INITIALIZATION;
     return fmi2OK;
 }
 
 PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component component)
 {
-    ENTER("fmi2ExitInitializationMode", MODE_INITIALIZATION)
+    ENTER(fmi2ExitInitializationMode)
     if (!initialize(c, "fmi2ExitInitializationMode")) {
         c->mode = MODE_ERROR;
         return fmi2Error;
@@ -457,14 +457,14 @@ PRHTS_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component component)
 
 PRHTS_EXPORT fmi2Status fmi2Terminate(fmi2Component component)
 {
-    ENTER("fmi2Terminate", MODE_STEP_COMPLETE | MODE_ERROR)
+    ENTER(fmi2Terminate)
     c->mode = MODE_TERMINATED;
     return fmi2OK;
 }
 
 PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
 {
-    ENTER("fmi2Reset", MODE_ANY)
+    ENTER(fmi2Reset)
     State *states = c->states;
     char *name = c->name;
     fmi2CallbackLogger logger = c->logger;
@@ -498,7 +498,7 @@ static const prhts_variable *variable(Instance *c, const char *function, unsigne
         return NULL;
     }
     if (v->type != type) {
-        fail(c, function, "%s (value reference %u) is a %s, not a %s", v->name, vr,
+        fail(c, function, "%s (value reference %u) is of type %s, not %s", v->name, vr,
              type_name(v->type), type_name(type));
         return NULL;
     }
@@ -563,8 +563,8 @@ static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueR
         if (v == NULL)
             return fmi2Error;
         if (v->role == ROLE_OUTPUT || v->role == ROLE_CALCULATED)
-            return fail(c, function, "%s is an %s: it cannot be set", v->name,
-                        v->role == ROLE_OUTPUT ? "output" : "calculatedParameter");
+            return fail(c, function, "%s is %s: it cannot be set", v->name,
+                        v->role == ROLE_OUTPUT ? "an output" : "a calculated parameter");
         if (v->role == ROLE_PARAMETER && !(c->mode & (MODE_INSTANTIATED | MODE_INITIALIZATION)))
             return fail(c, function,
                         "%s is a fixed parameter: it can be set only before "
@@ -585,14 +585,14 @@ static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[],
                                     size_t nvr, fmi2Real value[])
 {
-    ENTER("fmi2GetReal", MODE_ANY)
+    ENTER(fmi2GetReal)
     return get_values(c, "fmi2GetReal", vr, nvr, VAR_REAL, value);
 }
 
 PRHTS_EXPORT fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, fmi2Integer value[])
 {
-    ENTER("fmi2GetInteger", MODE_ANY)
+    ENTER(fmi2GetInteger)
     for (size_t i = 0; i < nvr; i++) {
         double x;
         if (vr == NULL || value == NULL)
@@ -607,7 +607,7 @@ PRHTS_EXPORT fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, fmi2Boolean value[])
 {
-    ENTER("fmi2GetBoolean", MODE_ANY)
+    ENTER(fmi2GetBoolean)
     for (size_t i = 0; i < nvr; i++) {
         double x;
         if (vr == NULL || value == NULL)
@@ -622,7 +622,7 @@ PRHTS_EXPORT fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[],
                                       size_t nvr, fmi2String value[])
 {
-    ENTER("fmi2GetString", MODE_ANY)
+    ENTER(fmi2GetString)
     (void)value;
     if (nvr > 0 && vr == NULL)
         return fail(c, "fmi2GetString", "%zu value references but no array", nvr);
@@ -638,14 +638,14 @@ PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueRe
 PRHTS_EXPORT fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[],
                                     size_t nvr, const fmi2Real value[])
 {
-    ENTER("fmi2SetReal", MODE_ANY) /* (the mode: settable, in set_values) */
+    ENTER(fmi2SetReal) /* (the mode: settable, in set_values) */
     return set_values(c, "fmi2SetReal", vr, nvr, VAR_REAL, value);
 }
 
 PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer value[])
 {
-    ENTER("fmi2SetInteger", MODE_ANY) /* (the mode: settable, below) */
+    ENTER(fmi2SetInteger) /* (the mode: settable, below) */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return fail(c, "fmi2SetInteger", "%zu value references but no array", nvr);
     if (!settable(c, "fmi2SetInteger", vr, nvr)) /* (before substeps' own range) */
@@ -668,7 +668,7 @@ PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Boolean value[])
 {
-    ENTER("fmi2SetBoolean", MODE_ANY) /* (the mode: settable, in set_values) */
+    ENTER(fmi2SetBoolean) /* (the mode: settable, in set_values) */
     if (nvr > 0 && (vr == NULL || value == NULL))
         return fail(c, "fmi2SetBoolean", "%zu value references but no array", nvr);
     for (size_t i = 0; i < nvr; i++) {
@@ -682,7 +682,7 @@ PRHTS_EXPORT fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueR
 PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
                                       size_t nvr, const fmi2String value[])
 {
-    ENTER("fmi2SetString", MODE_ANY) /* (refused whatever the mode: no String variables) */
+    ENTER(fmi2SetString) /* (refused whatever the mode: no String variables) */
     (void)value;
     if (nvr > 0 && vr == NULL)
         return fail(c, "fmi2SetString", "%zu value references but no array", nvr);
@@ -701,7 +701,7 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component component,
                                                     const fmi2Integer order[],
                                                     const fmi2Real value[])
 {
-    ENTER("fmi2SetRealInputDerivatives", MODE_ANY) /* (the mode: settable, below) */
+    ENTER(fmi2SetRealInputDerivatives) /* (the mode: settable, below) */
     const char *f = "fmi2SetRealInputDerivatives";
     int index[PRHTS_MAX_INPUTS];
     if (nvr > 0 && (vr == NULL || order == NULL || value == NULL))
@@ -734,7 +734,7 @@ PRHTS_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component component,
                                                      const fmi2ValueReference vr[], size_t nvr,
                                                      const fmi2Integer order[], fmi2Real value[])
 {
-    ENTER("fmi2GetRealOutputDerivatives", MODE_ANY)
+    ENTER(fmi2GetRealOutputDerivatives)
     (void)vr;
     (void)nvr;
     (void)order;
@@ -747,7 +747,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
                                    fmi2Real communicationStepSize,
                                    fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    ENTER("fmi2DoStep", MODE_STEP_COMPLETE)
+    ENTER(fmi2DoStep)
     const char *f = "fmi2DoStep";
     double t = currentCommunicationPoint, step = communicationStepSize;
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -811,7 +811,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
 
 PRHTS_EXPORT fmi2Status fmi2CancelStep(fmi2Component component)
 {
-    ENTER("fmi2CancelStep", MODE_ANY)
+    ENTER(fmi2CancelStep)
     return fail(c, "fmi2CancelStep", NO_CANCEL);
 }
 
@@ -825,7 +825,7 @@ static fmi2Status no_status(Instance *c, const char *function, const char *why)
 PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s,
                                       fmi2Status *value)
 {
-    ENTER("fmi2GetStatus", MODE_ANY)
+    ENTER(fmi2GetStatus)
     (void)s;
     (void)value;
     return no_status(c, "fmi2GetStatus", NO_STATUS);
@@ -834,7 +834,7 @@ PRHTS_EXPORT fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusK
 PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s,
                                           fmi2Real *value)
 {
-    ENTER("fmi2GetRealStatus", MODE_ANY)
+    ENTER(fmi2GetRealStatus)
     if (s != fmi2LastSuccessfulTime || value == NULL)
         return no_status(c, "fmi2GetRealStatus", ONLY_REAL_STATUS);
     *value = c->time;
@@ -844,7 +844,7 @@ PRHTS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2Sta
 PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s,
                                              fmi2Integer *value)
 {
-    ENTER("fmi2GetIntegerStatus", MODE_ANY)
+    ENTER(fmi2GetIntegerStatus)
     (void)s;
     (void)value;
     return no_status(c, "fmi2GetIntegerStatus", NO_INTEGER_STATUS);
@@ -853,7 +853,7 @@ PRHTS_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2
 PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s,
                                              fmi2Boolean *value)
 {
-    ENTER("fmi2GetBooleanStatus", MODE_ANY)
+    ENTER(fmi2GetBooleanStatus)
     if (s != fmi2Terminated || value == NULL)
         return no_status(c, "fmi2GetBooleanStatus", ONLY_BOOLEAN_STATUS);
     *value = fmi2False; /* the FMU never asks to end the simulation */
@@ -863,7 +863,7 @@ PRHTS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2
 PRHTS_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s,
                                             fmi2String *value)
 {
-    ENTER("fmi2GetStringStatus", MODE_ANY)
+    ENTER(fmi2GetStringStatus)
     (void)s;
     (void)value;
     return no_status(c, "fmi2GetStringStatus", NO_STATUS);
@@ -874,7 +874,7 @@ PRHTS_EXPORT fmi2Status fmi2GetDirectionalDerivative(
     const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
     fmi2Real dvUnknown[])
 {
-    ENTER("fmi2GetDirectionalDerivative", MODE_ANY)
+    ENTER(fmi2GetDirectionalDerivative)
     (void)vUnknown_ref;
     (void)nUnknown;
     (void)vKnown_ref;
@@ -925,7 +925,7 @@ static State *state_slot(Instance *c, const char *function, fmi2FMUstate *slot, 
 
 PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
 {
-    ENTER("fmi2GetFMUstate", MODE_ANY)
+    ENTER(fmi2GetFMUstate)
     if (FMUstate == NULL)
         return fail(c, "fmi2GetFMUstate", "no place for the state (NULL)");
     state_content content = {
@@ -942,7 +942,7 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *F
 
 PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
 {
-    ENTER("fmi2SetFMUstate", MODE_ANY)
+    ENTER(fmi2SetFMUstate)
     const char *f = "fmi2SetFMUstate";
     State *s = live_state(c, FMUstate);
     if (s == NULL)
@@ -1001,7 +1001,7 @@ static void free_state(Instance *c, fmi2FMUstate s)
 
 PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *FMUstate)
 {
-    ENTER("fmi2FreeFMUstate", MODE_ANY)
+    ENTER(fmi2FreeFMUstate)
     if (FMUstate == NULL)
         return fmi2OK;
     if (live_state(c, (fmi2FMUstate)FMUstate) != NULL) { /* see STATE_NOT_ITS_ADDRESS */
@@ -1021,7 +1021,7 @@ PRHTS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *
 PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate,
                                                    size_t *size)
 {
-    ENTER("fmi2SerializedFMUstateSize", MODE_ANY)
+    ENTER(fmi2SerializedFMUstateSize)
     State *s = live_state(c, FMUstate);
     if (s == NULL)
         return fail(c, "fmi2SerializedFMUstateSize", NOT_LIVE);
@@ -1034,7 +1034,7 @@ PRHTS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2
 PRHTS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate FMUstate,
                                               fmi2Byte serializedState[], size_t size)
 {
-    ENTER("fmi2SerializeFMUstate", MODE_ANY)
+    ENTER(fmi2SerializeFMUstate)
     State *s = live_state(c, FMUstate);
     if (s == NULL)
         return fail(c, "fmi2SerializeFMUstate", NOT_LIVE);
@@ -1048,7 +1048,7 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component,
                                                 const fmi2Byte serializedState[], size_t size,
                                                 fmi2FMUstate *FMUstate)
 {
-    ENTER("fmi2DeSerializeFMUstate", MODE_ANY)
+    ENTER(fmi2DeSerializeFMUstate)
     const char *f = "fmi2DeSerializeFMUstate";
     char why[400];
     if (serializedState == NULL || FMUstate == NULL)

@@ -348,7 +348,8 @@ class ModelSlave(Fmi2Slave):
             self.fail(f"unknown value reference {shown}")
         if not isinstance(var, kind):
             self.fail(
-                f"{var.name} (value reference {vr}) is a {type(var).__name__}, not a {kind.__name__}"
+                f"{var.name} (value reference {vr}) is of type {type(var).__name__}, "
+                f"not {kind.__name__}"
             )
         return var
 
@@ -401,7 +402,12 @@ class ModelSlave(Fmi2Slave):
             var = self.variable(vr, kind)
             name = var.name
             if var.causality in (Fmi2Causality.output, Fmi2Causality.calculatedParameter):
-                self.fail(f"{name} is an {var.causality.name}: it cannot be set")
+                what = (
+                    "an output"
+                    if var.causality == Fmi2Causality.output
+                    else "a calculated parameter"
+                )
+                self.fail(f"{name} is {what}: it cannot be set")
             if var.causality == Fmi2Causality.parameter and self.initialized:
                 self.fail(
                     # (the export library lets a set through only in the settable modes:
