@@ -5,7 +5,6 @@ the native twins' build (fmu/native/build.py, which starts from this pair's mode
 descriptions) import it, and neither imports the other.
 """
 
-import importlib.util
 import sys
 import tempfile
 import zipfile
@@ -15,6 +14,7 @@ from pythonfmu.builder import FmuBuilder
 
 from . import bundle, export_library, reproducible
 from .model_description import complete
+from .runtime.spec import INPUT, OUTPUT, PARAMETER, START, model_spec
 
 # PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
 # docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
@@ -22,31 +22,19 @@ from .model_description import complete
 SUFFIX = {"linux64": ".so", "win64": ".dll"}
 
 
-def declared_slave(model: str):
-    """The slave of ``model``, instantiated once in place: what it declares (units,
-    dependencies, start minimums) for the model description and the native twin."""
-    script = bundle.script(model)
-    name = f"_units_{model}"
-    try:
-        spec = importlib.util.spec_from_file_location(name, script)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return getattr(module, model)(instance_name="units", resources=str(script.parent))
-    finally:
-        sys.modules.pop(name, None)
-
-
 def _declarations(model: str) -> tuple[dict, dict, dict]:
-    """The unit of every variable, the inputs each output reads directly (declared next
-    to the output, in ``add_output``) and the exact start value of every Real parameter
-    and input."""
-    slave = declared_slave(model)
-    starts = {name: hold[0] for name, hold in slave.inputs.items()}
-    for var in slave.vars.values():
-        value = getattr(slave, var.name, None)
-        if var.causality.name == "parameter" and isinstance(value, float):
-            starts[var.name] = value
-    return slave.units, slave.dependencies, starts
+    """From the model's spec: the unit of every variable that has one, the inputs each
+    output reads directly and the exact start value of every Real parameter and input
+    (PythonFMU writes 16 digits)."""
+    variables = model_spec(model).variables
+    units = {v.name: v.unit for v in variables if v.unit is not None}
+    dependencies = {v.name: v.depends_on for v in variables if v.role == OUTPUT}
+    starts = {
+        v.name: v.start
+        for v in variables
+        if v.type == "Real" and v.role in (PARAMETER, START, INPUT)
+    }
+    return units, dependencies, starts
 
 
 def install_library(

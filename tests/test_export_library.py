@@ -120,8 +120,12 @@ def test_the_package_name_is_a_hash_of_the_build(tmp_path):
     assert names[0] != names[1]
     assert all(n.startswith(b"prhts_tc_") for n in names)
     model = next(v for k, v in first.items() if k.endswith("/model.py")).decode()
-    assert "from . import fmu_ode" in model and "from .slave import ModelSlave" in model
-    assert "from .pythonfmu import" in model
+    assert "from .operating_point import" in model and "from .slave import ModelSlave" in model
+    assert "from .spec import model_spec" in model
+    slave = next(v for k, v in first.items() if k.endswith("/slave.py")).decode()
+    assert "from .pythonfmu import" in slave
+    spec = next(v for k, v in first.items() if k.endswith("/spec.py")).decode()
+    assert "from . import fmu_ode" in spec
     copies = b"".join(v for k, v in first.items() if k.endswith(".py") and "/pythonfmu/" not in k)
     absolute = re.findall(rb"^\s*(?:from|import) (?:prhts|fmu|pythonfmu)\b.*", copies, re.M)
     assert not absolute, absolute

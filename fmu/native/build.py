@@ -1,8 +1,9 @@
 """Build the native FMUs, PlanetaryGearTrainNative.fmu and TorqueConverterNative.fmu.
 
 Each has the variables (value references, units, start values, ranges) of its PythonFMU
-twin, whose model description it starts from, and C generated from the prhts equations
-(generate.py) with the shared FMI layer (fmi2Functions.c): binaries/linux64 (gcc) and,
+twin: its C variable table comes from their shared spec (fmu/runtime/spec.py), its model
+description from the twin's (built without binaries), and C generated from the prhts
+equations (generate.py) with the shared FMI layer (fmi2Functions.c): binaries/linux64 (gcc) and,
 when the mingw-w64 cross compiler is there, binaries/win64, and the C itself in
 sources/ (an importer can compile it for another platform, e.g. macOS).  No Python at
 run time.
@@ -23,6 +24,7 @@ from pathlib import Path
 from prhts import __version__
 
 from .. import bundle, export_library, pythonfmu_pair, reproducible
+from ..runtime.spec import model_spec
 from . import generate
 
 HERE = Path(__file__).resolve().parent
@@ -50,10 +52,11 @@ class NativeBuildError(RuntimeError):
 
 
 def sources(model: str, xml: bytes) -> tuple[dict, str]:
-    """({file name: C text} of a native FMU, its GUID)."""
+    """({file name: C text} of the native twin of ``model``, its GUID); ``xml``: the model
+    description the FMU will carry, hashed into the GUID."""
     equations, header = generate.equations()
     # model.c with a placeholder for the GUID, which is a hash of everything (itself too)
-    model_c = generate.model_source(model, xml, GUID_TOKEN, _start_minimums(model))
+    model_c = generate.model_source(model_spec(model), GUID_TOKEN)
     files = {
         "equations.c": equations,
         "equations.h": header,
@@ -66,10 +69,6 @@ def sources(model: str, xml: bytes) -> tuple[dict, str]:
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "prhts-native:" + digest.hexdigest())) + "}"
     files["model.c"] = model_c.replace(GUID_TOKEN, guid)
     return files, guid
-
-
-def _start_minimums(model: str) -> dict:
-    return pythonfmu_pair.declared_slave(model).start_minimums
 
 
 def compile_library(files: dict, out: Path, platform: str) -> Path:
@@ -135,7 +134,7 @@ def python_description(model: str) -> bytes:
 
 def build(model: str, dest: Path, platforms=None) -> Path:
     """Build the native twin of PythonFMU model ``model`` into ``dest``; returns its path."""
-    spec = generate.SPECS[model]
+    identifier = generate.native_identifier(model_spec(model))
     xml = python_description(model)
     files, guid = sources(model, xml)
     platforms = platforms or (
@@ -145,11 +144,11 @@ def build(model: str, dest: Path, platforms=None) -> Path:
     with tempfile.TemporaryDirectory(prefix="prhts_native_lib_") as tmp:
         for platform in platforms:
             lib = compile_library(files, Path(tmp) / f"lib{SUFFIX[platform]}", platform)
-            entries[f"binaries/{platform}/{spec.identifier}{SUFFIX[platform]}"] = lib.read_bytes()
+            entries[f"binaries/{platform}/{identifier}{SUFFIX[platform]}"] = lib.read_bytes()
     c_files = ["fmi2Functions.c", "model.c", "equations.c"]
-    description = model_description(xml, spec.identifier, guid, c_files)
+    description = model_description(xml, identifier, guid, c_files)
     dest.mkdir(parents=True, exist_ok=True)
-    out = dest / f"{spec.identifier}.fmu"
+    out = dest / f"{identifier}.fmu"
     reproducible.write_zip(
         out, {"modelDescription.xml": description, **dict(sorted(entries.items()))}
     )

@@ -1,13 +1,13 @@
 """Generate the C of the native FMUs: the equations from ``prhts/`` and one ``model.c``
-per FMU from the PythonFMU pair's own variables.
+per FMU from its spec (fmu/runtime/spec.py), which the PythonFMU twin registers too.
 
 ``equations()`` translates (``translate.py``) every function that the PythonFMU slaves
 run (``fmu_ode.advance``, ``outputs``, ``max_step``, the packing and start states of
 ``prhts.packing``, ``gear_train`` and ``torque_converter``) into one C file.
-``model_source()`` writes a model's variable table (the value references, types, start
-values of the PythonFMU FMU's model description, and the range checks of the parameter
-dataclasses with their messages) and its start function.  An edit of an equation or of a
-parameter range changes both variants.
+``model_source()`` writes a model's variable table (the value references, types, exact
+start values and range checks of the spec, with the parameter dataclasses' messages), its
+start function and its calculated parameters.  An edit of an equation, of a variable or of
+a parameter range changes both variants.
 """
 
 from __future__ import annotations
@@ -17,8 +17,6 @@ import functools
 import inspect
 import math
 import re
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 from prhts import fmu_ode, packing
@@ -26,7 +24,17 @@ from prhts import gear_train as gt
 from prhts import torque_converter as tc
 from prhts.parameters import GearTrainParams, TorqueConverterParams
 
-from ..runtime.slave import MAX_SUBSTEPS, TIME_TOLERANCE  # the limits both variants share
+from ..runtime.slave import TIME_TOLERANCE  # the limits both variants share
+from ..runtime.spec import (
+    CALCULATED,
+    INPUT,
+    MAX_SUBSTEPS,
+    OUTPUT,
+    PARAMETER,
+    SETTING,
+    START,
+    ModelSpec,
+)
 from .translate import DOUBLE, LONG, MAT, VEC, Translator
 
 
@@ -128,64 +136,9 @@ def _printf(template: str, arg) -> tuple[str, list]:
     return '"' + out.replace('"', '\\"') + '"', args
 
 
-@dataclass(frozen=True)
-class Spec:
-    """What a native FMU adds to the variables of its PythonFMU twin."""
-
-    source_model: str  # the PythonFMU model it mirrors
-    identifier: str
-    ode_model: int
-    params_class: type
-    calculated: dict  # calculated parameter -> C expression in p and h_max
-
-
-SPECS = {
-    "PlanetaryGearTrain": Spec(
-        "PlanetaryGearTrain",
-        "PlanetaryGearTrainNative",
-        fmu_ode.GEAR_TRAIN,
-        GearTrainParams,
-        {
-            "max_internal_step": "h_max",
-            "omega_n": f"p[{gt.OMEGA_N}]",
-            "mesh_period": f"2.0 * 3.141592653589793 / p[{gt.OMEGA_M}]",
-        },
-    ),
-    "TorqueConverter": Spec(
-        "TorqueConverter",
-        "TorqueConverterNative",
-        fmu_ode.TORQUE_CONVERTER,
-        TorqueConverterParams,
-        {"max_internal_step": "h_max"},
-    ),
-}
-
-
-@dataclass
-class _Var:
-    vr: int
-    name: str
-    type: str
-    causality: str
-    start: float
-
-
-def variables(xml: bytes) -> list[_Var]:
-    """The ScalarVariables of a model description."""
-    out = []
-    for sv in ET.fromstring(xml).find("ModelVariables"):
-        kind = sv[0]
-        start = kind.get("start")
-        if kind.tag == "Boolean":
-            value = 1.0 if start == "true" else 0.0
-        else:
-            value = float(start) if start is not None else 0.0
-        out.append(
-            _Var(
-                int(sv.get("valueReference")), sv.get("name"), kind.tag, sv.get("causality"), value
-            )
-        )
-    return out
+def native_identifier(spec: ModelSpec) -> str:
+    """The model identifier of the native twin of ``spec``'s FMU."""
+    return spec.identifier + "Native"
 
 
 def _check(meta_check) -> tuple[str, float, float, int]:
@@ -199,49 +152,42 @@ def _check(meta_check) -> tuple[str, float, float, int]:
     return "CHECK_RANGE", float(lo), float(hi), int(isinstance(lo, int) and isinstance(hi, int))
 
 
-def model_source(model: str, xml: bytes, guid: str, start_minimums: dict) -> str:
-    """model.c of the native twin of PythonFMU model ``model`` (its model description
-    ``xml``); ``start_minimums``: the least value of each start parameter (None: any
-    finite value), as the slave declares them."""
-    spec = SPECS[model]
+def model_source(spec: ModelSpec, guid: str) -> str:
+    """model.c of the native twin of the FMU of ``spec``: its variables in value-reference
+    order, with their types, exact start values and checks (the parameter dataclasses'
+    ranges with their messages)."""
+    model = spec.identifier
     fields = {f.name: f for f in dataclasses.fields(spec.params_class)}
     owner = spec.params_class.__name__
     outputs = fmu_ode.OUTPUTS[spec.ode_model]
-    rows, slot, n_inputs, n_calc = [], {}, 0, 0
-    for v in variables(xml):
+    calculated = [v for v in spec.variables if v.role == CALCULATED]
+    rows, slot, n_inputs = [], {}, 0
+    for vr, v in enumerate(spec.variables):
         ctype = {"Real": "VAR_REAL", "Integer": "VAR_INTEGER", "Boolean": "VAR_BOOLEAN"}[v.type]
         check, lo, hi, integer, label = "CHECK_NONE", 0.0, 0.0, 0, v.name
-        if v.causality == "parameter":
+        if v.role in (PARAMETER, SETTING, START):
             role, index = "ROLE_PARAMETER", len(slot)
             slot[v.name] = index
-            if v.name in fields:
-                check, lo, hi, integer = _check(fields[v.name].metadata["check"])
+            if v.role == PARAMETER:
+                check, lo, hi, integer = _check(v.check)
                 label = f"{owner}.{v.name}"
-            elif v.name in start_minimums:
-                minimum = start_minimums[v.name]
+            elif v.role == START:
+                minimum = v.minimum
                 check, lo = ("CHECK_FINITE", 0.0) if minimum is None else ("CHECK_MIN", minimum)
-            elif v.name not in ("substeps", "compiled"):
-                raise ValueError(f"{model}: parameter {v.name} has no check")
-        elif v.causality == "input":
+        elif v.role == INPUT:
             role, index = "ROLE_INPUT", n_inputs
             n_inputs += 1
             check = "CHECK_FINITE"
-        elif v.causality == "output":
-            role, index = "ROLE_OUTPUT", outputs.index(v.name)
-        elif v.causality == "calculatedParameter":
-            if v.name not in spec.calculated:
-                raise ValueError(f"{model}: calculated parameter {v.name} has no expression")
-            role, index = "ROLE_CALCULATED", list(spec.calculated).index(v.name)
-            n_calc += 1
+        elif v.role == OUTPUT:
+            role, index = "ROLE_OUTPUT", v.index
         else:
-            raise ValueError(f"{model}: variable {v.name} of causality {v.causality}")
+            role, index = "ROLE_CALCULATED", calculated.index(v)
+        start = 0.0 if v.start is None else float(v.start)  # (calculated: no start)
         rows.append(
-            f"    {{{v.vr}u, {_c_string(v.name)}, {ctype}, {role}, {index}, {_c_double(v.start)}, "
+            f"    {{{vr}u, {_c_string(v.name)}, {ctype}, {role}, {index}, {_c_double(start)}, "
             f"{check}, {_c_double(lo)}, {_c_double(hi)}, {integer}, {_c_string(label)}}},"
         )
     _check_room(model, spec, len(slot), n_inputs, len(outputs))
-    if n_calc != len(spec.calculated):
-        raise ValueError(f"{model}: calculated parameters {list(spec.calculated)} not all declared")
 
     def arg(name: str):
         """A kernel argument as C over the parameter values."""
@@ -301,11 +247,11 @@ def model_source(model: str, xml: bytes, guid: str, start_minimums: dict) -> str
             f"    if (q != 0.0) {{\n{flow_cases}\n        return -1;\n    }}\n"
             "    return 0;\n"
         )
-    calc = "\n".join(
-        f"    case {i}: return {expr};" for i, expr in enumerate(spec.calculated.values())
-    )
-    return f"""/* model.c of {spec.identifier}: generated by fmu/native/generate.py from the
- * variables of {spec.source_model} (the PythonFMU FMU) and prhts.parameters: do not edit */
+    # (a kernel is C and Python alike: the PythonFMU slave evaluates the same text)
+    calc = "\n".join(f"    case {i}: return {v.kernel};" for i, v in enumerate(calculated))
+    identifier = native_identifier(spec)
+    return f"""/* model.c of {identifier}: generated by fmu/native/generate.py from the
+ * variables of {model} (the PythonFMU FMU) and prhts.parameters: do not edit */
 #include <math.h>
 #include <stdio.h>
 
@@ -332,7 +278,7 @@ static double calculated(int index, const double *p, double h_max)
 }}
 
 const prhts_model prhts_model_info = {{
-    {_c_string(spec.identifier)},
+    {_c_string(identifier)},
     {_c_string(guid)},
     {spec.ode_model}L,
     {len(rows)},

@@ -15,19 +15,27 @@ import dataclasses
 import math
 import sys
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import (
+    Boolean,
+    DefaultExperiment,
+    Fmi2Causality,
+    Fmi2Slave,
+    Fmi2Variability,
+    Integer,
+    Real,
+    String,
+)
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from prhts import __version__, fmu_ode  # (in an FMU: its own copies, fmu/bundle.py)
 
 from . import compiled as compiled_rk4
+from .spec import CALCULATED, INPUT, MAX_SUBSTEPS, OUTPUT, PARAMETER, SETTING, START
 
 # Every FMI call the export library (fmu/export/prhts_fmi2.c) forwards to Python enters
 # through a method decorated with ``guarded``; an error there is logged at error level
 # (naming the call and the variable) and raised, and the library returns fmi2Error: the
 # instance stays usable.
-
-MAX_SUBSTEPS = 1000  # the least RK4 steps per doStep a host may ask for (bounded time)
 
 # a communication point within this fraction of max(|time|, step) of the instance's time,
 # and within half the step, is that time (a host that counts t = n h rather than adding h
@@ -108,13 +116,20 @@ def _finite(value) -> bool:
 
 
 class ModelSlave(Fmi2Slave):
-    """Base of the two FMUs.  Subclasses set ``params_class`` and ``ode_model`` (which
-    fmu_ode model they integrate), implement ``initialize`` and register their inputs (in
-    fmu_ode's order) and outputs."""
+    """Base of the two FMUs.  Subclasses name their ``spec`` (spec.model_spec), whose
+    variables this registers, and implement ``initialize``."""
 
-    params_class = None
-    ode_model = None
+    spec = None  # spec.ModelSpec; its parameters class, fmu_ode model, ports, description:
+    params_class = ode_model = port_names = description = None  # (set from it, below)
     InstanceError = InstanceError  # (the export library looks it up on the class)
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.__name__ != cls.spec.identifier:  # (PythonFMU names the model after the class)
+            raise TypeError(f"class {cls.__name__} has the spec of {cls.spec.identifier}")
+        # class attributes: PythonFMU's model description reads the description there
+        cls.params_class, cls.ode_model = cls.spec.params_class, cls.spec.ode_model
+        cls.port_names, cls.description = cls.spec.port_names, cls.spec.description
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -126,10 +141,7 @@ class ModelSlave(Fmi2Slave):
         self.author = "prhts developers"
         self.license = "MIT"
         self.version = __version__
-        self.units = {}  # variable name -> unit, written into the XML by model_description.py
-        self.dependencies = {}  # output name -> inputs it reads directly (feedthrough)
         self.validators = {}  # variable name -> check(value) raising ValueError
-        self.start_minimums = {}  # start parameter -> its least value (None: any finite)
         self.start_time = 0.0
         self.p = None
         self.initialized = False  # True after fmi2ExitInitializationMode
@@ -137,111 +149,74 @@ class ModelSlave(Fmi2Slave):
         self.state_size = None  # len(y), fixed at fmi2ExitInitializationMode
         self.time = 0.0
         self.inputs = {}
-        self.substeps = 8
         self.h_max = None  # the largest internal RK4 step, s (fmu_ode.max_step)
         self._input_vrs = {}  # value reference -> name of each Real input
         self._parameters = None  # (name, conversion) of each parameter (_parameter_names)
-        defaults = self.params_class()
-        check = sys.modules[self.params_class.__module__]._check
-        owner = self.params_class.__name__
-        for f in dataclasses.fields(self.params_class):
-            setattr(self, f.name, getattr(defaults, f.name))
-            kind = Integer if isinstance(f.default, int) else Real
-            self.add(
-                kind(
-                    f.name,
-                    causality=Fmi2Causality.parameter,
-                    variability=Fmi2Variability.fixed,
-                    description=f.metadata["description"],
-                ),
-                f.metadata["unit"],
-            )
-            self.validators[f.name] = lambda v, name=f.name, c=f.metadata["check"]: check(
-                owner, name, v, c
-            )
-        self.add(
-            Integer(
-                "substeps",
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.fixed,
-                description=f"least RK4 steps per communication step (1 to {MAX_SUBSTEPS}); a "
-                "step takes more where its length needs them: no internal step is longer "
-                "than the calculated parameter max_internal_step",
-            ),
-            None,
-        )
-        self.validators["substeps"] = self.check_substeps
-        self.compiled = True  # compiled when the host can import numba (docs/speed.md)
         self._rk4 = None  # chosen on entering Step Complete (compiled.stepper)
-        self.add(
-            Boolean(
-                "compiled",
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.fixed,
-                description="true (default): run do_step's RK4 compiled by numba if the host "
-                "process can import it (same equations and results, 18-30x faster); false: the "
-                "plain-Python RK4",
-            ),
-            None,
-        )
-        self.add_calculated(
-            "max_internal_step",
-            self.max_internal_step,
-            "s",
-            "longest internal RK4 step, set by the dynamics (fmu_ode.max_step): a "
-            "communication step takes as many of them as it needs, and at least substeps",
-        )
+        self.default_experiment = DefaultExperiment(*self.spec.default_experiment)
+        register = {
+            PARAMETER: self.add_parameter,
+            SETTING: self.add_parameter,
+            START: self.add_start,
+            INPUT: self.add_input,
+            OUTPUT: self.add_output,
+            CALCULATED: self.add_calculated,
+        }
+        for var in self.spec.variables:  # (value references in the spec's order)
+            register[var.role](var)
 
-    # --- registration ----------------------------------------------------------------
-    def add(self, var, unit):
-        """Register a variable and remember its unit for the model description."""
-        if unit is not None:
-            self.units[var.name] = unit
-        self.register_variable(var)
+    # --- registration (from the spec, spec.py) ------------------------------------------
+    def add(self, var, kind=Real, **attributes):
+        """Register the variable of spec entry ``var`` (PythonFMU class ``kind``); return it."""
+        registered = kind(
+            var.name,
+            causality=getattr(Fmi2Causality, var.causality),
+            variability=getattr(Fmi2Variability, var.variability),
+            description=var.description,
+            **attributes,
+        )
+        self.register_variable(registered)
+        return registered
 
-    def add_input(self, name, start, unit, description):
-        """A continuous input ``name``, held to first order over a communication step.
+    def add_parameter(self, var):
+        """A parameter dataclass field, or a runtime setting (substeps, compiled)."""
+        setattr(self, var.name, var.start)
+        self.add(var, {"Integer": Integer, "Boolean": Boolean}.get(var.type, Real))
+        if var.name == "substeps":
+            self.validators[var.name] = self.check_substeps
+        elif var.role == PARAMETER:
+            check = sys.modules[self.params_class.__module__]._check
+            owner = self.params_class.__name__
+            self.validators[var.name] = lambda v: check(owner, var.name, v, var.check)
+
+    def add_input(self, var):
+        """A continuous input, held to first order over a communication step.
 
         Within a step the model sees u(t) = u + du (t - t_set), t_set being when u was
         last set and du its first derivative from fmi2SetRealInputDerivatives (order 1;
         canInterpolateInputs).  du stays until it is set again; never set, it is 0 and
         the input is held constant over the step, as usual.
         """
-        self.inputs[name] = [start, 0.0, 0.0]  # value, derivative, time it was set
+        name = var.name
+        self.inputs[name] = [var.start, 0.0, 0.0]  # value, derivative, time it was set
 
         def set_value(v):
             self.inputs[name][0] = v
             self.inputs[name][2] = self.time
 
-        var = Real(
-            name,
-            causality=Fmi2Causality.input,
-            variability=Fmi2Variability.continuous,
-            description=description,
-            getter=lambda: self.inputs[name][0],
-            setter=set_value,
-        )
-        self.add(var, unit)
-        self._input_vrs[var.value_reference] = name  # (in fmu_ode's order of inputs)
+        registered = self.add(var, getter=lambda: self.inputs[name][0], setter=set_value)
+        self._input_vrs[registered.value_reference] = name  # (in fmu_ode's order of inputs)
         self.validators[name] = lambda v: self.check_finite(name, v)
 
     def held_inputs(self):
         """(value, rate, time set) of every input, in fmu_ode's order, as one list."""
         return [x for hold in self.inputs.values() for x in hold]
 
-    def add_start(self, name, start, unit, description, minimum=None):
-        """A start-value parameter (finite; >= ``minimum`` when given)."""
-        setattr(self, name, start)
-        self.start_minimums[name] = minimum
-        self.add(
-            Real(
-                name,
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.fixed,
-                description=description,
-            ),
-            unit,
-        )
+    def add_start(self, var):
+        """A start-value parameter (finite; >= its ``minimum`` when it has one)."""
+        name, minimum = var.name, var.minimum
+        setattr(self, name, var.start)
+        self.add(var)
 
         def validate(v):
             self.check_finite(name, v)
@@ -250,31 +225,17 @@ class ModelSlave(Fmi2Slave):
 
         self.validators[name] = validate
 
-    def add_output(self, name, unit, description, depends_on=()):
+    def add_output(self, var):
         """An output of fmu_ode.outputs, computed from the current state (and inputs)
-        whenever it is read.
-
-        ``depends_on``: the inputs it reads directly (direct feedthrough), declared in
-        the model structure so that a master reads it after setting them.
-        """
-        for inp in depends_on:
-            if inp not in self.inputs:
-                raise ValueError(f"output {name}: depends on unknown input {inp}")
-        self.dependencies[name] = tuple(depends_on)
-        index = fmu_ode.OUTPUTS[self.ode_model].index(name)
-
+        whenever it is read (its feedthrough, ``var.depends_on``, is in the model
+        structure so that a master reads it after setting those inputs)."""
+        index = var.index
         self.add(
-            Real(
-                name,
-                causality=Fmi2Causality.output,
-                variability=Fmi2Variability.continuous,
-                initial=Fmi2Initial.calculated,
-                description=description,
-                getter=lambda: (
-                    self.output_values()[index] if self.initialized or self.evaluable() else 0.0
-                ),
+            var,
+            initial=Fmi2Initial.calculated,
+            getter=lambda: (
+                self.output_values()[index] if self.initialized or self.evaluable() else 0.0
             ),
-            unit,
         )
 
     def output_values(self):
@@ -288,17 +249,20 @@ class ModelSlave(Fmi2Slave):
             self._outputs = values if self._in_read else None
         return values
 
-    def add_calculated(self, name, getter, unit, description):
+    def add_calculated(self, var):
+        """A calculated parameter: its kernel (an expression in the packed parameters p and
+        the step bound h_max, the same text the native twin compiles) evaluated when read."""
+        kernel = compile(var.kernel, f"<{var.name}>", "eval")
+        needs_h = "h_max" in kernel.co_names  # (evaluated only for the kernels that read it)
+
+        def value():
+            scope = {"p": self.p, "h_max": self.max_internal_step() if needs_h else None}
+            return eval(kernel, {"__builtins__": {}}, scope)
+
         self.add(
-            Real(
-                name,
-                causality=Fmi2Causality.calculatedParameter,
-                variability=Fmi2Variability.fixed,
-                initial=Fmi2Initial.calculated,
-                description=description,
-                getter=lambda: getter() if self.initialized or self.evaluable() else 0.0,
-            ),
-            unit,
+            var,
+            initial=Fmi2Initial.calculated,
+            getter=lambda: value() if self.initialized or self.evaluable() else 0.0,
         )
 
     # --- checks -----------------------------------------------------------------------
