@@ -1,92 +1,152 @@
-"""Complete the modelDescription.xml that PythonFMU writes.
+"""The modelDescription.xml of each FMU, PythonFMU and native, written from its spec
+(fmu/runtime/spec.py).
 
-PythonFMU 0.7 writes no units and no <InitialUnknowns>, so `fmpy validate` fails and
-importers show bare numbers, and it names itself as the generation tool although the
-binary is ours (bug reports would go to the wrong project).  This sets generationTool
-and adds <UnitDefinitions> (SI base-unit exponents),
-a ``unit`` on every Real, output dependencies (direct feedthrough stated, nothing else)
-and <InitialUnknowns> listing every output and calculated parameter.
+PythonFMU 0.7's own description (which the pair's builder still writes, and which is
+replaced) has no units and no <InitialUnknowns>, so `fmpy validate` fails and importers show
+bare numbers, writes start values to 16 digits (not the values the slave starts from) and
+names PythonFMU as the generation tool although the binary is ours.  This one has the
+layout PythonFMU writes with all of that: <UnitDefinitions> (SI base-unit exponents), a
+``unit`` on every Real, exact starts, output dependencies (direct feedthrough stated,
+nothing else) and <InitialUnknowns> listing every output and calculated parameter.
 """
 
 import hashlib
 import uuid
 import xml.etree.ElementTree as ET
 
-import pythonfmu
-
 from prhts import __version__
 from prhts.units import BASE_UNITS
 
-# the binary and the bundle are ours; PythonFMU provides the slave API the model code uses
-GENERATION_TOOL = f"prhts {__version__} (slave API: PythonFMU {pythonfmu.__version__})"
+from .runtime.spec import CALCULATED, OUTPUT, ModelSpec
+
+# the capabilities both variants have (FMI 2.0 co-simulation)
+COSIMULATION = {
+    "needsExecutionTool": "false",
+    "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "true",  # (first-order hold: fmi2SetRealInputDerivatives)
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+}
+# PythonFMU's categories, which fmi2SetDebugLogging of both variants takes
+LOG_CATEGORIES = {
+    "logStatusWarning": "Log messages with fmi2Warning status.",
+    "logStatusDiscard": "Log messages with fmi2Discard status.",
+    "logStatusError": "Log messages with fmi2Error status.",
+    "logStatusFatal": "Log messages with fmi2Fatal status.",
+    "logAll": "Log all messages.",
+}
 
 
-def complete(
-    xml: bytes,
-    units: dict,
-    feedthrough: dict,
-    content: dict | None = None,
-    starts: dict | None = None,
-) -> bytes:
-    """Return the completed XML.
+def tree(
+    spec: ModelSpec,
+    identifier: str,
+    generation_tool: str,
+    description: str,
+    guid: str = "",
+    source_files: tuple = (),
+    descriptions: dict | None = None,
+) -> ET.Element:
+    """The model description of ``spec``'s variables as FMU ``identifier``;
+    ``source_files`` listed under <SourceFiles>, ``descriptions`` (variable name -> text)
+    in place of the spec's."""
+    descriptions = descriptions or {}
+    root = ET.Element(
+        "fmiModelDescription",
+        {
+            "fmiVersion": "2.0",
+            "modelName": identifier,
+            "guid": guid,
+            "generationTool": generation_tool,
+            "variableNamingConvention": "structured",
+            "description": description,
+            "author": "prhts developers",
+            "license": "MIT",
+            "version": __version__,
+        },
+    )
+    options = {**COSIMULATION, "modelIdentifier": identifier}
+    cs = ET.SubElement(
+        root, "CoSimulation", {**options, "canNotUseMemoryManagementFunctions": "true"}
+    )
+    if source_files:
+        files = ET.SubElement(cs, "SourceFiles")
+        for name in source_files:
+            ET.SubElement(files, "File", name=name)
 
-    ``units`` maps variable name -> unit name (every Real must have one);
-    ``starts`` maps a Real variable's name -> its exact start value (PythonFMU writes 16
-    significant digits, which is not the value the slave starts from);
-    ``feedthrough`` maps output name -> names of the inputs it depends on directly;
-    ``content`` (the FMU's other entries, name -> bytes), if given, fixes the GUID: a hash
-    of this XML without GUID and date and of every entry, and no generation date, so the
-    same build gives the same GUID, any change of model, parameters or binaries another.
-    """
-    root = ET.fromstring(xml)
-    root.set("generationTool", GENERATION_TOOL)
-    variables = root.find("ModelVariables")
-    index = {}  # name -> 1-based index
-    for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
-        name = sv.get("name")
-        index[name] = i
-        if not sv.get("description"):
-            raise ValueError(f"variable {name} has no description")
-        real = sv.find("Real")
-        if real is not None:
-            if name not in units:
-                raise ValueError(f"variable {name} has no unit")
-            real.set("unit", units[name])
-            if starts is not None and name in starts and real.get("start") is not None:
-                real.set("start", repr(float(starts[name])))
-
-    used = sorted({u for u in units.values()})
-    unknown = [u for u in used if u not in BASE_UNITS]
+    units = sorted({v.unit for v in spec.variables if v.unit is not None})
+    unknown = [u for u in units if u not in BASE_UNITS]
     if unknown:
         raise ValueError(f"no base-unit definition for {unknown}")
-    unit_defs = ET.Element("UnitDefinitions")
-    for u in used:
+    unit_defs = ET.SubElement(root, "UnitDefinitions")
+    for u in units:
         unit = ET.SubElement(unit_defs, "Unit", name=u)
         ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in BASE_UNITS[u].items()})
-    position = list(root).index(root.find("CoSimulation")) + 1
-    root.insert(position, unit_defs)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES.items():
+        ET.SubElement(categories, "Category", name=name, description=text)
+    start, stop, step = spec.default_experiment
+    ET.SubElement(
+        root,
+        "DefaultExperiment",
+        startTime=str(start),
+        stopTime=str(stop),
+        stepSize=str(step),
+    )
 
-    structure = root.find("ModelStructure")
-    for child in list(structure):
-        structure.remove(child)
-    svs = variables.findall("ScalarVariable")
-    outputs = [sv for sv in svs if sv.get("causality") == "output"]
-    calculated = [sv for sv in svs if sv.get("causality") == "calculatedParameter"]
+    variables = ET.SubElement(root, "ModelVariables")
+    for vr, v in enumerate(spec.variables):
+        text = descriptions.get(v.name, v.description)
+        if not text:
+            raise ValueError(f"variable {v.name} has no description")
+        attributes = {
+            "name": v.name,
+            "valueReference": str(vr),
+            "description": text,
+            "causality": v.causality,
+            "variability": v.variability,
+        }
+        if v.role in (OUTPUT, CALCULATED):
+            attributes["initial"] = "calculated"
+        sv = ET.SubElement(variables, "ScalarVariable", attributes)
+        value = {}
+        if v.start is not None:  # exact: the value the FMU starts from
+            value["start"] = {"Real": repr(float(v.start)), "Boolean": str(v.start).lower()}.get(
+                v.type, str(v.start)
+            )
+        if v.type == "Real":
+            if v.unit is None:
+                raise ValueError(f"variable {v.name} has no unit")
+            value["unit"] = v.unit
+        ET.SubElement(sv, v.type, value)
+
+    structure = ET.SubElement(root, "ModelStructure")
+    index = {v.name: i for i, v in enumerate(spec.variables, start=1)}  # (1-based)
+    outputs = [v for v in spec.variables if v.role == OUTPUT]
     if outputs:
         node = ET.SubElement(structure, "Outputs")
-        for sv in outputs:
-            deps = " ".join(str(index[n]) for n in feedthrough.get(sv.get("name"), ()))
-            ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]), dependencies=deps)
-    if outputs or calculated:
+        for v in outputs:
+            deps = " ".join(str(index[n]) for n in v.depends_on)
+            ET.SubElement(node, "Unknown", index=str(index[v.name]), dependencies=deps)
+    unknowns = [v for v in spec.variables if v.role in (OUTPUT, CALCULATED)]
+    if unknowns:
         node = ET.SubElement(structure, "InitialUnknowns")
-        for sv in sorted(outputs + calculated, key=lambda s: index[s.get("name")]):
-            ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]))
-    ET.indent(root, space="  ")  # (PythonFMU's own indentation replaced, not doubled)
-    if content is not None:
-        root.set("guid", "")
-        root.attrib.pop("generationDateAndTime", None)
-        digest = hashlib.sha256(ET.tostring(root, encoding="UTF-8"))
-        for name, data in content.items():
-            digest.update(name.encode() + b"\0" + data + b"\0")
-        root.set("guid", "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}")
+        for v in unknowns:
+            ET.SubElement(node, "Unknown", index=str(index[v.name]))
+    ET.indent(root, space="  ")
+    return root
+
+
+def content_guid(root: ET.Element, content: dict) -> str:
+    """A GUID from ``root`` (written without one) and the FMU's other entries (name ->
+    bytes): the same build gives the same GUID, any change of model, parameters or
+    binaries another."""
+    digest = hashlib.sha256(ET.tostring(root, encoding="UTF-8"))
+    for name, data in content.items():
+        digest.update(name.encode() + b"\0" + data + b"\0")
+    return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+
+
+def to_bytes(root: ET.Element) -> bytes:
+    """The file's bytes (UTF-8, with the XML declaration)."""
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

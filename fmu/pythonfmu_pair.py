@@ -1,8 +1,7 @@
 """The PythonFMU pair: PlanetaryGearTrain.fmu and TorqueConverter.fmu, built by PythonFMU's
-builder from their slave scripts, with our export library as their binaries and a completed
-model description.  A module of its own so that both the command line (fmu/build.py) and
-the native twins' build (fmu/native/build.py, which starts from this pair's model
-descriptions) import it, and neither imports the other.
+builder from their slave scripts, with our export library as their binaries and our model
+description (fmu/model_description.py, from the spec).  A module of its own so that the
+command line (fmu/build.py) imports it apart from the native twins' build.
 """
 
 import sys
@@ -10,31 +9,29 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
-from . import bundle, export_library, reproducible
-from .model_description import complete
-from .runtime.spec import INPUT, OUTPUT, PARAMETER, START, model_spec
+from prhts import __version__
+
+from . import bundle, export_library, model_description, reproducible
+from .runtime.spec import model_spec
 
 # PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
 # docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
 # compiler is there, binaries/win64/<model>.dll, from the same sources.
 SUFFIX = {"linux64": ".so", "win64": ".dll"}
+# the binary and the bundle are ours; PythonFMU provides the slave API the model code uses
+GENERATION_TOOL = f"prhts {__version__} (slave API: PythonFMU {pythonfmu.__version__})"
 
 
-def _declarations(model: str) -> tuple[dict, dict, dict]:
-    """From the model's spec: the unit of every variable that has one, the inputs each
-    output reads directly and the exact start value of every Real parameter and input
-    (PythonFMU writes 16 digits)."""
-    variables = model_spec(model).variables
-    units = {v.name: v.unit for v in variables if v.unit is not None}
-    dependencies = {v.name: v.depends_on for v in variables if v.role == OUTPUT}
-    starts = {
-        v.name: v.start
-        for v in variables
-        if v.type == "Real" and v.role in (PARAMETER, START, INPUT)
-    }
-    return units, dependencies, starts
+def pythonfmu_description(model: str, content: dict) -> bytes:
+    """The model description of ``model``'s PythonFMU FMU, from its spec, with the GUID
+    of its ``content`` (the FMU's other entries, name -> bytes)."""
+    spec = model_spec(model)
+    root = model_description.tree(spec, model, GENERATION_TOOL, spec.description)
+    root.set("guid", model_description.content_guid(root, content))
+    return model_description.to_bytes(root)
 
 
 def install_library(
@@ -66,28 +63,20 @@ def install_library(
 
 
 def build(model: str, dest: Path, libraries: dict) -> Path:
-    """Build one FMU with our export ``libraries`` (platform -> file) and complete its
-    model description; return the FMU path."""
+    """Build one FMU with our export ``libraries`` (platform -> file) and our model
+    description; return the FMU path."""
     dest.mkdir(parents=True, exist_ok=True)
     script = bundle.script(model)
-    units, dependencies, starts = _declarations(model)
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
         staged = Path(tmp) / f"{model}.py"  # (the builder wants the script alone in a folder)
         staged.write_bytes(script.read_bytes())
-        fmu = FmuBuilder.build_FMU(
-            staged,
-            dest=dest,
-            needsExecutionTool=False,
-            canGetAndSetFMUstate=True,
-            canSerializeFMUstate=True,
-            canInterpolateInputs=True,
-        )
+        fmu = FmuBuilder.build_FMU(staged, dest=dest)  # (its description is replaced)
         sys.modules.pop(model, None)
     install_library(
         Path(fmu),
         model,
         libraries,
-        lambda xml, content: complete(xml, units, dependencies, content, starts),
+        lambda _, content: pythonfmu_description(model, content),
         bundle.runtime_resources(model),
     )
     return Path(fmu)

@@ -1,12 +1,12 @@
 """Build the native FMUs, PlanetaryGearTrainNative.fmu and TorqueConverterNative.fmu.
 
 Each has the variables (value references, units, start values, ranges) of its PythonFMU
-twin: its C variable table comes from their shared spec (fmu/runtime/spec.py), its model
-description from the twin's (built without binaries), and C generated from the prhts
-equations (generate.py) with the shared FMI layer (fmi2Functions.c): binaries/linux64 (gcc) and,
-when the mingw-w64 cross compiler is there, binaries/win64, and the C itself in
-sources/ (an importer can compile it for another platform, e.g. macOS).  No Python at
-run time.
+twin: its model description (fmu/model_description.py) and its C variable table come from
+their shared spec (fmu/runtime/spec.py); no PythonFMU FMU is built for it.  Its C is
+generated from the prhts equations (generate.py), with the shared FMI layer
+(fmi2Functions.c): binaries/linux64 (gcc) and, when the mingw-w64 cross compiler is there,
+binaries/win64, and the C itself in sources/ (an importer can compile it for another
+platform, e.g. macOS).  No Python at run time.
 """
 
 from __future__ import annotations
@@ -17,14 +17,12 @@ import subprocess
 import sys
 import tempfile
 import uuid
-import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 
 from prhts import __version__
 
-from .. import bundle, export_library, pythonfmu_pair, reproducible
-from ..runtime.spec import model_spec
+from .. import export_library, model_description, reproducible
+from ..runtime.spec import MODELS, model_spec
 from . import generate
 
 HERE = Path(__file__).resolve().parent
@@ -45,6 +43,7 @@ GENERATOR = f"prhts {__version__} native C generated from the prhts equations (f
 
 
 GUID_TOKEN = "@PRHTS_GUID@"
+C_FILES = ("fmi2Functions.c", "model.c", "equations.c")  # compiled, and listed in <SourceFiles>
 
 
 class NativeBuildError(RuntimeError):
@@ -53,7 +52,7 @@ class NativeBuildError(RuntimeError):
 
 def sources(model: str, xml: bytes) -> tuple[dict, str]:
     """({file name: C text} of the native twin of ``model``, its GUID); ``xml``: the model
-    description the FMU will carry, hashed into the GUID."""
+    description the FMU will carry (with the GUID placeholder), hashed into the GUID."""
     equations, header = generate.equations()
     # model.c with a placeholder for the GUID, which is a hash of everything (itself too)
     model_c = generate.model_source(model_spec(model), GUID_TOKEN)
@@ -76,7 +75,7 @@ def compile_library(files: dict, out: Path, platform: str) -> Path:
     with tempfile.TemporaryDirectory(prefix="prhts_native_") as tmp:
         for name, text in files.items():
             (Path(tmp) / name).write_text(text)
-        c_files = [str(Path(tmp) / n) for n in ("fmi2Functions.c", "model.c", "equations.c")]
+        c_files = [str(Path(tmp) / n) for n in C_FILES]
         if platform == "linux64":
             cmd = [export_library.compiler(), *FLAGS, *QUIET, "-fPIC", "-shared"]
             cmd += ["-fvisibility=hidden", f"-I{tmp}", *c_files, "-o", str(out), "-lm"]
@@ -98,44 +97,30 @@ def compile_library(files: dict, out: Path, platform: str) -> Path:
     return out
 
 
-def model_description(xml: bytes, identifier: str, guid: str, source_files: list) -> bytes:
-    """The PythonFMU twin's model description as the native FMU's."""
-    root = ET.fromstring(xml)
-    root.set("modelName", identifier)
-    root.set("guid", guid)
-    root.set("generationTool", GENERATOR)
-    root.set("description", root.get("description", "") + " (native C, no Python)")
-    cs = root.find("CoSimulation")
-    cs.set("modelIdentifier", identifier)
-    cs.set("needsExecutionTool", "false")
-    for child in list(cs):
-        cs.remove(child)
-    files = ET.SubElement(cs, "SourceFiles")
-    for name in source_files:
-        ET.SubElement(files, "File", name=name)
-    for sv in root.find("ModelVariables"):
-        if sv.get("name") == "compiled":
-            sv.set(
-                "description",
-                "no effect in the native FMU (its equations are always compiled C); kept so "
-                "that both variants have the same variables",
-            )
-    ET.indent(root, space="  ")
-    return b"<?xml version='1.0' encoding='UTF-8'?>\n" + ET.tostring(root, encoding="utf-8")
-
-
-def python_description(model: str) -> bytes:
-    """The model description of the PythonFMU FMU of ``model`` (built without binaries)."""
-    with tempfile.TemporaryDirectory(prefix=f"prhts_twin_{model}_") as tmp:
-        fmu = pythonfmu_pair.build(model, Path(tmp), {})
-        with zipfile.ZipFile(fmu) as z:
-            return z.read("modelDescription.xml")
+def description(model: str, source_files: tuple) -> bytes:
+    """The native FMU's model description, from the spec of ``model`` (the PythonFMU
+    twin's, with the native identifier, generation tool and C sources), its GUID still
+    the placeholder."""
+    spec = model_spec(model)
+    root = model_description.tree(
+        spec,
+        generate.native_identifier(spec),
+        GENERATOR,
+        spec.description + " (native C, no Python)",
+        GUID_TOKEN,
+        source_files,
+        {
+            "compiled": "no effect in the native FMU (its equations are always compiled C); "
+            "kept so that both variants have the same variables"
+        },
+    )
+    return model_description.to_bytes(root)
 
 
 def build(model: str, dest: Path, platforms=None) -> Path:
     """Build the native twin of PythonFMU model ``model`` into ``dest``; returns its path."""
     identifier = generate.native_identifier(model_spec(model))
-    xml = python_description(model)
+    xml = description(model, C_FILES)
     files, guid = sources(model, xml)
     platforms = platforms or (
         ["linux64", "win64"] if export_library.windows_compiler() else ["linux64"]
@@ -145,13 +130,10 @@ def build(model: str, dest: Path, platforms=None) -> Path:
         for platform in platforms:
             lib = compile_library(files, Path(tmp) / f"lib{SUFFIX[platform]}", platform)
             entries[f"binaries/{platform}/{identifier}{SUFFIX[platform]}"] = lib.read_bytes()
-    c_files = ["fmi2Functions.c", "model.c", "equations.c"]
-    description = model_description(xml, identifier, guid, c_files)
+    xml = xml.replace(GUID_TOKEN.encode(), guid.encode())
     dest.mkdir(parents=True, exist_ok=True)
     out = dest / f"{identifier}.fmu"
-    reproducible.write_zip(
-        out, {"modelDescription.xml": description, **dict(sorted(entries.items()))}
-    )
+    reproducible.write_zip(out, {"modelDescription.xml": xml, **dict(sorted(entries.items()))})
     return out
 
 
@@ -163,4 +145,4 @@ def build_all(dest: Path) -> list[Path]:
             "(apt-get install gcc-mingw-w64-x86-64)",
             file=sys.stderr,
         )
-    return [build(model, dest) for model in bundle.MODELS]
+    return [build(model, dest) for model in MODELS]

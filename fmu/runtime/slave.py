@@ -15,19 +15,10 @@ import dataclasses
 import math
 import sys
 
-from pythonfmu import (
-    Boolean,
-    DefaultExperiment,
-    Fmi2Causality,
-    Fmi2Slave,
-    Fmi2Variability,
-    Integer,
-    Real,
-    String,
-)
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from prhts import __version__, fmu_ode  # (in an FMU: its own copies, fmu/bundle.py)
+from prhts import fmu_ode  # (in an FMU: its own copies, fmu/bundle.py)
 
 from . import compiled as compiled_rk4
 from .spec import CALCULATED, INPUT, MAX_SUBSTEPS, OUTPUT, PARAMETER, SETTING, START
@@ -119,17 +110,16 @@ class ModelSlave(Fmi2Slave):
     """Base of the two FMUs.  Subclasses name their ``spec`` (spec.model_spec), whose
     variables this registers, and implement ``initialize``."""
 
-    spec = None  # spec.ModelSpec; its parameters class, fmu_ode model, ports, description:
-    params_class = ode_model = port_names = description = None  # (set from it, below)
+    spec = None  # spec.ModelSpec; its parameters class, fmu_ode model and ports:
+    params_class = ode_model = port_names = None  # (set from it, below)
     InstanceError = InstanceError  # (the export library looks it up on the class)
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         if cls.__name__ != cls.spec.identifier:  # (PythonFMU names the model after the class)
             raise TypeError(f"class {cls.__name__} has the spec of {cls.spec.identifier}")
-        # class attributes: PythonFMU's model description reads the description there
         cls.params_class, cls.ode_model = cls.spec.params_class, cls.spec.ode_model
-        cls.port_names, cls.description = cls.spec.port_names, cls.spec.description
+        cls.port_names = cls.spec.port_names
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -138,9 +128,6 @@ class ModelSlave(Fmi2Slave):
         self._native = None  # compiled.Native, when the export library may step in C
         self._step_inputs = {}  # value reference -> (validator, setter) of each Real input
         self._step_outputs = {}  # value reference -> each Real output (set at initialisation)
-        self.author = "prhts developers"
-        self.license = "MIT"
-        self.version = __version__
         self.validators = {}  # variable name -> check(value) raising ValueError
         self.start_time = 0.0
         self.p = None
@@ -153,7 +140,6 @@ class ModelSlave(Fmi2Slave):
         self._input_vrs = {}  # value reference -> name of each Real input
         self._parameters = None  # (name, conversion) of each parameter (_parameter_names)
         self._rk4 = None  # chosen on entering Step Complete (compiled.stepper)
-        self.default_experiment = DefaultExperiment(*self.spec.default_experiment)
         register = {
             PARAMETER: self.add_parameter,
             SETTING: self.add_parameter,
@@ -165,7 +151,8 @@ class ModelSlave(Fmi2Slave):
         for var in self.spec.variables:  # (value references in the spec's order)
             register[var.role](var)
 
-    # --- registration (from the spec, spec.py) ------------------------------------------
+    # --- registration (from the spec, spec.py; the model description is written from the
+    # spec too, fmu/model_description.py, not from these variables) ----------------------
     def add(self, var, kind=Real, **attributes):
         """Register the variable of spec entry ``var`` (PythonFMU class ``kind``); return it."""
         registered = kind(

@@ -1,9 +1,9 @@
 """The variables of each FMU, declared once, from prhts: the parameter dataclasses' fields
 (unit, description, range check), the operating point (start values) and fmu_ode.OUTPUTS.
 
-Three readers: the PythonFMU slaves register their variables from it (slave.py), the
-PythonFMU build completes their model descriptions from it (units, feedthrough, exact
-starts), and the native generator writes its variable table from it.  No PythonFMU here:
+Three readers: the PythonFMU slaves register their variables from it (slave.py),
+fmu/model_description.py writes both variants' model descriptions from it, and the native
+generator writes its variable table from it (fmu/native/generate.py).  No PythonFMU here:
 the native build reads it without one.  A variable's value reference is its position.
 
 Bundled into each FMU as ``<core package>/spec.py`` next to slave.py.
