@@ -144,7 +144,7 @@ def test_two_builds_of_one_fmu_run_their_own_code(fmu_paths, tmp_path):
         renamed = package[:-12] + "0" * 12
         for item in src.infolist():
             data = src.read(item.filename)
-            if item.filename == f"resources/{package}/model.py":
+            if item.filename == f"resources/{package}/spec.py":  # (the model's declaration)
                 data = data.replace(b'"PRHTS torque converter', b'"OTHER BUILD: PRHTS torque')
             if item.filename == "resources/slavemodule.txt":
                 data = f"{renamed}\n".encode()
@@ -152,8 +152,8 @@ def test_two_builds_of_one_fmu_run_their_own_code(fmu_paths, tmp_path):
     hosts = Host(first, "first"), Host(other, "second")
     first_class, second_class = (h.slave_class() for h in hosts)
     assert first_class is not second_class
-    assert "OTHER BUILD" in second_class.description
-    assert "OTHER BUILD" not in first_class.description
+    assert "OTHER BUILD" in second_class.spec.description
+    assert "OTHER BUILD" not in first_class.spec.description
     for h in hosts:
         h.init()
         h.fmu.doStep(0.0, 1e-5)
