@@ -338,11 +338,11 @@ def model_spec(model: str) -> ModelSpec:
     """The spec of FMU ``model`` (PlanetaryGearTrain, TorqueConverter), built once: the
     operating point is solved for its start values."""
     spec = _BUILDERS[model]()
-    _check(spec)
+    _validate(spec)
     return spec
 
 
-def _check(spec: ModelSpec) -> None:
+def _validate(spec: ModelSpec) -> None:
     """What every reader relies on: unique names, feedthrough only from inputs."""
     names = [v.name for v in spec.variables]
     if len(set(names)) != len(names):
