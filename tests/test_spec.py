@@ -2,6 +2,8 @@
 from it, PythonFMU and native, variable by variable; and the spec against prhts."""
 
 import dataclasses
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -99,3 +101,18 @@ def test_spec_comes_from_prhts(model):
         },
     }[model]
     assert starts == expected
+
+
+def test_spec_and_native_description_need_no_pythonfmu():
+    """The spec and the model-description writer import no PythonFMU (the native build
+    writes its description and variable table from the spec, building no PythonFMU FMU)."""
+    code = (
+        "import sys\n"
+        "from fmu import model_description\n"
+        "from fmu.runtime import spec\n"
+        "for m in spec.MODELS:\n"
+        "    s = spec.model_spec(m)\n"
+        "    model_description.to_bytes(model_description.tree(s, m, 'tool', s.description))\n"
+        "assert 'pythonfmu' not in sys.modules, 'pythonfmu imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -22,6 +22,7 @@ from prhts.operating_point import solve_operating_point
 from prhts.parameters import GearTrainParams, SystemParams, TorqueConverterParams
 
 MAX_SUBSTEPS = 1000  # the least RK4 steps per doStep a host may ask for (bounded time)
+DEFAULT_EXPERIMENT = (0.0, 0.006, 1.5e-5)  # s: start, stop, step of either FMU alone
 
 # roles: a parameter dataclass field, a setting of the runtime (substeps, compiled), a
 # start-value parameter, an input, an output of fmu_ode.outputs, a calculated parameter
@@ -243,7 +244,7 @@ def _gear_train() -> ModelSpec:
         ode_model,
         GearTrainParams,
         ("sun", "input"),
-        (0.0, 0.006, 1.5e-5),
+        DEFAULT_EXPERIMENT,
         tuple(variables),
     )
 
@@ -324,7 +325,7 @@ def _torque_converter() -> ModelSpec:
         ode_model,
         TorqueConverterParams,
         ("pump", "turbine"),
-        (0.0, 0.006, 1.5e-5),
+        DEFAULT_EXPERIMENT,
         tuple(variables),
     )
 
