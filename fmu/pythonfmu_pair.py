@@ -1,52 +1,37 @@
 """The PythonFMU pair: PlanetaryGearTrain.fmu and TorqueConverter.fmu, built by PythonFMU's
-builder from their slave scripts, with our export library as their binaries and a completed
-model description.  A module of its own so that both the command line (fmu/build.py) and
-the native twins' build (fmu/native/build.py, which starts from this pair's model
-descriptions) import it, and neither imports the other.
+builder from their slave scripts, with our export library as their binaries and our model
+description (fmu/model_description.py, from the spec).  A module of its own so that the
+command line (fmu/build.py) imports it apart from the native twins' build.
 """
 
-import importlib.util
 import sys
 import tempfile
 import zipfile
 from pathlib import Path
 
+import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
-from . import bundle, export_library, reproducible
-from .model_description import complete
+from prhts import __version__
+
+from . import bundle, export_library, model_description, reproducible
+from .runtime.spec import model_spec
 
 # PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
 # docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
 # compiler is there, binaries/win64/<model>.dll, from the same sources.
 SUFFIX = {"linux64": ".so", "win64": ".dll"}
+# the binary and the bundle are ours; PythonFMU provides the slave API the model code uses
+GENERATION_TOOL = f"prhts {__version__} (slave API: PythonFMU {pythonfmu.__version__})"
 
 
-def declared_slave(model: str):
-    """The slave of ``model``, instantiated once in place: what it declares (units,
-    dependencies, start minimums) for the model description and the native twin."""
-    script = bundle.script(model)
-    name = f"_units_{model}"
-    try:
-        spec = importlib.util.spec_from_file_location(name, script)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return getattr(module, model)(instance_name="units", resources=str(script.parent))
-    finally:
-        sys.modules.pop(name, None)
-
-
-def _declarations(model: str) -> tuple[dict, dict, dict]:
-    """The unit of every variable, the inputs each output reads directly (declared next
-    to the output, in ``add_output``) and the exact start value of every Real parameter
-    and input."""
-    slave = declared_slave(model)
-    starts = {name: hold[0] for name, hold in slave.inputs.items()}
-    for var in slave.vars.values():
-        value = getattr(slave, var.name, None)
-        if var.causality.name == "parameter" and isinstance(value, float):
-            starts[var.name] = value
-    return slave.units, slave.dependencies, starts
+def pythonfmu_description(model: str, content: dict) -> bytes:
+    """The model description of ``model``'s PythonFMU FMU, from its spec, with the GUID
+    of its ``content`` (the FMU's other entries, name -> bytes)."""
+    spec = model_spec(model)
+    root = model_description.tree(spec, model, GENERATION_TOOL, spec.description)
+    root.set("guid", model_description.content_guid(root, content))
+    return model_description.to_bytes(root)
 
 
 def install_library(
@@ -78,28 +63,20 @@ def install_library(
 
 
 def build(model: str, dest: Path, libraries: dict) -> Path:
-    """Build one FMU with our export ``libraries`` (platform -> file) and complete its
-    model description; return the FMU path."""
+    """Build one FMU with our export ``libraries`` (platform -> file) and our model
+    description; return the FMU path."""
     dest.mkdir(parents=True, exist_ok=True)
     script = bundle.script(model)
-    units, dependencies, starts = _declarations(model)
     with tempfile.TemporaryDirectory(prefix=f"prhts_{model}_") as tmp:
         staged = Path(tmp) / f"{model}.py"  # (the builder wants the script alone in a folder)
         staged.write_bytes(script.read_bytes())
-        fmu = FmuBuilder.build_FMU(
-            staged,
-            dest=dest,
-            needsExecutionTool=False,
-            canGetAndSetFMUstate=True,
-            canSerializeFMUstate=True,
-            canInterpolateInputs=True,
-        )
+        fmu = FmuBuilder.build_FMU(staged, dest=dest)  # (its description is replaced)
         sys.modules.pop(model, None)
     install_library(
         Path(fmu),
         model,
         libraries,
-        lambda xml, content: complete(xml, units, dependencies, content, starts),
+        lambda _, content: pythonfmu_description(model, content),
         bundle.runtime_resources(model),
     )
     return Path(fmu)

@@ -149,8 +149,12 @@ def test_the_package_name_is_a_hash_of_the_build(tmp_path):
     assert names[0] != names[1]
     assert all(n.startswith(b"prhts_tc_") for n in names)
     model = next(v for k, v in first.items() if k.endswith("/model.py")).decode()
-    assert "from . import fmu_ode" in model and "from .slave import ModelSlave" in model
-    assert "from .pythonfmu import" in model
+    assert "from .operating_point import" in model and "from .slave import ModelSlave" in model
+    assert "from .spec import model_spec" in model
+    slave = next(v for k, v in first.items() if k.endswith("/slave.py")).decode()
+    assert "from .pythonfmu import" in slave
+    spec = next(v for k, v in first.items() if k.endswith("/spec.py")).decode()
+    assert "from . import fmu_ode" in spec
     copies = b"".join(v for k, v in first.items() if k.endswith(".py") and "/pythonfmu/" not in k)
     absolute = re.findall(rb"^\s*(?:from|import) (?:prhts|fmu|pythonfmu)\b.*", copies, re.M)
     assert not absolute, absolute
@@ -169,7 +173,7 @@ def test_two_builds_of_one_fmu_run_their_own_code(fmu_paths, tmp_path):
         renamed = package[:-12] + "0" * 12
         for item in src.infolist():
             data = src.read(item.filename)
-            if item.filename == f"resources/{package}/model.py":
+            if item.filename == f"resources/{package}/spec.py":  # (the model's declaration)
                 data = data.replace(b'"PRHTS torque converter', b'"OTHER BUILD: PRHTS torque')
             if item.filename == "resources/slavemodule.txt":
                 data = f"{renamed}\n".encode()
@@ -177,8 +181,8 @@ def test_two_builds_of_one_fmu_run_their_own_code(fmu_paths, tmp_path):
     hosts = Host(first, "first"), Host(other, "second")
     first_class, second_class = (h.slave_class() for h in hosts)
     assert first_class is not second_class
-    assert "OTHER BUILD" in second_class.description
-    assert "OTHER BUILD" not in first_class.description
+    assert "OTHER BUILD" in second_class.spec.description
+    assert "OTHER BUILD" not in first_class.spec.description
     for h in hosts:
         h.init()
         h.fmu.doStep(0.0, 1e-5)
