@@ -205,6 +205,8 @@ def test_warnings_and_errors_are_logged_without_logging_on(fmu_paths):
         instanceName="quiet",
     )
     fmu.instantiate(callbacks=make_callbacks(log), loggingOn=False)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
     with pytest.raises(FMICallException):
         fmu.getReal([99999])
     fmu.freeInstance()
