@@ -23,7 +23,7 @@ from . import contact, roots, system
 from . import gear_train as gt
 from . import torque_converter as tc
 from ._kernel import kernel
-from .subsystems import GEAR_TRAIN, TORQUE_CONVERTER, augmented, held
+from .subsystems import GEAR_TRAIN, TORQUE_CONVERTER, augmented_clocked, held
 
 SYSTEM = 2
 MAX_CUTS = contact.MAX_CUTS
@@ -33,35 +33,51 @@ WORK_ROWS = 10
 
 
 @kernel
-def derivatives(model, t, y, a, b, dy):
-    """dy/dt of ``model`` at (t, y) into ``dy``."""
+def clock(model, t, a, b):
+    """The mesh clock (cos, sin of the mesh angle) at t, the only way time enters the
+    gear train's equations (``gear_train.mesh_clock``); (0, 0) for the converter."""
     if model == SYSTEM:
-        system.rhs(t, y, a, b, dy)
+        return gt.mesh_clock(t, a)
+    if model == GEAR_TRAIN:
+        return gt.mesh_clock(t, b)
+    return 0.0, 0.0
+
+
+@kernel
+def derivatives_clocked(model, c, s, t, y, a, b, dy):
+    """:func:`derivatives` given the mesh clock ``c, s`` at t (:func:`clock`)."""
+    if model == SYSTEM:
+        system.rhs_clocked(c, s, y, a, b, dy)
     else:
-        augmented(model, t, y, a, b, dy)
+        augmented_clocked(model, c, s, t, y, a, b, dy)
 
 
 @kernel
 def rk4_step(model, t, y, h, a, b, work):
-    """One classical RK4 step of size h from t, in place; ``work``: rows 0-4."""
+    """One classical RK4 step of size h from t, in place; ``work``: rows 0-4.  Returns
+    the mesh clock at t + h (stages 2 and 3 share theirs: three clocks a step)."""
     m = len(y)
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
     k4 = work[3]
     tmp = work[4]
-    derivatives(model, t, y, a, b, k1)
+    c1, s1 = clock(model, t, a, b)
+    c2, s2 = clock(model, t + 0.5 * h, a, b)
+    c4, s4 = clock(model, t + h, a, b)
+    derivatives_clocked(model, c1, s1, t, y, a, b, k1)
     for j in range(m):
         tmp[j] = y[j] + 0.5 * h * k1[j]
-    derivatives(model, t + 0.5 * h, tmp, a, b, k2)
+    derivatives_clocked(model, c2, s2, t + 0.5 * h, tmp, a, b, k2)
     for j in range(m):
         tmp[j] = y[j] + 0.5 * h * k2[j]
-    derivatives(model, t + 0.5 * h, tmp, a, b, k3)
+    derivatives_clocked(model, c2, s2, t + 0.5 * h, tmp, a, b, k3)
     for j in range(m):
         tmp[j] = y[j] + h * k3[j]
-    derivatives(model, t + h, tmp, a, b, k4)
+    derivatives_clocked(model, c4, s4, t + h, tmp, a, b, k4)
     for j in range(m):
         y[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    return c4, s4
 
 
 @kernel
@@ -90,18 +106,16 @@ def n_events(model, a, b):
 
 
 @kernel
-def events(model, t, y, a, b, d, v):
-    """The event indicators at (t, y) into ``d`` with their rates into ``v``: every mesh's
-    deflection (``contact.mesh_gaps``), then the stator's speed and the torus flow
-    (``torque_converter.indicators_at``)."""
+def events(model, c, s, t, y, a, b, d, v):
+    """The event indicators at (t, y), the mesh clock there ``c, s`` (:func:`clock`), into
+    ``d`` with their rates into ``v``: every mesh's deflection (``contact.mesh_gaps``),
+    then the stator's speed and the torus flow (``torque_converter.indicators_at``)."""
     if model == GEAR_TRAIN:
-        c, s = gt.mesh_clock(t, b)
         contact.mesh_gaps(c, s, y, b, d, v)
         return
     if model == TORQUE_CONVERTER:
         n_st, a_free, q, rate = tc.indicators_at(y, 0, held(a, 0, t), held(a, 1, t), b)
     else:
-        c, s = gt.mesh_clock(t, a)
         contact.mesh_gaps(c, s, y, a, d, v)
         w_c, w_r, w_s, w_p, w_e = gt.speeds(y, a)
         n_st, a_free, q, rate = tc.indicators_at(y, system.n_gear_states(a), w_s, w_c, b)
@@ -113,9 +127,10 @@ def events(model, t, y, a, b, d, v):
 
 
 @kernel
-def first_event(model, d0, v0, d1, v1, h, a, b):
-    """(s, reset): the earliest fraction s in (MIN_FRACTION, 1] of a step of length h at
-    which an event occurs, from the indicators at its start and end (:func:`events`),
+def first_event(model, d0, v0, d1, v1, h, step, a, b):
+    """(s, reset): the earliest fraction s in (MIN_FRACTION, 1] of what is left, h, of a
+    located step of length ``step`` at which an event occurs, from the indicators at its
+    start and end (:func:`events`),
     roots.NO_CROSSING if none, 0 if the flow is at rest at the start already; and the
     state entry that event sets to 0 (the stator's speed when the clutch engages, the
     flow when it comes to rest), -1 if none."""
@@ -131,7 +146,7 @@ def first_event(model, d0, v0, d1, v1, h, a, b):
     if s < first:
         first = s
         reset = o + tc.N_ST if d0[k] > 0.0 else -1
-    s, at_rest = tc.flow_switch(d0[k + 1], v0[k + 1], d1[k + 1], v1[k + 1], h)
+    s, at_rest = tc.flow_switch(d0[k + 1], v0[k + 1], d1[k + 1], v1[k + 1], h, step)
     if s < first:
         first = s
         reset = o + tc.Q if at_rest else -1
@@ -154,11 +169,11 @@ def located_step(model, t, y, h, a, b, work):
     for cut in range(MAX_CUTS + 1):
         for j in range(m):
             saved[j] = y[j]
-        rk4_step(model, start, y, left, a, b, work)
-        events(model, start + left, y, a, b, d1, v1)
+        c, s = rk4_step(model, start, y, left, a, b, work)
+        events(model, c, s, start + left, y, a, b, d1, v1)
         if cut == MAX_CUTS:
             break
-        f, reset = first_event(model, d0, v0, d1, v1, left, a, b)
+        f, reset = first_event(model, d0, v0, d1, v1, left, h, a, b)
         if f >= 1.0 - roots.MIN_FRACTION:
             break
         # integrate to the event, then on from it
@@ -166,10 +181,12 @@ def located_step(model, t, y, h, a, b, work):
             y[j] = saved[j]
         piece = f * left
         if piece > 0.0:
-            rk4_step(model, start, y, piece, a, b, work)
+            c, s = rk4_step(model, start, y, piece, a, b, work)
+        else:
+            c, s = clock(model, start, a, b)
         if reset >= 0:
             y[reset] = 0.0
-        events(model, start + piece, y, a, b, d0, v0)
+        events(model, c, s, start + piece, y, a, b, d0, v0)
         start += piece
         left = h - (start - t)
     for i in range(n_events(model, a, b)):
@@ -180,7 +197,8 @@ def located_step(model, t, y, h, a, b, work):
 @kernel
 def start_events(model, t, y, a, b, work):
     """The event indicators at (t, y) into the rows located_step expects them in."""
-    events(model, t, y, a, b, work[6], work[7])
+    c, s = clock(model, t, a, b)
+    events(model, c, s, t, y, a, b, work[6], work[7])
 
 
 @kernel

@@ -24,8 +24,10 @@ def held(u, i, t):
 
 
 @kernel
-def augmented(model, t, y, u, p, dy):
-    """Subsystem derivatives followed by the two port powers (W) into ``dy``.
+def augmented_clocked(model, c, s, t, y, u, p, dy):
+    """Subsystem derivatives at t followed by the two port powers (W) into ``dy``, given
+    the gear train's mesh clock ``c, s`` at t (``gear_train.mesh_clock``; the converter
+    ignores it).
 
     Gear train: inputs (tau_sun, tau_input), ports sun and input shaft.  Torque
     converter: inputs (omega_pump, omega_turbine), ports pump and turbine shaft.
@@ -34,7 +36,7 @@ def augmented(model, t, y, u, p, dy):
     if model == GEAR_TRAIN:
         tau_sun = held(u, 0, t)
         tau_input = held(u, 1, t)
-        gt.rhs(t, y, tau_sun, tau_input, p, dy)
+        gt.rhs_clocked(c, s, y, tau_sun, tau_input, p, dy)
         w_c, w_r, w_s, w_p, w_e = gt.speeds(y, p)
         dy[n] = tau_sun * w_s
         dy[n + 1] = tau_input * w_c

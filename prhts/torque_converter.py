@@ -275,12 +275,12 @@ def clutch_switch(n0, a0, n1, a1, h):
     stator at rest changing sign: the secant root of a_free (the located step's cuts
     repeat it, so it converges as a secant iteration).
     """
-    if holds(n0, a0) == holds(n1, a1):
-        return roots.NO_CROSSING
-    if n0 > 0.0 and n1 <= 0.0:
+    if n0 > 0.0 and n1 <= 0.0:  # (whatever a1: the clutch catches a stator coming to rest)
         s = roots.first_root(n0, h * a0, n1, h * a1, roots.MIN_FRACTION)
         if s == roots.NO_CROSSING:  # (round-off at a tangency) the secant of n_st
             s = n0 / (n0 - n1)
+    elif holds(n0, a0) == holds(n1, a1) or a0 == a1:
+        return roots.NO_CROSSING
     else:
         s = a0 / (a0 - a1)
     if not s > roots.MIN_FRACTION:  # the switch this step was just cut at
@@ -288,39 +288,46 @@ def clutch_switch(n0, a0, n1, a1, h):
     return min(s, 1.0)
 
 
-# the share of the way to rest that a cut aims at from the flow's rate (see flow_switch)
-FLOW_AIM = 0.9
+# the share of the way to rest that a cut aims at (see flow_switch), and how close to rest,
+# as a fraction of the step, a flow heading for it is taken to be at rest (an error of that
+# fraction of the flow's change over one step: four cuts reach it from anywhere in a step)
+FLOW_AIM = 0.95
+FLOW_REST = 1e-5
 
 
 @kernel
-def flow_switch(q0, r0, q1, r1, h):
+def flow_switch(q0, r0, q1, r1, h, step):
     """(s, at_rest): the earliest fraction s in (MIN_FRACTION, 1] of a step of length h
     at which the torus flow reaches rest or starts from rest, from Q and its rate r at
     the step's start (0) and end (1) (:func:`indicators_at`), NO_CROSSING if neither, 0
-    if it is at rest at the start already (up to MIN_FRACTION of the step); and whether
-    Q is 0 at s (the integrator sets it so; :func:`motion` then decides if it stays).
+    if it is at rest at the start already (within MIN_FRACTION of the whole ``step`` the
+    located step is taking, of which h is what is left: FLOW_REST); and whether Q is 0 at
+    s (the integrator sets it so; :func:`motion` then decides if it stays).
 
     Where the flow meets rest it may stay there (sliding on the loss term's jump), and a
     step across it then ends wherever its last stages, on the far side, threw it: so a
-    flow heading for rest is cut short of it, at FLOW_AIM of the way its rate at the start
-    predicts, and again from there (the located step's cuts), each stage on its own side,
-    until rest is within MIN_FRACTION of the step; a flow whose rate did not predict it
-    (it turned towards rest within the step) is cut at the cubic Hermite root of Q.
+    flow heading for rest is cut short of it, at FLOW_AIM of the way (the earlier of what
+    its rate at the start predicts and, if it crossed, the cubic Hermite root of Q), each
+    stage on its own side, and again from there (the located step's cuts: a twentieth of
+    the time to rest is left after each), until rest is within FLOW_REST of the step.
     """
     if q0 != 0.0:
-        if (r0 < 0.0) != (q0 < 0.0) and abs(q0) <= abs(h * r0):
-            s = FLOW_AIM * (-q0 / (h * r0))
-            if not s > roots.MIN_FRACTION:
-                return 0.0, True
+        crossed = q1 == 0.0 or (q1 < 0.0) != (q0 < 0.0)
+        heading = (r0 < 0.0) != (q0 < 0.0)
+        s = roots.NO_CROSSING
+        if heading and abs(q0) <= abs(h * r0):
+            s = -q0 / (h * r0)
+        if crossed:
+            root = roots.first_root(q0, h * r0, q1, h * r1, 0.0)
+            if root == roots.NO_CROSSING:  # (round-off at a tangency) the secant of Q
+                root = q0 / (q0 - q1)
+            s = min(s, root)
+        if s == roots.NO_CROSSING:
             return s, False
-        if q1 == 0.0 or (q1 < 0.0) != (q0 < 0.0):
-            s = roots.first_root(q0, h * r0, q1, h * r1, 0.0)
-            if s == roots.NO_CROSSING:  # (round-off at a tangency) the secant of Q
-                s = q0 / (q0 - q1)
-            if not s > roots.MIN_FRACTION:
-                return 0.0, True
-            return min(s, 1.0), True
-    elif q1 == 0.0 and (r0 > 0.0) != (r1 > 0.0):
+        if not s * h > FLOW_REST * step:
+            return 0.0, True
+        return FLOW_AIM * s, False
+    if q1 == 0.0 and (r0 > 0.0) != (r1 > 0.0):
         s = r0 / (r0 - r1)  # the head overcomes the losses: the secant of the margin
         if s > roots.MIN_FRACTION:
             return min(s, 1.0), False

@@ -33,20 +33,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "host_logger.h"
 #include "prhts_fmi2.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
-{
-    (void)env;
-    char text[4096];
-    va_list ap;
-    va_start(ap, message);
-    vsnprintf(text, sizeof text, message, ap);
-    va_end(ap);
-    printf("log %s %d %s: %s\n", name, (int)status, category, text);
-    fflush(stdout);
-}
 
 typedef struct {
     const char *binary, *uri, *guid;

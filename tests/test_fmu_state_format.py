@@ -103,6 +103,19 @@ def test_a_corrupt_state_is_refused_with_the_reason(native_paths, fmu_paths):
         host.close()
 
 
+@pytest.mark.parametrize("pair", ["python", "native"])
+def test_a_state_whose_step_bound_is_not_positive_is_refused(request, pair):
+    """A well-formed state (checksum right) whose internal step bound is 0 or negative
+    would step with no bound at all: refused at deserialize, in both pairs."""
+    host = _stepped(_paths(request, pair)["PlanetaryGearTrain"])
+    doc = fmu_state.decode(_blob(host))
+    for h_max in (0.0, -1e-6):
+        with pytest.raises(FMICallException):
+            host.fmu.deSerializeFMUstate(fmu_state.encode({**doc, "h_max": h_max}))
+        assert "internal step bound" in host.messages(), host.messages()
+    host.close()
+
+
 def test_a_state_of_another_fmu_or_build_is_refused_at_deserialize(fmu_paths, native_paths):
     gear, converter = fmu_paths["PlanetaryGearTrain"], fmu_paths["TorqueConverter"]
     native_gear = native_paths["PlanetaryGearTrain"]

@@ -50,7 +50,7 @@ enum {
 #define MODES_fmi2SetBoolean MODE_ANY
 #define MODES_fmi2SetString MODE_ANY
 #define MODES_fmi2SetRealInputDerivatives MODE_ANY
-#define MODES_fmi2GetRealOutputDerivatives MODE_READABLE
+#define MODES_fmi2GetRealOutputDerivatives (MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
 #define MODES_fmi2DoStep MODE_STEP_COMPLETE
 #define MODES_fmi2CancelStep MODE_ANY
 #define MODES_fmi2GetStatus MODE_ANY

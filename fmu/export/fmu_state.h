@@ -187,6 +187,14 @@ static inline int state_check(const unsigned char *in, size_t n, const char *ide
             return -1;
         }
     }
+    /* the step bound: > 0 once initialised (it bounds every internal step), 0 before */
+    double h_max;
+    memcpy(&h_max, in + STATE_AT_PAYLOAD + 2 * sizeof(double), sizeof h_max);
+    if (mode == MODE_INSTANTIATED ? h_max != 0.0 : !(h_max > 0.0)) {
+        snprintf(why, len, "the serialized state's internal step bound %.17g s is not %s",
+                 h_max, mode == MODE_INSTANTIATED ? "0 (before initialization)" : "positive");
+        return -1;
+    }
     return 0;
 }
 
