@@ -76,76 +76,84 @@ static inline int64_t prhts_min_l(int64_t a, int64_t b) { return b < a ? b : a; 
 static inline int64_t prhts_max_l(int64_t a, int64_t b) { return b > a ? b : a; }
 static inline int64_t prhts_abs_l(int64_t a) { return a < 0 ? -a : a; }
 /* The first error of a root call where Python raises (translate.py's docstring), into the
- * caller's buffer of PRHTS_FAULT_LEN chars that every generated function passes on. */
-static void prhts_raise(char *fault, const char *what, const char *where) {
+ * caller's buffer of PRHTS_FAULT_LEN chars that every generated function passes on; off
+ * the hot path (cold, never inlined, every test of it expected false) */
+#if defined(__GNUC__)
+#define PRHTS_COLD __attribute__((cold, noinline))
+#define PRHTS_RARE(x) __builtin_expect(!!(x), 0)
+#else
+#define PRHTS_COLD
+#define PRHTS_RARE(x) (x)
+#endif
+PRHTS_COLD static void prhts_raise(char *fault, const char *what, const char *where) {
     if (fault[0] == '\0')
         snprintf(fault, PRHTS_FAULT_LEN, "%s (%s)", what, where);
 }
 #define PRHTS_DOMAIN "ValueError: math domain error"
 static inline double prhts_sqrt(double x, char *fault, const char *where) {
-    if (x < 0.0) prhts_raise(fault, PRHTS_DOMAIN, where);
+    if (PRHTS_RARE(x < 0.0)) prhts_raise(fault, PRHTS_DOMAIN, where);
     return sqrt(x);
 }
 static inline double prhts_log(double x, char *fault, const char *where) {
-    if (x <= 0.0) prhts_raise(fault, PRHTS_DOMAIN, where);
+    if (PRHTS_RARE(x <= 0.0)) prhts_raise(fault, PRHTS_DOMAIN, where);
     return log(x);
 }
 static inline double prhts_exp(double x, char *fault, const char *where) {
     double r = exp(x);
-    if (isinf(r) && isfinite(x)) prhts_raise(fault, "OverflowError: math range error", where);
+    if (PRHTS_RARE(isinf(r) && isfinite(x))) prhts_raise(fault, "OverflowError: math range error", where);
     return r;
 }
 /* sin, cos, tan of an infinity */
 static inline double prhts_finite_arg(double x, char *fault, const char *where) {
-    if (isinf(x)) prhts_raise(fault, PRHTS_DOMAIN, where);
+    if (PRHTS_RARE(isinf(x))) prhts_raise(fault, PRHTS_DOMAIN, where);
     return x;
 }
 static inline double prhts_pow(double a, double b, char *fault, const char *where) {
     double r = pow(a, b);
-    if (a == 0.0 && b < 0.0)
+    if (PRHTS_RARE(a == 0.0 && b < 0.0))
         prhts_raise(fault, "ZeroDivisionError: 0.0 cannot be raised to a negative power", where);
-    else if (a < 0.0 && isfinite(b) && b != floor(b))
+    else if (PRHTS_RARE(a < 0.0 && isfinite(b) && b != floor(b)))
         prhts_raise(fault, "ValueError: a negative number to a fractional power is complex", where);
-    else if (isinf(r) && isfinite(a) && isfinite(b))
+    else if (PRHTS_RARE(isinf(r) && isfinite(a) && isfinite(b)))
         prhts_raise(fault, "OverflowError: (34, 'Numerical result out of range')", where);
     return r;
 }
 static inline double prhts_sq(double x, char *fault, const char *where) {
     double r = x * x;
-    if (isinf(r) && isfinite(x))
+    if (PRHTS_RARE(isinf(r) && isfinite(x)))
         prhts_raise(fault, "OverflowError: (34, 'Numerical result out of range')", where);
     return r;
 }
 /* int() of a float, truncated (math.floor/ceil: of the floored value); 0 where Python raises
  * (and where the value does not fit 64 bits: a C cast would be undefined) */
 static inline int64_t prhts_int(double x, char *fault, const char *where) {
-    if (isnan(x)) { prhts_raise(fault, "ValueError: cannot convert float NaN to integer", where); return 0; }
-    if (isinf(x)) { prhts_raise(fault, "OverflowError: cannot convert float infinity to integer", where); return 0; }
-    if (!(x >= -9223372036854775808.0 && x < 9223372036854775808.0)) {
+    if (PRHTS_RARE(isnan(x))) { prhts_raise(fault, "ValueError: cannot convert float NaN to integer", where); return 0; }
+    if (PRHTS_RARE(isinf(x))) { prhts_raise(fault, "OverflowError: cannot convert float infinity to integer", where); return 0; }
+    if (PRHTS_RARE(!(x >= -9223372036854775808.0 && x < 9223372036854775808.0))) {
         prhts_raise(fault, "OverflowError: the integer does not fit 64 bits", where);
         return 0;
     }
     return (int64_t)x;
 }
 static inline double prhts_div(double a, double b, char *fault, const char *where) {
-    if (b == 0.0) prhts_raise(fault, "ZeroDivisionError: division by zero", where);
+    if (PRHTS_RARE(b == 0.0)) prhts_raise(fault, "ZeroDivisionError: division by zero", where);
     return a / b;
 }
 /* Python's float and int remainder: the sign of the divisor */
 static inline double prhts_mod_d(double a, double b, char *fault, const char *where) {
-    if (b == 0.0) prhts_raise(fault, "ZeroDivisionError: float modulo by zero", where);
+    if (PRHTS_RARE(b == 0.0)) prhts_raise(fault, "ZeroDivisionError: float modulo by zero", where);
     double r = fmod(a, b);
     if (r != 0.0) { if ((b < 0.0) != (r < 0.0)) r += b; } else r = copysign(0.0, b);
     return r;
 }
 static inline int64_t prhts_mod_l(int64_t a, int64_t b, char *fault, const char *where) {
-    if (b == 0) { prhts_raise(fault, "ZeroDivisionError: integer modulo by zero", where); return 0; }
+    if (PRHTS_RARE(b == 0)) { prhts_raise(fault, "ZeroDivisionError: integer modulo by zero", where); return 0; }
     int64_t r = a % b;
     if (r != 0 && ((r < 0) != (b < 0))) r += b;
     return r;
 }
 static inline int64_t prhts_floordiv_l(int64_t a, int64_t b, char *fault, const char *where) {
-    if (b == 0) {
+    if (PRHTS_RARE(b == 0)) {
         prhts_raise(fault, "ZeroDivisionError: integer division or modulo by zero", where);
         return 0;
     }
