@@ -39,14 +39,14 @@ def test_any_communication_step_gives_the_fine_answer(fmu_paths, fine, model, in
 def test_the_converter_off_its_operating_point_at_any_host_step(fmu_paths, scale):
     """Inputs held away from the start state's speeds (the flow stops and stays at rest;
     the clutch releases the stator): FMPy's simulate_fmu at every host step gives the
-    fine answer to 1e-3 of each output's largest value (measured: 3.2e-4 at most; before
+    fine answer to 2e-4 of each output's largest value (measured: 2.6e-5 at most; before
     the converter's events were located, 1.6 and 4e-2)."""
     path = fmu_paths["TorqueConverter"]
     start = host_steps.held_inputs(path, scale)
     fine = host_steps.fine_run(path, start=start)
     for interval in host_steps.INTERVALS:
         errors = host_steps.end_errors(path, interval, fine, start=start)
-        assert max(errors.values()) <= 1e-3, (interval, errors)
+        assert max(errors.values()) <= 2e-4, (interval, errors)
 
 
 def test_host_steps_refuses_an_unknown_input_and_a_bad_factor(fmu_paths):

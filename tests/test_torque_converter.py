@@ -118,7 +118,7 @@ def test_converter_off_its_operating_point_at_any_host_step(scale_pump, scale_tu
     """Inputs held at other speeds (pump halved: the clutch releases the stator; turbine
     tripled: the flow stops and stays at rest, held by its losses): every host step from
     1e-5 s to one step of 0.05 s gives the 1 us answer to 1e-3 of each output's value
-    (measured: 3.2e-4 at most).  Before the clutch's switches and the flow's rest were
+    (measured: 1.6e-4 at most).  Before the clutch's switches and the flow's rest were
     located and the converter's step bound was an accuracy bound, they were off by up to
     4 % (pump halved) and 160 % (turbine tripled)."""
     end = _off_operating_point(scale_pump, scale_turbine)
