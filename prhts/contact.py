@@ -23,7 +23,6 @@ from . import roots
 from ._kernel import kernel
 
 NO_CROSSING = roots.NO_CROSSING  # first_crossing's answer for a step without a contact change
-MAX_CUTS = 8  # contact changes located inside one step; more are integrated across
 MIN_FRACTION = roots.MIN_FRACTION
 
 

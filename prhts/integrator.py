@@ -6,9 +6,9 @@ The events are where the right-hand side has a kink or a jump: a mesh entering o
 leaving contact (the backlash dead zone, ``prhts.contact``), the stator's one-way
 clutch engaging or releasing (``torque_converter.clutch_switch``) and the torus flow
 coming to rest or starting from rest (``torque_converter.flow_switch``: the loss term's
-sign jumps at Q = 0).  Their indicators
-are known at both ends of a step (:func:`events`); the step is taken, and if an event
-lies inside it, taken again to the earliest event and on from it, up to MAX_CUTS times.
+sign jumps at Q = 0).  Their indicators are known at both ends of a step
+(:func:`events`); the step is taken, and if an event lies inside it, taken again to the
+earliest event and on from it, up to MAX_CUTS times.
 A clutch that engages does so at rest, and a flow that stops is at rest: the stator's
 speed, or the flow, is set to 0 at the cut (``torque_converter.motion`` then holds it).
 
@@ -26,7 +26,7 @@ from ._kernel import kernel
 from .subsystems import GEAR_TRAIN, TORQUE_CONVERTER, augmented_clocked, held
 
 SYSTEM = 2
-MAX_CUTS = contact.MAX_CUTS
+MAX_CUTS = 8  # events located inside one step; more are integrated across
 # k1..k4, the trial state; the saved state; the event indicators and their rates at both
 # ends of a step (rows 6, 7: the step's start; 8, 9: its end)
 WORK_ROWS = 10
@@ -45,7 +45,8 @@ def clock(model, t, a, b):
 
 @kernel
 def derivatives_clocked(model, c, s, t, y, a, b, dy):
-    """:func:`derivatives` given the mesh clock ``c, s`` at t (:func:`clock`)."""
+    """dy/dt of ``model`` at (t, y) into ``dy``, the mesh clock there ``c, s``
+    (:func:`clock`)."""
     if model == SYSTEM:
         system.rhs_clocked(c, s, y, a, b, dy)
     else:
@@ -118,7 +119,7 @@ def events(model, c, s, t, y, a, b, d, v):
     else:
         contact.mesh_gaps(c, s, y, a, d, v)
         w_c, w_r, w_s, w_p, w_e = gt.speeds(y, a)
-        n_st, a_free, q, rate = tc.indicators_at(y, system.n_gear_states(a), w_s, w_c, b)
+        n_st, a_free, q, rate = tc.indicators_at(y, converter_offset(model, a), w_s, w_c, b)
     k = converter_row(model, a)
     d[k] = n_st
     v[k] = a_free
@@ -130,10 +131,9 @@ def events(model, c, s, t, y, a, b, d, v):
 def first_event(model, d0, v0, d1, v1, h, step, a, b):
     """(s, reset): the earliest fraction s in (MIN_FRACTION, 1] of what is left, h, of a
     located step of length ``step`` at which an event occurs, from the indicators at its
-    start and end (:func:`events`),
-    roots.NO_CROSSING if none, 0 if the flow is at rest at the start already; and the
-    state entry that event sets to 0 (the stator's speed when the clutch engages, the
-    flow when it comes to rest), -1 if none."""
+    start and end (:func:`events`), roots.NO_CROSSING if none, 0 if the flow is at rest
+    at the start already; and the state entry that event sets to 0 (the stator's speed
+    when the clutch engages, the flow when it comes to rest), -1 if none."""
     first = roots.NO_CROSSING
     if model == GEAR_TRAIN:
         return contact.first_crossing(d0, v0, d1, v1, h, b), -1

@@ -52,7 +52,8 @@ def _record(t, y, pg, pc, row, out, rec):
 @numba.njit(**HOT)
 def advance(y, t0, dt, n_steps, record_every, pg, pc, work, row, out):
     """Advance ``y`` in place by n_steps reference steps (``integrator.located_step``:
-    RK4 cut at every contact change and clutch switch); record outputs every record_every.
+    RK4 cut at every contact change, clutch switch and flow stop); record outputs every
+    record_every.
 
     ``work``: (WORK_ROWS, y.size) scratch, ``row``: N_OUTPUTS scratch, ``out``: the record
     (n_steps // record_every + 1 rows; unused if record_every is 0).

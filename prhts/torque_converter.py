@@ -154,17 +154,6 @@ def fluid_masses(p):
 
 
 @kernel
-def free_stator(h_st, h_q, r_p, r_t, p):
-    """(dQ, dn_st) of eq. 4-7 with the stator free, given the hydraulic terms h_st, h_q
-    and the pump's and turbine's torque sums r_p, r_t."""
-    m_p, m_t, m_s, m_q = fluid_masses(p)
-    num = h_q - m_p * r_p / p[J_P] - m_t * r_t / p[J_T] - m_s * h_st / p[J_ST]
-    den = m_q - m_p * m_p / p[J_P] - m_t * m_t / p[J_T] - m_s * m_s / p[J_ST]
-    dq = num / den
-    return dq, (h_st - m_s * dq) / p[J_ST]
-
-
-@kernel
 def holds(n_st, a_free):
     """Whether the one-way clutch holds the stator: at rest (or behind it) and driven
     backwards, ``a_free`` being the acceleration the free stator would have."""
@@ -192,7 +181,11 @@ def motion(n_p, n_t, n_st, q, t_p, t_t, p):
         if not margin > 0.0:  # it stays at rest, and so does the stator
             return r_p / p[J_P], r_t / p[J_T], 0.0, 0.0, 0.0, 0.0, margin
         h_q = head - math.copysign(loss, head - x)  # it starts the way the head drives it
-    dq, dn_st = free_stator(h_st, h_q, r_p, r_t, p)
+    # free stator first
+    num = h_q - m_p * r_p / p[J_P] - m_t * r_t / p[J_T] - m_s * h_st / p[J_ST]
+    den = m_q - m_p * m_p / p[J_P] - m_t * m_t / p[J_T] - m_s * m_s / p[J_ST]
+    dq = num / den
+    dn_st = (h_st - m_s * dq) / p[J_ST]
     a_free = dn_st
     t_st = 0.0
     if holds(n_st, dn_st):  # clutch engages
@@ -267,8 +260,8 @@ def indicators_at(y, o, omega_pump, omega_turbine, p):
 def clutch_switch(n0, a0, n1, a1, h):
     """Earliest fraction s in (MIN_FRACTION, 1] of a step of length h at which the one-way
     clutch engages or releases, from the stator's speed n and free acceleration a at the
-    step's start (0) and end (1) (:func:`indicators_at`); NO_CROSSING if it holds, or runs free,
-    at both ends.
+    step's start (0) and end (1) (:func:`indicators_at`); NO_CROSSING if it holds, or
+    runs free, at both ends.
 
     A free stator coming to rest: the root of the cubic Hermite interpolant of n_st (its
     rates a0, a1 known at both ends, as for a mesh's deflection); the fluid's torque on a
@@ -300,9 +293,9 @@ def flow_switch(q0, r0, q1, r1, h, step):
     """(s, at_rest): the earliest fraction s in (MIN_FRACTION, 1] of a step of length h
     at which the torus flow reaches rest or starts from rest, from Q and its rate r at
     the step's start (0) and end (1) (:func:`indicators_at`), NO_CROSSING if neither, 0
-    if it is at rest at the start already (within MIN_FRACTION of the whole ``step`` the
-    located step is taking, of which h is what is left: FLOW_REST); and whether Q is 0 at
-    s (the integrator sets it so; :func:`motion` then decides if it stays).
+    if it is at rest at the start already (within FLOW_REST of the whole ``step`` the
+    located step is taking, of which h is what is left); and whether Q is 0 at s (the
+    integrator sets it so; :func:`motion` then decides if it stays).
 
     Where the flow meets rest it may stay there (sliding on the loss term's jump), and a
     step across it then ends wherever its last stages, on the far side, threw it: so a
@@ -477,11 +470,15 @@ def start_state(p, omega_pump, omega_turbine, y):
 
 
 @kernel
-def _kept(col, skip):
-    """The state index of column ``col`` of the Jacobian without state ``skip`` (-1: none)."""
-    if skip >= 0 and col >= skip:
-        return col + 1
-    return col
+def _kept(col, skip, skip_2):
+    """The state index of column ``col`` of the Jacobian without states ``skip`` and
+    ``skip_2`` (each -1: none; skip < skip_2)."""
+    j = col
+    if skip >= 0 and j >= skip:
+        j += 1
+    if skip_2 >= 0 and j >= skip_2:
+        j += 1
+    return j
 
 
 @kernel
@@ -509,7 +506,7 @@ def fastest_rate(y, omega_pump, omega_turbine, p, work):
     skip_q = Q if y[Q] == 0.0 else -1
     n = ns - (1 if skip >= 0 else 0) - (1 if skip_q >= 0 else 0)
     for col in range(n):
-        j = _kept(_kept(col, skip_q - 1 if skip >= 0 and skip_q >= 0 else skip_q), skip)
+        j = _kept(col, skip, skip_q)
         step = 1e-6 * max(abs(y[j]), 1e-3)
         if j == Q:
             step = min(step, 0.5 * abs(y[j]))
@@ -521,7 +518,7 @@ def fastest_rate(y, omega_pump, omega_turbine, p, work):
         rhs_at(yp, 0, omega_pump, omega_turbine, p, up, 0)
         rhs_at(ym, 0, omega_pump, omega_turbine, p, dn, 0)
         for row in range(n):
-            i = _kept(_kept(row, skip_q - 1 if skip >= 0 and skip_q >= 0 else skip_q), skip)
+            i = _kept(row, skip, skip_q)
             work[a + row][col] = (up[i] - dn[i]) / (2.0 * step)
     for _ in range(50):
         for i in range(n):
