@@ -732,8 +732,28 @@ static char *model_identifier(void)
     return out;
 }
 
+/* The value of the XML attribute `name` (given as ` name="`) in `text`, and its length in
+ * *len; NULL if there is none. */
+static const char *xml_attribute(const char *text, const char *name, size_t *len)
+{
+    const char *a = strstr(text, name);
+    const char *end = a != NULL ? strchr(a + strlen(name), '"') : NULL;
+    if (end == NULL)
+        return NULL;
+    a += strlen(name);
+    *len = (size_t)(end - a);
+    return a;
+}
+
+/* Whether the string s is the len characters at value. */
+static int is_value(const char *s, const char *value, size_t len)
+{
+    return s != NULL && strlen(s) == len && strncmp(s, value, len) == 0;
+}
+
 /* 0 if guid matches modelDescription.xml next to the resources (or it cannot be read),
- * else -1 with the expected GUID in `expected`. */
+ * else -1 with the expected GUID in `expected`, or, if the resources are those of
+ * another FMU than `identifier`, its model identifier in `other`. */
 static int check_guid(const char *resources, const char *guid, char *expected, size_t n,
                       const char *identifier, char *other, size_t n_other)
 {
@@ -756,24 +776,17 @@ static int check_guid(const char *resources, const char *guid, char *expected, s
     fclose(f);
     head[got] = '\0';
     /* resources of another FMU (the host's resource location is the fault, not the GUID) */
-    const char *m = strstr(head, " modelIdentifier=\"");
-    const char *m_end = m != NULL ? strchr(m + 18, '"') : NULL;
-    if (m_end != NULL && identifier != NULL &&
-        (strlen(identifier) != (size_t)(m_end - m - 18) ||
-         strncmp(identifier, m + 18, (size_t)(m_end - m - 18)) != 0)) {
-        snprintf(other, n_other, "%.*s", (int)(m_end - m - 18), m + 18);
+    size_t m_len, g_len;
+    const char *m = xml_attribute(head, " modelIdentifier=\"", &m_len);
+    if (m != NULL && identifier != NULL && !is_value(identifier, m, m_len)) {
+        snprintf(other, n_other, "%.*s", (int)m_len, m);
         return -1;
     }
-    const char *g = strstr(head, " guid=\"");
-    const char *end = g != NULL ? strchr(g + 7, '"') : NULL;
-    if (end == NULL)
+    const char *g = xml_attribute(head, " guid=\"", &g_len);
+    if (g == NULL)
         return missing;
-    g += 7;
-    size_t glen = (size_t)(end - g);
-    snprintf(expected, n, "%.*s", (int)glen, g);
-    if (guid != NULL && strlen(guid) == glen && strncmp(guid, g, glen) == 0)
-        return 0;
-    return -1;
+    snprintf(expected, n, "%.*s", (int)g_len, g);
+    return is_value(guid, g, g_len) ? 0 : -1;
 }
 
 static PyObject *call_attr(PyObject *obj, const char *name, PyObject *args, PyObject *kwargs);
