@@ -17,6 +17,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import c_hosts
 import numpy as np
 import pytest
 from fmpy import read_model_description
@@ -495,24 +496,7 @@ def test_native_outputs_equal_the_pythonfmu_twin_over_1000_steps(fmu_paths, nati
 
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory):
-    if shutil.which("gcc") is None:
-        pytest.skip("no gcc")
-    from fmu import export_library
-
-    exe = tmp_path_factory.mktemp("c_host") / "c_host"
-    subprocess.run(
-        [
-            "gcc",
-            "-O1",
-            f"-I{export_library.EXPORT}",
-            "-o",
-            str(exe),
-            str(HERE / "c_host.c"),
-            "-ldl",
-        ],
-        check=True,
-    )
-    return exe
+    return c_hosts.build("c_host.c", tmp_path_factory.mktemp("c_host") / "c_host", "-ldl")
 
 
 def _unpacked(path: Path, where: Path) -> tuple[Path, str, str]:

@@ -2,13 +2,12 @@
 process with a clean environment): two FMUs instantiated at the same moment from two
 threads, and a fork while another thread is in Python."""
 
-import os
 import re
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
 
+import c_hosts
 import pytest
 
 HERE = Path(__file__).resolve().parent
@@ -19,18 +18,8 @@ MODELS = ("PlanetaryGearTrain", "TorqueConverter")
 def threads_host(fmu_paths, tmp_path_factory):
     """run(mode, *models): the host in a clean environment, each model given as its
     unpacked binary, resource URI, GUID and the value reference of `compiled`."""
-    cc = shutil.which(os.environ.get("CC") or "gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    from fmu import export_library
-
     tmp = tmp_path_factory.mktemp("threads")
-    exe = tmp / "c_threads_host"
-    subprocess.run(
-        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.EXPORT}", "-o", str(exe)]
-        + [str(HERE / "c_threads_host.c"), "-ldl", "-lpthread"],
-        check=True,
-    )
+    exe = c_hosts.build("c_threads_host.c", tmp / "c_threads_host", "-ldl", "-lpthread")
     args = {}
     for model in MODELS:
         unpacked = tmp / model

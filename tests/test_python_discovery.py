@@ -14,6 +14,7 @@ import sysconfig
 import zipfile
 from pathlib import Path
 
+import c_hosts
 import pytest
 
 HERE = Path(__file__).resolve().parent
@@ -53,18 +54,8 @@ LIBPYTHONS = _libpythons()
 def host(fmu_paths, tmp_path_factory):
     """(run, where): run(env=..., hide=prefix) runs the C host on the unpacked
     TorqueConverter for 20 steps in a clean environment."""
-    cc = shutil.which(os.environ.get("CC") or "gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    from fmu import export_library
-
     tmp = tmp_path_factory.mktemp("discovery")
-    exe = tmp / "c_host"
-    subprocess.run(
-        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.EXPORT}", "-o", str(exe)]
-        + [str(HERE / "c_host.c"), "-ldl"],
-        check=True,
-    )
+    exe = c_hosts.build("c_host.c", tmp / "c_host", "-ldl")
     unpacked = tmp / "fmu"
     with zipfile.ZipFile(fmu_paths["TorqueConverter"]) as z:
         z.extractall(unpacked)

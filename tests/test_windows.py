@@ -12,6 +12,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import c_hosts
 import numpy as np
 import pytest
 from fmu_host import Host, model_description
@@ -210,11 +211,8 @@ def test_two_fmus_instantiated_at_once_from_two_threads_of_a_windows_host(fmu_pa
     if launcher is None or cc is None:
         pytest.skip("no Wine or no mingw-w64 here (./build.sh test installs both)")
     windows_python, dll = _windows_python("11")
-    exe = tmp_path / "c_threads_host.exe"
-    subprocess.run(
-        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.EXPORT}", "-o", str(exe)]
-        + [str(HERE / "c_threads_host.c"), "-static", "-lpthread"],
-        check=True,
+    exe = c_hosts.build(
+        "c_threads_host.c", tmp_path / "c_threads_host.exe", "-static", "-lpthread", cc=cc
     )
     args = []
     for model in MODELS:

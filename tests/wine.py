@@ -2,9 +2,9 @@
 
 import os
 import shutil
-import subprocess
 from pathlib import Path
 
+import c_hosts
 import pytest
 
 HERE = Path(__file__).resolve().parent
@@ -26,10 +26,4 @@ def windows_c_host(folder: Path) -> tuple[str, Path]:
     launcher, cc = wine(), export_library.windows_compiler()
     if launcher is None or cc is None:
         pytest.skip("no Wine or no mingw-w64 here (./build.sh test installs both)")
-    exe = folder / "c_host.exe"
-    subprocess.run(
-        [cc, "-O1", "-Wall", "-Wextra", f"-I{export_library.EXPORT}", "-o", str(exe)]
-        + [str(HERE / "c_host.c")],
-        check=True,
-    )
-    return launcher, exe
+    return launcher, c_hosts.build("c_host.c", folder / "c_host.exe", cc=cc)
