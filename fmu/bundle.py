@@ -38,7 +38,7 @@ CORE_MODULES = (
     "system.py",
     "packing.py",
 )
-RUNTIME_MODULES = ("slave.py", "compiled.py", "spec.py")
+RUNTIME_MODULES = ("slave.py", "equations.py", "compiled.py", "spec.py")
 
 IDENTITY_KERNEL = '''"""FMU copy: equations stay plain Python; compiled.py may compile the recorded ones."""
 

@@ -1,5 +1,5 @@
-"""Compile the FMUs' own FMI 2.0 export library (fmu/export/prhts_fmi2.c and
-python_runtime.c).
+"""Compile the PythonFMU pair's FMI 2.0 binary: the one FMI front end
+(fmu/export/fmi2Functions.c) over the Python back end (python_backend.c, python_runtime.c).
 
 The library replaces PythonFMU's prebuilt ``binaries/linux64/<model>.so`` in each FMU
 (docs/pythonfmu_faults.md says why).  It is compiled with the C compiler found here
@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 
 EXPORT = Path(__file__).resolve().parent / "export"
-SOURCE = EXPORT / "prhts_fmi2.c"
-SOURCES = [SOURCE, EXPORT / "python_runtime.c"]
+SOURCE = EXPORT / "fmi2Functions.c"
+SOURCES = [SOURCE, EXPORT / "python_backend.c", EXPORT / "python_runtime.c"]
 FLAGS = ["-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-fvisibility=hidden", "-std=gnu11"]
 EXTRA_FLAGS_ENV = "PRHTS_EXPORT_CFLAGS"  # more flags for the linux64 library (sanitizers)
 
@@ -32,7 +32,7 @@ def compiler() -> str:
             return shutil.which(candidate)
     raise ExportLibraryError(
         "no C compiler found (looked for $CC, gcc, cc): the FMUs' export library is compiled "
-        "from fmu/export/prhts_fmi2.c.  Install one, e.g. apt-get install gcc (./build.sh "
+        "from fmu/export (fmi2Functions.c).  Install one, e.g. apt-get install gcc (./build.sh "
         "does so when run as root)"
     )
 

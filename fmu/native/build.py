@@ -3,8 +3,8 @@
 Each has the variables (value references, units, start values, ranges) of its PythonFMU
 twin: its model description (fmu/model_description.py) and its C variable table come from
 their shared spec (fmu/runtime/spec.py); no PythonFMU FMU is built for it.  Its C is
-generated from the prhts equations (generate.py), with the shared FMI layer
-(fmi2Functions.c): binaries/linux64 (gcc) and, when the mingw-w64 cross compiler is there,
+generated from the prhts equations (generate.py), behind the one FMI front end
+(fmu/export/fmi2Functions.c) through the native back end (backend.c): binaries/linux64 (gcc) and, when the mingw-w64 cross compiler is there,
 binaries/win64, and the C itself in sources/ (an importer can compile it for another
 platform, e.g. macOS).  No Python at run time.
 """
@@ -26,12 +26,10 @@ from ..runtime.spec import MODELS, model_spec
 from . import generate
 
 HERE = Path(__file__).resolve().parent
-HEADERS = {
-    "model.h": HERE / "model.h",
-    **{
-        name: export_library.EXPORT / name
-        for name in ("prhts_fmi2.h", "fmi2_modes.h", "fmu_state.h")
-    },
+# the one FMI front end and its headers (fmu/export), over this back end (backend.c)
+SHARED = {
+    name: export_library.EXPORT / name
+    for name in ("fmi2Functions.c", "model.h", "prhts_fmi2.h", "fmi2_modes.h", "fmu_state.h")
 }
 # the arithmetic as numba's: no contraction into fused multiply-adds, no fast math (-O3
 # changes no result: bit-identical to -O2 and to numba, measured; 16 % faster than -O2)
@@ -43,7 +41,12 @@ GENERATOR = f"prhts {__version__} native C generated from the prhts equations (f
 
 
 GUID_TOKEN = "@PRHTS_GUID@"
-C_FILES = ("fmi2Functions.c", "model.c", "equations.c")  # compiled, and listed in <SourceFiles>
+C_FILES = (
+    "fmi2Functions.c",
+    "backend.c",
+    "model.c",
+    "equations.c",
+)  # compiled, and listed in <SourceFiles>
 
 
 class NativeBuildError(RuntimeError):
@@ -59,8 +62,8 @@ def sources(model: str, xml: bytes) -> tuple[dict, str]:
     files = {
         "equations.c": equations,
         "equations.h": header,
-        "fmi2Functions.c": (HERE / "fmi2Functions.c").read_text(),
-        **{name: path.read_text() for name, path in HEADERS.items()},
+        "backend.c": (HERE / "backend.c").read_text(),
+        **{name: path.read_text() for name, path in SHARED.items()},
     }
     digest = hashlib.sha256(xml)
     for name, text in sorted({**files, "model.c": model_c}.items()):

@@ -24,23 +24,22 @@ from prhts import gear_train as gt
 from prhts import torque_converter as tc
 from prhts.parameters import GearTrainParams, TorqueConverterParams
 
-from ..runtime.slave import TIME_TOLERANCE  # the limits both variants share
 from ..runtime.spec import (
     CALCULATED,
-    INPUT,
     MAX_SUBSTEPS,
-    OUTPUT,
-    PARAMETER,
-    SETTING,
-    START,
+    TIME_TOLERANCE,
     ModelSpec,
+    value_slots,
+    variable_table,
 )
 from .translate import DOUBLE, LONG, MAT, VEC, Translator
+
+MODEL_H = Path(__file__).resolve().parent.parent / "export" / "model.h"
 
 
 def limits() -> dict:
     """The buffer sizes of model.h (PRHTS_MAX_VALUES, ...), by name without the prefix."""
-    text = (Path(__file__).resolve().parent / "model.h").read_text()
+    text = MODEL_H.read_text()
     return {k: int(v) for k, v in re.findall(r"#define PRHTS_(\w+) (\d+)", text)}
 
 
@@ -58,7 +57,9 @@ def _check_room(model: str, spec, n_values: int, n_inputs: int, n_outputs: int) 
         need["MAX_P"] = tc.N_PARAMS
         need["MAX_Y"] = tc.N_STATES + fmu_ode.N_PORTS
     need["WORK_ROWS"] = fmu_ode.WORK_ROWS
-    short = [k for k, v in need.items() if (v > room[k] if k != "WORK_ROWS" else v != room[k])]
+    need["TOO_MANY_STEPS"] = fmu_ode.TOO_MANY_STEPS
+    exact = ("WORK_ROWS", "TOO_MANY_STEPS")
+    short = [k for k, v in need.items() if (v > room[k] if k not in exact else v != room[k])]
     if tc.RATE_ROWS > room["WORK_ROWS"]:
         short.append("the step bound's scratch rows")
     if short:
@@ -143,17 +144,6 @@ def native_identifier(spec: ModelSpec) -> str:
     return spec.identifier + "Native"
 
 
-def _check(meta_check) -> tuple[str, float, float, int]:
-    if meta_check == "positive":
-        return "CHECK_POSITIVE", 0.0, 0.0, 0
-    if meta_check == "nonnegative":
-        return "CHECK_NONNEGATIVE", 0.0, 0.0, 0
-    if meta_check == "integer":
-        return "CHECK_INTEGER", 0.0, 0.0, 0
-    lo, hi = meta_check
-    return "CHECK_RANGE", float(lo), float(hi), int(isinstance(lo, int) and isinstance(hi, int))
-
-
 # model.c, after each root it calls: an error where Python would have raised (translate.py)
 FAULTED = '    if (fault[0] != 0) {\n        snprintf(msg, len, "%s", fault);\n        return -1;\n    }\n'
 
@@ -164,35 +154,17 @@ def model_source(spec: ModelSpec, guid: str) -> str:
     ranges with their messages)."""
     model = spec.identifier
     fields = {f.name: f for f in dataclasses.fields(spec.params_class)}
-    owner = spec.params_class.__name__
     outputs = fmu_ode.OUTPUTS[spec.ode_model]
     calculated = [v for v in spec.variables if v.role == CALCULATED]
-    rows, slot, n_inputs = [], {}, 0
-    for vr, v in enumerate(spec.variables):
-        ctype = {"Real": "VAR_REAL", "Integer": "VAR_INTEGER", "Boolean": "VAR_BOOLEAN"}[v.type]
-        check, lo, hi, integer, label = "CHECK_NONE", 0.0, 0.0, 0, v.name
-        if v.role in (PARAMETER, SETTING, START):
-            role, index = "ROLE_PARAMETER", len(slot)
-            slot[v.name] = index
-            if v.role == PARAMETER:
-                check, lo, hi, integer = _check(v.check)
-                label = f"{owner}.{v.name}"
-            elif v.role == START:
-                minimum = v.minimum
-                check, lo = ("CHECK_FINITE", 0.0) if minimum is None else ("CHECK_MIN", minimum)
-        elif v.role == INPUT:
-            role, index = "ROLE_INPUT", n_inputs
-            n_inputs += 1
-            check = "CHECK_FINITE"
-        elif v.role == OUTPUT:
-            role, index = "ROLE_OUTPUT", v.index
-        else:
-            role, index = "ROLE_CALCULATED", calculated.index(v)
-        start = 0.0 if v.start is None else float(v.start)  # (calculated: no start)
-        rows.append(
-            f"    {{{vr}u, {_c_string(v.name)}, {ctype}, {role}, {index}, {_c_double(start)}, "
-            f"{check}, {_c_double(lo)}, {_c_double(hi)}, {integer}, {_c_string(label)}}},"
-        )
+    table = variable_table(spec)
+    slot = value_slots(spec)
+    n_inputs = sum(r.role == "ROLE_INPUT" for r in table)
+    rows = [
+        f"    {{{r.vr}u, {_c_string(r.name)}, {r.type}, {r.role}, {r.index}, "
+        f"{_c_double(r.start)}, {r.check}, {_c_double(r.lo)}, {_c_double(r.hi)}, "
+        f"{r.integer_bounds}, {_c_string(r.label)}}},"
+        for r in table
+    ]
     _check_room(model, spec, len(slot), n_inputs, len(outputs))
 
     def arg(name: str):
@@ -274,13 +246,13 @@ static const prhts_variable variables[] = {{
 {chr(10).join(rows)}
 }};
 
-static int start(const double *v, double *p, int64_t *n_p, double *y, int64_t *n_y, char *msg,
-                 size_t len)
+int prhts_model_start(const double *v, double *p, int64_t *n_p, double *y, int64_t *n_y,
+                      char *msg, size_t len)
 {{
     char fault[PRHTS_FAULT_LEN]; /* where Python would have raised (translate.py) */
 {body}}}
 
-static double calculated(int index, const double *p, double h_max)
+double prhts_model_calculated(int index, const double *p, double h_max)
 {{
     (void)p;
     (void)h_max;
@@ -301,7 +273,5 @@ const prhts_model prhts_model_info = {{
     {MAX_SUBSTEPS},
     {TIME_TOLERANCE!r},
     {float(fmu_ode.MAX_INTERNAL_STEPS)!r},
-    start,
-    calculated,
 }};
 """

@@ -22,6 +22,11 @@ from prhts.operating_point import solve_operating_point
 from prhts.parameters import GearTrainParams, SystemParams, TorqueConverterParams
 
 MAX_SUBSTEPS = 1000  # the least RK4 steps per doStep a host may ask for (bounded time)
+# a communication point within this fraction of max(|time|, step) of the instance's time,
+# and within half the step, is that time (a host that counts t = n h rather than adding h
+# rounds differently; the half step keeps a repeated or skipped step an error at any t/h):
+# the front end's rule (fmu/export/fmi2Functions.c, fmi2_modes.h: time_tolerance)
+TIME_TOLERANCE = 1e-9
 DEFAULT_EXPERIMENT = (0.0, 0.006, 1.5e-5)  # s: start, stop, step of either FMU alone
 
 # roles: a parameter dataclass field, a setting of the runtime (substeps, compiled), a
@@ -353,3 +358,71 @@ def _validate(spec: ModelSpec) -> None:
         for name in v.depends_on:
             if name not in inputs:
                 raise ValueError(f"output {v.name}: depends on unknown input {name}")
+
+
+# --- the front end's variable table (fmu/export/model.h: prhts_variable) -----------------------
+@dataclass(frozen=True)
+class Row:
+    """One variable as the FMI front end sees it: where its value lives (role, index) and
+    the check a value set must pass, with the name a refusal gives it (label)."""
+
+    vr: int
+    name: str
+    type: str  # VAR_REAL, VAR_INTEGER, VAR_BOOLEAN
+    role: str  # ROLE_PARAMETER (values[index]), ROLE_INPUT, ROLE_OUTPUT, ROLE_CALCULATED
+    index: int
+    start: float
+    check: str  # CHECK_NONE, CHECK_FINITE, CHECK_MIN, ...
+    lo: float
+    hi: float
+    integer_bounds: int
+    label: str
+
+
+def _row_check(meta_check) -> tuple[str, float, float, int]:
+    """A dataclass field's check as (check, lo, hi, integer bounds)."""
+    if meta_check == "positive":
+        return "CHECK_POSITIVE", 0.0, 0.0, 0
+    if meta_check == "nonnegative":
+        return "CHECK_NONNEGATIVE", 0.0, 0.0, 0
+    if meta_check == "integer":
+        return "CHECK_INTEGER", 0.0, 0.0, 0
+    lo, hi = meta_check
+    return "CHECK_RANGE", float(lo), float(hi), int(isinstance(lo, int) and isinstance(hi, int))
+
+
+def variable_table(spec: ModelSpec) -> tuple[Row, ...]:
+    """The variables of ``spec`` in value-reference order, as the front end's table: a
+    parameter, setting or start value is a slot of the parameter values, an input a slot
+    of the input holds, an output its index in fmu_ode.OUTPUTS, a calculated parameter its
+    index among them."""
+    owner = spec.params_class.__name__
+    calculated = [v for v in spec.variables if v.role == CALCULATED]
+    rows, n_values, n_inputs = [], 0, 0
+    for vr, v in enumerate(spec.variables):
+        kind = {"Real": "VAR_REAL", "Integer": "VAR_INTEGER", "Boolean": "VAR_BOOLEAN"}[v.type]
+        check, lo, hi, integer, label = "CHECK_NONE", 0.0, 0.0, 0, v.name
+        if v.role in (PARAMETER, SETTING, START):
+            role, index = "ROLE_PARAMETER", n_values
+            n_values += 1
+            if v.role == PARAMETER:
+                check, lo, hi, integer = _row_check(v.check)
+                label = f"{owner}.{v.name}"
+            elif v.role == START:
+                check, lo = ("CHECK_FINITE", 0.0) if v.minimum is None else ("CHECK_MIN", v.minimum)
+        elif v.role == INPUT:
+            role, index, check = "ROLE_INPUT", n_inputs, "CHECK_FINITE"
+            n_inputs += 1
+        elif v.role == OUTPUT:
+            role, index = "ROLE_OUTPUT", v.index
+        else:
+            role, index = "ROLE_CALCULATED", calculated.index(v)
+        start = 0.0 if v.start is None else float(v.start)  # (calculated: no start)
+        rows.append(Row(vr, v.name, kind, role, index, start, check, lo, hi, integer, label))
+    return tuple(rows)
+
+
+def value_slots(spec: ModelSpec) -> dict[str, int]:
+    """Name -> slot in the parameter values of every parameter, setting and start value."""
+    rows = variable_table(spec)
+    return {r.name: r.index for r in rows if r.role == "ROLE_PARAMETER"}

@@ -1,18 +1,17 @@
-/* fmi2Functions.c -- the FMI 2.0 Co-Simulation layer of the native prhts FMUs.
+/* fmi2Functions.c -- the one FMI 2.0 Co-Simulation front end of every prhts FMU.
  *
- * Shared by every native FMU (in the style of the Modelica Reference-FMUs): the model is
- * a generated model.c (prhts_model_info: variables, start values, range checks, start
- * state) and the equations generated from prhts/ (equations.c).  No Python anywhere.
- *
- * It behaves as the PythonFMU pair's slave (fmu/runtime/slave.py) does: the same
- * variables and checks, the first-order hold of the inputs (fmi2SetRealInputDerivatives,
- * order 1), the internal step bound (fmu_ode.max_step), FMU states that carry their mode,
- * a communication point that must be the instance's time, and an error status with a
- * log message (never a crash, never a non-finite value with fmi2OK) for anything wrong.
+ * In the style of the Modelica Reference-FMUs: this file holds every FMI rule, and a back
+ * end (model.h) only the equations: the native FMUs link the C generated from prhts/
+ * (fmu/native/backend.c), the PythonFMU pair the FMU's bundled Python (python_backend.c).
+ * Both pairs therefore follow one set of rules, word for word: the variables and their
+ * checks (the variable table), the first-order hold of the inputs
+ * (fmi2SetRealInputDerivatives, order 1), the internal step bound (fmu_ode.max_step), FMU
+ * states that carry their mode and parameters (fmu_state.h), a communication point that
+ * must be the instance's time, and an error status with a log message (never a crash,
+ * never a non-finite value with fmi2OK) for anything wrong.
  *
  * The FMI state machine is one mode per instance and, per function, a mask of the modes
- * it is allowed in (ENTER below), checked on entry: fmu/export/fmi2_modes.h, which the
- * PythonFMU pair's export library shares.
+ * it is allowed in (ENTER below), checked on entry: fmi2_modes.h.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -41,6 +40,8 @@ typedef struct {
     fmi2ComponentEnvironment env;
     int logging_on;
     int log_all; /* messages of status OK wanted: no categories, or "logAll", given */
+    const prhts_model *M; /* the back end's variable table (model.h) */
+    void *ctx;            /* the back end's context of this instance */
     int mode;
     int initialized;
     double start_time, time;
@@ -51,6 +52,9 @@ typedef struct {
     double y[PRHTS_MAX_Y], y_next[PRHTS_MAX_Y];
     int64_t n_y;
     double h_max;
+    double step_limit; /* internal steps one fmi2DoStep may take (the back end's) */
+    char note[PRHTS_FAULT_LEN]; /* what the back end said at the start (logged on exit init) */
+    int warned; /* the note is a warning */
     double work[PRHTS_WORK_ROWS * PRHTS_MAX_Y];
     double out[PRHTS_MAX_OUTPUTS], scratch[PRHTS_MAX_Y];
     /* before initialisation: the start state of the values, inputs and start time set so
@@ -63,7 +67,7 @@ typedef struct {
     State *states;
 } Instance;
 
-static const prhts_model *M = &prhts_model_info;
+static const prhts_backend *B = &prhts_equations;
 
 static void logf_(Instance *c, fmi2Status status, const char *fmt, ...)
 {
@@ -124,11 +128,11 @@ static fmi2Status fail(Instance *c, const char *function, const char *fmt, ...)
     return fmi2Error;
 }
 
-static const prhts_variable *find(unsigned int vr)
+static const prhts_variable *find(const Instance *c, unsigned int vr)
 {
-    for (int i = 0; i < M->n_variables; i++)
-        if (M->variables[i].vr == vr)
-            return &M->variables[i];
+    for (int i = 0; i < c->M->n_variables; i++)
+        if (c->M->variables[i].vr == vr)
+            return &c->M->variables[i];
     return NULL;
 }
 
@@ -186,26 +190,26 @@ static int check_value(Instance *c, const char *function, const prhts_variable *
     return 0;
 }
 
-static const char *input_name(int i)
+static const char *input_name(const Instance *c, int i)
 {
-    for (int k = 0; k < M->n_variables; k++)
-        if (M->variables[k].role == ROLE_INPUT && M->variables[k].index == i)
-            return M->variables[k].name;
+    for (int k = 0; k < c->M->n_variables; k++)
+        if (c->M->variables[k].role == ROLE_INPUT && c->M->variables[k].index == i)
+            return c->M->variables[k].name;
     return "?";
 }
 
 /* the reason if an input's value or slope is not finite (into msg), else 0 */
 static int bad_input(const Instance *c, char *msg, size_t len)
 {
-    for (int i = 0; i < M->n_inputs; i++) {
+    for (int i = 0; i < c->M->n_inputs; i++) {
         double value = c->inputs[3 * i], slope = c->inputs[3 * i + 1];
         if (!isfinite(value)) {
-            snprintf(msg, len, "input %s must be finite (got %.17g)", input_name(i), value);
+            snprintf(msg, len, "input %s must be finite (got %.17g)", input_name(c, i), value);
             return 1;
         }
         if (!isfinite(slope)) {
             snprintf(msg, len, "the derivative of input %s must be finite (got %.17g)",
-                     input_name(i), slope);
+                     input_name(c, i), slope);
             return 1;
         }
     }
@@ -218,15 +222,19 @@ static int bad_input(const Instance *c, char *msg, size_t len)
 static int start_state(Instance *c, double *p, int64_t *n_p, double *y, int64_t *n_y,
                        double *h_max, char *msg, size_t len)
 {
-    double substeps = c->values[M->substeps_slot];
-    if (!(substeps >= 1 && substeps <= M->max_substeps)) {
-        snprintf(msg, len, "substeps must be in [1, %d] (got %.17g)", M->max_substeps, substeps);
+    double substeps = c->values[c->M->substeps_slot];
+    if (!(substeps >= 1 && substeps <= c->M->max_substeps)) {
+        snprintf(msg, len, "substeps must be in [1, %d] (got %.17g)", c->M->max_substeps, substeps);
         return -1;
     }
     if (bad_input(c, msg, len))
         return -1;
-    if (M->start(c->values, p, n_p, y, n_y, msg, len) != 0)
+    int rc = B->start(c->ctx, c->values, p, n_p, y, n_y, &c->step_limit, msg, len);
+    if (rc < 0)
         return -1;
+    snprintf(c->note, sizeof c->note, "%s", msg);
+    c->warned = rc == 1;
+    msg[0] = '\0';
     for (int64_t j = 0; j < *n_y; j++)
         if (!isfinite(y[j])) {
             snprintf(msg, len, "the start state is not finite");
@@ -234,10 +242,10 @@ static int start_state(Instance *c, double *p, int64_t *n_p, double *y, int64_t 
         }
     double u[3 * PRHTS_MAX_INPUTS];
     memcpy(u, c->inputs, sizeof u);
-    for (int i = 0; i < M->n_inputs; i++)
+    for (int i = 0; i < c->M->n_inputs; i++)
         u[3 * i + 2] = c->start_time;
-    *h_max = prhts_max_step(M->ode_model, c->start_time, y, *n_y, u, 3 * M->n_inputs, p, *n_p,
-                            c->work, PRHTS_WORK_ROWS, *n_y, c->fault);
+    *h_max = B->max_step(c->ctx, c->M->ode_model, c->start_time, y, *n_y, u, 3 * c->M->n_inputs, p,
+                         *n_p, c->work, c->fault);
     if (c->fault[0] != '\0') {
         snprintf(msg, len, "the internal step bound: %s", c->fault);
         return -1;
@@ -258,10 +266,12 @@ static int initialize(Instance *c, const char *function)
         return 0;
     }
     c->time = c->start_time;
-    for (int i = 0; i < M->n_inputs; i++)
+    for (int i = 0; i < c->M->n_inputs; i++)
         c->inputs[3 * i + 2] = c->time;
     c->initialized = 1;
     c->mode = MODE_STEP_COMPLETE;
+    if (c->note[0] != '\0')
+        logf_(c, c->warned ? fmi2Warning : fmi2OK, "%s: %s", function, c->note);
     return 1;
 }
 
@@ -289,11 +299,11 @@ static int cached_start(Instance *c, const char *function, const char *name)
     }
     double u[3 * PRHTS_MAX_INPUTS];
     memcpy(u, c->inputs, sizeof u);
-    for (int i = 0; i < M->n_inputs; i++)
+    for (int i = 0; i < c->M->n_inputs; i++)
         u[3 * i + 2] = c->start_time;
-    prhts_outputs(M->ode_model, c->start_time, c->start_y, c->start_n_y, u, 3 * M->n_inputs,
-                  c->start_p, c->start_n_p, c->start_out, M->n_outputs, c->scratch, PRHTS_MAX_Y,
-                  c->fault);
+    B->outputs(c->ctx, c->M->ode_model, c->start_time, c->start_y, c->start_n_y, u,
+               3 * c->M->n_inputs, c->start_p, c->start_n_p, c->start_out, c->M->n_outputs,
+               c->scratch, c->fault);
     if (!outputs_faultless(c, function, name))
         return 0;
     c->start_ready = 1;
@@ -304,8 +314,8 @@ static int cached_start(Instance *c, const char *function, const char *name)
 static int evaluate_outputs(Instance *c, const char *function, const char *name)
 {
     if (c->initialized) {
-        prhts_outputs(M->ode_model, c->time, c->y, c->n_y, c->inputs, 3 * M->n_inputs, c->p,
-                      c->n_p, c->out, M->n_outputs, c->scratch, PRHTS_MAX_Y, c->fault);
+        B->outputs(c->ctx, c->M->ode_model, c->time, c->y, c->n_y, c->inputs, 3 * c->M->n_inputs,
+                   c->p, c->n_p, c->out, c->M->n_outputs, c->scratch, c->fault);
         return outputs_faultless(c, function, name);
     }
     if (!cached_start(c, function, name))
@@ -318,16 +328,28 @@ static int calculated(Instance *c, const char *function, const char *name, int i
                       double *value)
 {
     if (c->initialized) {
-        *value = M->calculated(index, c->p, c->h_max);
+        *value = B->calculated(c->ctx, index, c->p, c->h_max);
         return 1;
     }
     if (!cached_start(c, function, name))
         return 0;
-    *value = M->calculated(index, c->start_p, c->start_h);
+    *value = B->calculated(c->ctx, index, c->start_p, c->start_h);
     return 1;
 }
 
 /* --- inquiry and life cycle ----------------------------------------------------------------- */
+/* the start values of the parameters and inputs */
+static void defaults(Instance *c)
+{
+    for (int i = 0; i < c->M->n_variables; i++) {
+        const prhts_variable *v = &c->M->variables[i];
+        if (v->role == ROLE_PARAMETER)
+            c->values[v->index] = v->start;
+        else if (v->role == ROLE_INPUT)
+            c->inputs[3 * v->index] = v->start;
+    }
+}
+
 PRHTS_EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 PRHTS_EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
@@ -339,47 +361,50 @@ PRHTS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmu
     fmi2CallbackLogger logger = functions != NULL ? functions->logger : NULL;
     void *env = functions != NULL ? functions->componentEnvironment : NULL;
     const char *name = instanceName != NULL ? instanceName : "?";
-    (void)fmuResourceLocation;
     (void)visible;
-#define REFUSE(...)                                                                            \
-    do {                                                                                       \
-        Instance tmp;                                                                          \
-        memset(&tmp, 0, sizeof tmp);                                                           \
-        tmp.logger = logger;                                                                   \
-        tmp.env = env;                                                                         \
-        tmp.name = (char *)name;                                                               \
-        logf_(&tmp, fmi2Error, __VA_ARGS__);                                                   \
-        return NULL;                                                                           \
-    } while (0)
-    if (instanceName == NULL || instanceName[0] == '\0')
-        REFUSE("fmi2Instantiate: " NEEDS_A_NAME);
-    if (fmuType != fmi2CoSimulation)
-        REFUSE("fmi2Instantiate: %s is a Co-Simulation FMU", M->identifier);
-    if (fmuGUID == NULL || strcmp(fmuGUID, M->guid) != 0)
-        REFUSE("fmi2Instantiate: " GUID_MISMATCH, fmuGUID != NULL ? fmuGUID : "(none)", M->guid);
-    Instance *c = (Instance *)calloc(1, sizeof(Instance));
-    if (c == NULL)
-        REFUSE("fmi2Instantiate: out of memory");
-    c->name = (char *)malloc(strlen(instanceName) + 1);
-    if (c->name == NULL) {
-        free(c);
-        REFUSE("fmi2Instantiate: out of memory");
+    Instance tmp; /* (for the log until the instance exists) */
+    memset(&tmp, 0, sizeof tmp);
+    tmp.logger = logger;
+    tmp.env = env;
+    tmp.name = (char *)name;
+    tmp.logging_on = loggingOn != 0;
+    tmp.log_all = 1;
+    if (instanceName == NULL || instanceName[0] == '\0') {
+        logf_(&tmp, fmi2Error, "fmi2Instantiate: " NEEDS_A_NAME);
+        return NULL;
     }
-    strcpy(c->name, instanceName);
-#undef REFUSE
+    if (fmuType != fmi2CoSimulation) {
+        logf_(&tmp, fmi2Error, "fmi2Instantiate: this FMU is for Co-Simulation only");
+        return NULL;
+    }
+    char msg[2048] = "";
+    int fatal = 0;
+    const prhts_model *model = NULL;
+    void *ctx = B->open(fmuResourceLocation, fmuGUID, &model, &fatal, msg, sizeof msg);
+    if (ctx == NULL) {
+        logf_(&tmp, fatal ? fmi2Fatal : fmi2Error, "fmi2Instantiate: %s", msg);
+        return NULL;
+    }
+    Instance *c = (Instance *)calloc(1, sizeof(Instance));
+    char *copy = (char *)malloc(strlen(instanceName) + 1);
+    if (c == NULL || copy == NULL) {
+        free(c);
+        free(copy);
+        B->close(ctx);
+        logf_(&tmp, fmi2Error, "fmi2Instantiate: out of memory");
+        return NULL;
+    }
+    strcpy(copy, instanceName);
+    c->name = copy;
+    c->M = model;
+    c->ctx = ctx;
     c->logger = logger;
     c->env = env;
     c->logging_on = loggingOn != 0;
     c->log_all = 1;
-    for (int i = 0; i < M->n_variables; i++) {
-        const prhts_variable *v = &M->variables[i];
-        if (v->role == ROLE_PARAMETER)
-            c->values[v->index] = v->start;
-        else if (v->role == ROLE_INPUT)
-            c->inputs[3 * v->index] = v->start;
-    }
+    defaults(c);
     c->mode = MODE_INSTANTIATED;
-    logf_(c, fmi2OK, "%s (native C, generated from the prhts equations)", M->identifier);
+    logf_(c, fmi2OK, "fmi2Instantiate: %s: %s", model->identifier, msg);
     return c;
 }
 
@@ -399,6 +424,7 @@ PRHTS_EXPORT void fmi2FreeInstance(fmi2Component component)
     if (c == NULL)
         return;
     free_states(c);
+    B->close(c->ctx);
     free(c->name);
     free(c);
 }
@@ -470,6 +496,8 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
     fmi2CallbackLogger logger = c->logger;
     void *env = c->env;
     int logging_on = c->logging_on, log_all = c->log_all;
+    const prhts_model *model = c->M;
+    void *ctx = c->ctx;
     memset(c, 0, sizeof *c);
     c->states = states; /* (a host may still free or restore them) */
     c->name = name;
@@ -477,13 +505,9 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
     c->env = env;
     c->logging_on = logging_on;
     c->log_all = log_all;
-    for (int i = 0; i < M->n_variables; i++) {
-        const prhts_variable *v = &M->variables[i];
-        if (v->role == ROLE_PARAMETER)
-            c->values[v->index] = v->start;
-        else if (v->role == ROLE_INPUT)
-            c->inputs[3 * v->index] = v->start;
-    }
+    c->M = model;
+    c->ctx = ctx;
+    defaults(c);
     c->mode = MODE_INSTANTIATED;
     return fmi2OK;
 }
@@ -492,7 +516,7 @@ PRHTS_EXPORT fmi2Status fmi2Reset(fmi2Component component)
 static const prhts_variable *variable(Instance *c, const char *function, unsigned int vr,
                                       prhts_type type)
 {
-    const prhts_variable *v = find(vr);
+    const prhts_variable *v = find(c, vr);
     if (v == NULL) {
         fail(c, function, "unknown value reference %u", vr);
         return NULL;
@@ -627,7 +651,7 @@ PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueRe
     if (nvr > 0 && vr == NULL)
         return fail(c, "fmi2GetString", "%zu value references but no array", nvr);
     for (size_t i = 0; i < nvr; i++) {
-        const prhts_variable *v = find(vr[i]);
+        const prhts_variable *v = find(c, vr[i]);
         return v == NULL ? fail(c, "fmi2GetString", "unknown value reference %u", vr[i])
                          : fail(c, "fmi2GetString", "%s (value reference %u) is a %s, not a String",
                                 v->name, vr[i], type_name(v->type));
@@ -652,13 +676,13 @@ PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueR
         return fmi2Error;
     for (size_t i = 0; i < nvr; i++) {
         double x = (double)value[i];
-        const prhts_variable *v = find(vr[i]);
-        if (v != NULL && v->role == ROLE_PARAMETER && v->index == M->substeps_slot &&
-            !(x >= 1 && x <= M->max_substeps))
+        const prhts_variable *v = find(c, vr[i]);
+        if (v != NULL && v->role == ROLE_PARAMETER && v->index == c->M->substeps_slot &&
+            !(x >= 1 && x <= c->M->max_substeps))
             return fail(c, "fmi2SetInteger",
                         "substeps must be in [1, %d] (got %d): each sub-step costs four model "
                         "evaluations; use a smaller communication step instead",
-                        M->max_substeps, value[i]);
+                        c->M->max_substeps, value[i]);
         if (set_values(c, "fmi2SetInteger", &vr[i], 1, VAR_INTEGER, &x) != fmi2OK)
             return fmi2Error;
     }
@@ -687,7 +711,7 @@ PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueRe
     if (nvr > 0 && vr == NULL)
         return fail(c, "fmi2SetString", "%zu value references but no array", nvr);
     for (size_t i = 0; i < nvr; i++) {
-        const prhts_variable *v = find(vr[i]);
+        const prhts_variable *v = find(c, vr[i]);
         return v == NULL ? fail(c, "fmi2SetString", "unknown value reference %u", vr[i])
                          : fail(c, "fmi2SetString", "%s (value reference %u) is a %s, not a String",
                                 v->name, vr[i], type_name(v->type));
@@ -708,10 +732,10 @@ PRHTS_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component component,
         return fail(c, f, "%zu value references but no array", nvr);
     if (!settable(c, f, vr, nvr))
         return fmi2Error;
-    if (nvr > (size_t)M->n_inputs)
-        return fail(c, f, MORE_THAN_THE_INPUTS, nvr, M->n_inputs);
+    if (nvr > (size_t)c->M->n_inputs)
+        return fail(c, f, MORE_THAN_THE_INPUTS, nvr, c->M->n_inputs);
     for (size_t i = 0; i < nvr; i++) { /* all or nothing */
-        const prhts_variable *v = find(vr[i]);
+        const prhts_variable *v = find(c, vr[i]);
         if (v == NULL || v->role != ROLE_INPUT)
             return fail(c, f, "value reference %u is not a Real input", vr[i]);
         if (order[i] != 1)
@@ -761,7 +785,7 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
         return fail(c, f, "communication point must be finite (got %s)", shown[0]);
     }
     double gap = t - c->time;
-    if (fabs(gap) > time_tolerance(M->time_tolerance, c->time, step)) {
+    if (fabs(gap) > time_tolerance(c->M->time_tolerance, c->time, step)) {
         repr_double(shown[0], sizeof shown[0], t);
         repr_double(shown[1], sizeof shown[1], c->time);
         return fail(c, f,
@@ -772,26 +796,29 @@ PRHTS_EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentComm
     char why[300];
     if (bad_input(c, why, sizeof why))
         return fail(c, f, "%s", why);
-    int64_t substeps = (int64_t)c->values[M->substeps_slot];
-    double n = prhts_internal_steps(step, substeps, c->h_max, c->fault);
-    if (c->fault[0] != '\0')
-        return fail(c, f, "a step of %.17g s: %s", step, c->fault);
-    if (!(n <= M->max_internal_steps))
-        return fail(c, f,
-                    "a step of %.17g s needs %.3g internal RK4 steps of at most %.3g s "
-                    "(max_internal_step), more than the %.0f one fmi2DoStep may take: use "
-                    "shorter communication steps",
-                    step, n, c->h_max, M->max_internal_steps);
+    int64_t substeps = (int64_t)c->values[c->M->substeps_slot];
+    double now = c->time;
     if (gap != 0.0) { /* the host's time, within round-off: each input hold stays put */
-        for (int i = 0; i < M->n_inputs; i++)
+        for (int i = 0; i < c->M->n_inputs; i++)
             c->inputs[3 * i + 2] += gap;
         c->time = t;
     }
     memcpy(c->y_next, c->y, sizeof(double) * (size_t)c->n_y);
-    int64_t code = prhts_advance(M->ode_model, t, c->y_next, c->n_y, step, substeps, c->h_max,
-                                 c->inputs, 3 * M->n_inputs, c->p, c->n_p, c->work,
-                                 PRHTS_WORK_ROWS, c->n_y, c->fault);
-    if (c->fault[0] != '\0') { /* as the PythonFMU slave words an exception of the step */
+    int64_t code = B->advance(c->ctx, c->M->ode_model, t, c->y_next, c->n_y, step, substeps,
+                              c->h_max, c->inputs, 3 * c->M->n_inputs, c->p, c->n_p, c->work,
+                              c->fault);
+    if (code == PRHTS_TOO_MANY_STEPS && c->fault[0] == '\0') { /* refused: nothing changed */
+        for (int i = 0; gap != 0.0 && i < c->M->n_inputs; i++)
+            c->inputs[3 * i + 2] -= gap;
+        c->time = now;
+        double n = B->internal_steps(c->ctx, step, substeps, c->h_max, c->fault);
+        return fail(c, f,
+                    "a step of %.17g s needs %.3g internal RK4 steps of at most %.3g s "
+                    "(max_internal_step), more than the %.0f one fmi2DoStep may take: use "
+                    "shorter communication steps",
+                    step, n, c->h_max, c->step_limit);
+    }
+    if (c->fault[0] != '\0') { /* as Python words an exception of the step */
         c->mode = MODE_ERROR;
         return fail(c, f, "step from t = %.17g s failed: %s", t, c->fault);
     }
@@ -929,14 +956,14 @@ PRHTS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *F
     if (FMUstate == NULL)
         return fail(c, "fmi2GetFMUstate", "no place for the state (NULL)");
     state_content content = {
-        state_mode(c->mode, c->initialized), M->n_inputs, c->initialized ? (int32_t)c->n_y : 0,
-        M->n_values, c->time, c->start_time, c->initialized ? c->h_max : 0.0, c->inputs, c->y,
+        state_mode(c->mode, c->initialized), c->M->n_inputs, c->initialized ? (int32_t)c->n_y : 0,
+        c->M->n_values, c->time, c->start_time, c->initialized ? c->h_max : 0.0, c->inputs, c->y,
         c->values};
     size_t size = state_size(content.n_inputs, content.n_y, content.n_values);
     State *s = state_slot(c, "fmi2GetFMUstate", FMUstate, size);
     if (s == NULL)
         return fmi2Error;
-    state_write(s->bytes, &content, M->identifier, M->guid);
+    state_write(s->bytes, &content, c->M->identifier, c->M->guid);
     return fmi2OK;
 }
 
@@ -962,7 +989,7 @@ PRHTS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FM
     memcpy(values, st.values, n_bytes);
     /* (the instance's own parameters, as a rollback restores them: p is theirs already) */
     int repack = st.n_y > 0 && !(c->initialized && memcmp(c->values, values, n_bytes) == 0);
-    if (repack && M->start(values, p, &n_p, y, &n_y, msg, sizeof msg) != 0)
+    if (repack && B->start(c->ctx, values, p, &n_p, y, &n_y, &c->step_limit, msg, sizeof msg) < 0)
         return fail(c, f, "the FMU state's parameters: %s", msg);
     if (n_y != st.n_y)
         return fail(c, f, "the FMU state has %d states, its parameters %d", (int)st.n_y,
@@ -1053,8 +1080,8 @@ PRHTS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component,
     char why[400];
     if (serializedState == NULL || FMUstate == NULL)
         return fail(c, f, "no bytes or no place for the state (NULL)");
-    if (state_check((const unsigned char *)serializedState, size, M->identifier, M->guid,
-                    M->n_inputs, M->n_values, PRHTS_MAX_Y, why, sizeof why) != 0)
+    if (state_check((const unsigned char *)serializedState, size, c->M->identifier, c->M->guid,
+                    c->M->n_inputs, c->M->n_values, PRHTS_MAX_Y, why, sizeof why) != 0)
         return fail(c, f, "%s", why);
     State *s = state_slot(c, f, FMUstate, size); /* a live state handed in is reused */
     if (s == NULL)
