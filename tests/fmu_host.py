@@ -68,14 +68,14 @@ class Host:
     def get(self, *names):
         return self.fmu.getReal([self.vr[n] for n in names])
 
-    def slave_class(self):
-        """The slave class the export library runs (in the FMU's own package)."""
+    def package_module(self, name: str):
+        """Module ``name`` of the FMU's own package, as its Python back end imported it."""
         import sys
         from pathlib import Path
 
         resources = Path(self.fmu.unzipDirectory) / "resources"
         package = (resources / "slavemodule.txt").read_text().strip()
-        return getattr(sys.modules[f"{package}.model"], self.md.coSimulation.modelIdentifier)
+        return sys.modules[f"{package}.{name}"]
 
     def messages(self):
         return " | ".join(text for _, text in self.log)

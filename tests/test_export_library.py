@@ -118,7 +118,9 @@ def test_script_runs_once_and_the_host_path_and_imports_stay(fmu_paths):
     classes = [  # (type(o), not isinstance: a dead weak proxy in the heap would raise)
         o
         for o in gc.get_objects()
-        if issubclass(type(o), type) and o.__name__ == "PlanetaryGearTrain"
+        if issubclass(type(o), type)
+        and o.__name__ == "Equations"
+        and o.__module__.startswith("prhts_pgt_")
     ]
     assert len(classes) == 1
     assert sys.path == path_before
@@ -127,9 +129,7 @@ def test_script_runs_once_and_the_host_path_and_imports_stay(fmu_paths):
     import pythonfmu as again
 
     assert again.__file__ == api_before
-    assert classes[0].__module__.startswith("prhts_pgt_") and classes[0].__module__.endswith(
-        ".model"
-    )
+    assert classes[0].__module__.endswith(".equations")
 
 
 def test_the_package_name_is_a_hash_of_the_build(tmp_path):
@@ -149,7 +149,9 @@ def test_the_package_name_is_a_hash_of_the_build(tmp_path):
     assert names[0] != names[1]
     assert all(n.startswith(b"prhts_tc_") for n in names)
     model = next(v for k, v in first.items() if k.endswith("/model.py")).decode()
-    assert "from .operating_point import" in model and "from .slave import ModelSlave" in model
+    assert "from .slave import ModelSlave" in model
+    equations = next(v for k, v in first.items() if k.endswith("/equations.py")).decode()
+    assert "from .operating_point import" in equations
     assert "from .spec import model_spec" in model
     slave = next(v for k, v in first.items() if k.endswith("/slave.py")).decode()
     assert "from .pythonfmu import" in slave
@@ -179,10 +181,12 @@ def test_two_builds_of_one_fmu_run_their_own_code(fmu_paths, tmp_path):
                 data = f"{renamed}\n".encode()
             out.writestr(item.filename.replace(package, renamed), data)
     hosts = Host(first, "first"), Host(other, "second")
-    first_class, second_class = (h.slave_class() for h in hosts)
-    assert first_class is not second_class
-    assert "OTHER BUILD" in second_class.spec.description
-    assert "OTHER BUILD" not in first_class.spec.description
+    first_spec, second_spec = (
+        h.package_module("spec").model_spec("TorqueConverter") for h in hosts
+    )
+    assert first_spec is not second_spec
+    assert "OTHER BUILD" in second_spec.description
+    assert "OTHER BUILD" not in first_spec.description
     for h in hosts:
         h.init()
         h.fmu.doStep(0.0, 1e-5)
@@ -282,7 +286,7 @@ def test_a_python_host_runs_the_slave_in_its_own_interpreter(fmu_paths):
     its own finding (a second interpreter in one process)."""
     host = Host(fmu_paths["TorqueConverter"], "own")
     version = sys.version.split()[0]
-    assert f"the slave runs in the host's Python {version}" in host.messages()
+    assert f"the equations run in the host's Python {version}" in host.messages()
     host.close()
 
 

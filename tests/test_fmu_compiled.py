@@ -49,8 +49,8 @@ def _run(path, compiled, steps=1000):
 def test_compiled_and_plain_rk4_agree_over_1000_steps(fmu_paths, model):
     compiled, log_c = _run(fmu_paths[model], True)
     plain, log_p = _run(fmu_paths[model], False)
-    assert "do_step: compiled RK4" in log_c, log_c
-    assert "do_step: plain-Python RK4 (parameter compiled = false)" in log_p, log_p
+    assert "compiled RK4" in log_c, log_c
+    assert "plain-Python RK4 (parameter compiled = false)" in log_p, log_p
     assert np.all(np.isfinite(compiled))
     assert np.ptp(compiled[:, 0]) > 0  # the run moves: the comparison means something
     np.testing.assert_allclose(compiled, plain, rtol=1e-12, atol=0)

@@ -48,4 +48,4 @@ def test_an_interrupt_during_a_python_step_reaches_the_python_host(fmu_paths, ho
     )
     out = proc.stdout + proc.stderr
     assert proc.returncode == (0 if how == "KeyboardInterrupt" else 7), out
-    assert f"fmi2DoStep: {how}" in out, out  # (logged by the FMU as well)
+    assert f"failed: {how}" in out, out  # (logged by the FMU as well)

@@ -669,7 +669,7 @@ def test_refusals_are_errors_with_a_reason_and_the_instance_stays_usable(native_
             (lambda: h.set(zeta=0.05), "fixed parameter"),
             (lambda: h.set(tau_sun=math.nan), "tau_sun must be finite"),
             (lambda: h.fmu.setRealInputDerivatives([h.vr["tau_sun"]], [2], [1.0]), "order 1"),
-            (lambda: h.fmu.setString([h.vr["zeta"]], ["0.1"]), "not a String"),
+            (lambda: h.fmu.setString([h.vr["zeta"]], ["0.1"]), "not String"),
             (lambda: h.fmu.setReal([h.vr["x"]], [0.0]), "cannot be set"),
         ):
             with pytest.raises(FMICallException):

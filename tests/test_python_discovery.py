@@ -99,7 +99,7 @@ def test_each_libpython_named_explicitly(host, minor):
         assert f"it is Python 3.{minor}" in out and "needs 3.10 or newer" in out, out
     else:
         assert proc.returncode == 0, out
-        assert f"the slave runs in Python 3.{minor}." in out, out
+        assert f"the equations run in Python 3.{minor}." in out, out
         assert "done" in out, out
 
 
@@ -128,7 +128,7 @@ def test_the_building_python_hidden(host):
     out = proc.stdout + proc.stderr
     assert proc.returncode in (0, 1), out
     if proc.returncode == 0:
-        used = re.search(r"the slave runs in Python (\S+) from (\S+)", out)
+        used = re.search(r"the equations run in Python (\S+) from (\S+)", out)
         assert used, out
         assert not used[2].startswith(hidden), out
         assert "done" in out, out
@@ -188,7 +188,7 @@ def test_a_python_host_older_than_3_10_gets_one_clear_message(fmu_paths, tmp_pat
 def _other_prefix(host) -> str | None:
     """The prefix of a Python of another minor version than the one the clean C host
     runs the FMU in, or None."""
-    found = re.search(r"the slave runs in Python 3\.(\d+)\.", host().stdout)
+    found = re.search(r"the equations run in Python 3\.(\d+)\.", host().stdout)
     assert found, "the C host reports no Python"
     for minor, lib in sorted(LIBPYTHONS.items()):
         prefix = Path(lib).parent.parent

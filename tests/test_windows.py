@@ -186,7 +186,7 @@ def test_a_windows_host_runs_each_fmu_in_a_windows_python_like_linux64(
     python_host = windows_python + "\\python.exe" if found == "the host's" else None
     proc = wine_host(model, env, steps=200, vrs=",".join(map(str, vrs)), python_host=python_host)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    origin = proc.stdout.split("the slave runs in ")[1].splitlines()[0]
+    origin = proc.stdout.split("the equations run in ")[1].splitlines()[0]
     if python_host:
         assert origin.startswith(f"the host's Python 3.{minor}."), origin
     else:

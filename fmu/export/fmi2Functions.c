@@ -125,6 +125,7 @@ static fmi2Status fail(Instance *c, const char *function, const char *fmt, ...)
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
     logf_(c, fmi2Error, "%s: %s", function, msg);
+    B->logged(c->ctx);
     return fmi2Error;
 }
 
@@ -594,6 +595,12 @@ static fmi2Status set_values(Instance *c, const char *function, const fmi2ValueR
                         "%s is a fixed parameter: it can be set only before "
                         "fmi2ExitInitializationMode (the instance is in %s)",
                         v->name, mode_name(c->mode));
+        if (v->role == ROLE_PARAMETER && v->index == c->M->substeps_slot &&
+            !(x >= 1 && x <= c->M->max_substeps))
+            return fail(c, function,
+                        "substeps must be in [1, %d] (got %.0f): each sub-step costs four model "
+                        "evaluations; use a smaller communication step instead",
+                        c->M->max_substeps, x);
         if (!check_value(c, function, v, x))
             return fmi2Error;
         if (v->role == ROLE_PARAMETER) {
@@ -653,7 +660,7 @@ PRHTS_EXPORT fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueRe
     for (size_t i = 0; i < nvr; i++) {
         const prhts_variable *v = find(c, vr[i]);
         return v == NULL ? fail(c, "fmi2GetString", "unknown value reference %u", vr[i])
-                         : fail(c, "fmi2GetString", "%s (value reference %u) is a %s, not a String",
+                         : fail(c, "fmi2GetString", "%s (value reference %u) is of type %s, not String",
                                 v->name, vr[i], type_name(v->type));
     }
     return fmi2OK;
@@ -676,13 +683,6 @@ PRHTS_EXPORT fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueR
         return fmi2Error;
     for (size_t i = 0; i < nvr; i++) {
         double x = (double)value[i];
-        const prhts_variable *v = find(c, vr[i]);
-        if (v != NULL && v->role == ROLE_PARAMETER && v->index == c->M->substeps_slot &&
-            !(x >= 1 && x <= c->M->max_substeps))
-            return fail(c, "fmi2SetInteger",
-                        "substeps must be in [1, %d] (got %d): each sub-step costs four model "
-                        "evaluations; use a smaller communication step instead",
-                        c->M->max_substeps, value[i]);
         if (set_values(c, "fmi2SetInteger", &vr[i], 1, VAR_INTEGER, &x) != fmi2OK)
             return fmi2Error;
     }
@@ -713,7 +713,7 @@ PRHTS_EXPORT fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueRe
     for (size_t i = 0; i < nvr; i++) {
         const prhts_variable *v = find(c, vr[i]);
         return v == NULL ? fail(c, "fmi2SetString", "unknown value reference %u", vr[i])
-                         : fail(c, "fmi2SetString", "%s (value reference %u) is a %s, not a String",
+                         : fail(c, "fmi2SetString", "%s (value reference %u) is of type %s, not String",
                                 v->name, vr[i], type_name(v->type));
     }
     return fmi2OK;

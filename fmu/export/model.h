@@ -100,6 +100,10 @@ typedef struct {
                     double *scratch, char *fault);
     /* calculated parameter index from p and the internal step bound */
     double (*calculated)(void *ctx, int index, const double *p, double h_max);
+    /* after the front end has logged a failure (the Python back end raises a Python
+     * host's KeyboardInterrupt or SystemExit of the call in the host again from here on:
+     * not before, or the host's logger would meet it) */
+    void (*logged)(void *ctx);
 } prhts_backend;
 
 extern const prhts_backend prhts_equations; /* the back end this FMU is built with */

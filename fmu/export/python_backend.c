@@ -114,11 +114,23 @@ static PyGILState_STATE take_gil(void)
 /* The end of an entry point's GIL section (PyGILState_Release), with what is handed back. */
 static void release_gil(PyGILState_STATE gil)
 {
+    api.PyGILState_Release(gil);
+    calls_leave();
+}
+
+/* What is handed back is raised in the host once the front end has logged the failure
+ * (prhts_backend.logged): a pending call, which the host's interpreter runs in its main
+ * thread as the FMI call has returned. */
+static void py_logged(void *ctx)
+{
+    (void)ctx;
+    if (handed == NULL || !api.Py_IsInitialized())
+        return;
+    PyGILState_STATE gil = take_gil();
     if (handed != NULL && api.Py_AddPendingCall(raise_again, handed) != 0)
         drop_handed(); /* (the queue is full) */
     handed = NULL;
-    api.PyGILState_Release(gil);
-    calls_leave();
+    release_gil(gil);
 }
 
 /* The pending Python exception as "Type: text" (malloc'd), and clear it (handed back to a
@@ -879,6 +891,6 @@ static double py_calculated(void *ctx, int index, const double *p, double h_max)
 }
 
 const prhts_backend prhts_equations = {
-    py_open,    py_close,   py_start,     py_max_step, py_internal_steps,
-    py_advance, py_outputs, py_calculated,
+    py_open,    py_close,   py_start,      py_max_step, py_internal_steps,
+    py_advance, py_outputs, py_calculated, py_logged,
 };

@@ -82,7 +82,10 @@ static double native_calculated(void *ctx, int index, const double *p, double h_
     return prhts_model_calculated(index, p, h_max);
 }
 
+static void native_logged(void *ctx) { (void)ctx; }
+
 const prhts_backend prhts_equations = {
-    native_open,    native_close,   native_start,   native_max_step, native_internal_steps,
-    native_advance, native_outputs, native_calculated,
+    native_open,    native_close,      native_start,  native_max_step,
+    native_internal_steps, native_advance, native_outputs, native_calculated,
+    native_logged,
 };

@@ -1,8 +1,9 @@
-"""The export library's native path: with the compiled RK4, fmi2SetReal of the Real inputs,
-fmi2GetReal of the Real outputs and fmi2DoStep are served in C without entering Python.
-The results are those of the Python path; what the native path does not serve (other
-variables, bad values, failed steps, another communication point, FMU states) still reaches
-Python and behaves as before."""
+"""The PythonFMU pair's Python back end (fmu/export/python_backend.c): after
+initialisation, fmi2SetReal, fmi2SetRealInputDerivatives, fmi2GetReal and fmi2DoStep are
+served by the front end in C, calling the compiled equations directly, without entering
+Python; the results are the native twin's, bit for bit (the same equations, translated).
+The cold paths (bad values, failed steps, another communication point, FMU states) are the
+front end's, as in the native pair."""
 
 import math
 
@@ -29,40 +30,40 @@ def _drive(host, k):
     host.fmu.doStep(k * H, H)
 
 
-def _run(path, steps, native, monkeypatch):
-    """Outputs after every step; the count of Python calls of the hot methods."""
-    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
-    host = Host(path, f"native_{native}")
+def _run(path, steps, monkeypatch=None):
+    """Outputs after every step, and the count of calls into the FMU's Python after
+    initialisation (``monkeypatch`` given: counted)."""
+    host = Host(path, "hot")
     host.init()
-    cls = host.slave_class()
-    calls = {"do_step": 0, "get_real": 0, "set_real": 0, "set_real_input_derivatives": 0}
-    for name in calls:
-        original = getattr(cls, name)
+    calls = {}
+    if monkeypatch is not None:
+        cls = host.package_module("equations").Equations
+        for name in ("start", "max_step", "internal_steps", "calculated", "failure"):
+            original = getattr(cls, name)
 
-        def counted(self, *args, _name=name, _original=original):
-            calls[_name] += 1
-            return _original(self, *args)
+            def counted(*args, _name=name, _original=original):
+                calls[_name] = calls.get(_name, 0) + 1
+                return _original(*args)
 
-        monkeypatch.setattr(cls, name, counted)
+            monkeypatch.setattr(cls, name, counted)
     rows = []
     for k in range(steps):
         _drive(host, k)
         rows.append(host.get(*OUTPUTS))
-    monkeypatch.undo()
     log = host.messages()
     host.close()
     return np.array(rows), calls, log
 
 
-def test_native_path_serves_the_step_without_python_and_agrees(fmu_paths, monkeypatch):
-    native, calls_n, log_n = _run(fmu_paths[GEAR], 300, True, monkeypatch)
-    python, calls_p, log_p = _run(fmu_paths[GEAR], 300, False, monkeypatch)
-    assert "serves the Real inputs and outputs in C" in log_n, log_n
-    assert "PRHTS_FMU_NATIVE=0: called from Python" in log_p, log_p
-    assert calls_n == dict.fromkeys(calls_n, 0)
-    assert calls_p == dict.fromkeys(calls_p, 300)
-    assert np.ptp(native[:, 0]) > 0  # the run moves: the comparison means something
-    np.testing.assert_array_equal(native, python)  # the same compiled code on both paths
+def test_the_hot_calls_enter_no_python_and_equal_the_native_twin(
+    fmu_paths, native_paths, monkeypatch
+):
+    python, calls, log = _run(fmu_paths[GEAR], 300, monkeypatch)
+    native, _, _ = _run(native_paths[GEAR], 300)
+    assert "compiled RK4" in log, log
+    assert calls == {}
+    assert np.ptp(python[:, 0]) > 0  # the run moves: the comparison means something
+    np.testing.assert_array_equal(python, native)
 
 
 def _host(fmu_paths):
@@ -73,7 +74,7 @@ def _host(fmu_paths):
     return host
 
 
-def test_bad_input_is_refused_by_python_with_its_reason(fmu_paths):
+def test_bad_input_is_refused_with_its_reason(fmu_paths):
     host = _host(fmu_paths)
     with pytest.raises(FMICallException) as err:
         host.fmu.setReal([host.vr["tau_input"], host.vr["tau_sun"]], [410.0, math.nan])
@@ -84,7 +85,7 @@ def test_bad_input_is_refused_by_python_with_its_reason(fmu_paths):
     host.close()
 
 
-def test_other_variables_mixed_with_outputs_go_through_python(fmu_paths):
+def test_parameters_inputs_and_outputs_read_in_one_call(fmu_paths):
     host = _host(fmu_paths)
     host.fmu.setReal([host.vr["tau_sun"]], [-260.0])
     omega_n, tau_sun, x = host.get("omega_n", "tau_sun", "x")  # parameter, input, output
@@ -94,12 +95,11 @@ def test_other_variables_mixed_with_outputs_go_through_python(fmu_paths):
     host.close()
 
 
-def test_fmu_state_round_trip_and_wrong_communication_points(fmu_paths, monkeypatch):
-    """Restore a saved state, run again: identical, on both paths; a step from another
-    communication point than the instance's time is refused, and the instance goes on."""
+def test_fmu_state_round_trip_and_wrong_communication_points(fmu_paths):
+    """Restore a saved state, run again: identical; a step from another communication
+    point than the instance's time is refused, and the instance goes on."""
 
-    def run(native):
-        monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
+    def run():
         host = _host(fmu_paths)
         state = host.fmu.getFMUstate()
         first = []
@@ -124,13 +124,12 @@ def test_fmu_state_round_trip_and_wrong_communication_points(fmu_paths, monkeypa
         host.close()
         return np.array(first), np.array(again), np.array(after)
 
-    native, python = run(True), run(False)
-    np.testing.assert_array_equal(native[0], native[1])
-    for a, b in zip(native, python, strict=True):
-        np.testing.assert_array_equal(a, b)
+    first, again, after = run()
+    np.testing.assert_array_equal(first, again)
+    assert np.all(np.isfinite(after))
 
 
-def test_a_failing_step_is_reported_by_python(fmu_paths):
+def test_a_failing_step_is_reported(fmu_paths):
     host = _host(fmu_paths)
     host.fmu.setReal([host.vr["tau_sun"]], [1e300])  # finite, but the state overflows
     with pytest.raises(FMICallException) as err:
@@ -176,11 +175,9 @@ def test_a_state_of_another_size_or_from_before_initialization_is_refused(fmu_pa
     host.close()
 
 
-@pytest.mark.parametrize("native", [True, False])
-def test_a_serialized_state_restores_the_same_dynamics(fmu_paths, monkeypatch, native):
+def test_a_serialized_state_restores_the_same_dynamics(fmu_paths):
     """A state serialized and restored (its inputs in fmu_ode's order, docs/interop.md)
-    goes on as the instance would have without it, on either path."""
-    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
+    goes on as the instance would have without it."""
 
     def run(restore):
         host = _host(fmu_paths)
