@@ -20,7 +20,7 @@ if ! ldconfig -p | grep -q 'libtbb.so.12'; then
         echo "warning: libtbb12 is missing (the ecos interop test needs it): apt-get install libtbb12" >&2
     fi
 fi
-# the FMUs' export library (fmu/export/prhts_fmi2.c) is compiled by build-fmus: a C compiler
+# the FMUs' binaries (fmu/export/fmi2Functions.c over a back end) are compiled by build-fmus: a C compiler
 # (linux64) and the mingw-w64 cross compiler (win64); the tests run the win64 DLL under Wine
 apt_missing=()
 if ! command -v "${CC:-gcc}" >/dev/null && ! command -v cc >/dev/null; then

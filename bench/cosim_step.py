@@ -1,28 +1,22 @@
-"""Cost of one co-simulation macro step against its floor, and against the monolithic RK4.
+"""Cost of one co-simulation macro step against the monolithic RK4.
 
     python bench/cosim_step.py [--periods 100] [--repeats 5] [--ssp build/PRHTS.ssp]
+                               [--native-ssp build/PRHTS-native.ssp]
 
 * co-simulation at the master's default (extrapolation, H = T_m/16, 8 RK4 sub-steps per
-  FMU), the FMUs' RK4 compiled by numba (the default when numba is importable) with the
-  export library's native path (fmi2SetReal/GetReal/DoStep served in C, the default),
-  with it off (``PRHTS_FMU_NATIVE=0``: every call enters Python, which calls the compiled
-  RK4), and forced to plain Python (FMU parameter ``compiled = false``);
-* floor: two trivial PythonFMU slaves in FMUs with our export library, as the real ones,
-  with the same interface (the real FMUs' input,
-  input-rate and output variables, by name), the same connections and the same recorded
-  output, run by the same master the same way: the same FMI calls per macro step
-  (2 fmi2GetReal, 2 fmi2SetReal, 2 fmi2DoStep), with do_step doing nothing;
+  FMU) through the PythonFMU pair, its equations compiled by numba (the default when numba
+  is importable; the one FMI front end calls them in C, no Python per macro step), and
+  forced to plain Python (FMU parameter ``compiled = false``);
+* the same through the native pair (the same front end over the generated C);
 * monolithic: the numba RK4 reference over the same interval (8 steps per macro step).
 Each round runs every contender once (interleaved); medians over the rounds, ratios to
-the floor.
+the monolithic reference.
 """
 
 import argparse
-import os
 import statistics
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -30,71 +24,12 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
-from fmpy import read_model_description  # noqa: E402
 
 from orchestration.cosim import CoSimulation, Recorder, read_ssp, run_values  # noqa: E402
-from orchestration.cosim.ssp import Component, SystemDescription  # noqa: E402
 from prhts import SystemParams, system  # noqa: E402
 from prhts import monolithic as mono  # noqa: E402
 
 M = 16  # macro steps per mesh period: the master's default H = T_m/16
-
-TRIVIAL = """
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-
-
-class {name}(Fmi2Slave):
-    description = "interface of {model} with a do_step that does nothing: the floor"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        for n in {inputs!r}:
-            setattr(self, n, 0.0)
-            self.register_variable(Real(n, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
-        for n in {outputs!r}:
-            setattr(self, n, 0.0)
-            self.register_variable(Real(n, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
-
-    def do_step(self, t, h):
-        return True
-"""
-
-
-def floor_system(real: SystemDescription, tmp: Path) -> SystemDescription:
-    """Trivial FMUs with the interface of each component of ``real``, same connections."""
-    from pythonfmu.builder import FmuBuilder
-
-    from fmu import bundle, export_library
-    from fmu.pythonfmu_pair import install_library
-
-    library = export_library.build(tmp / "prhts_fmi2.so")
-    components = {}
-    for name, comp in real.components.items():
-        md = read_model_description(comp.source)
-        model = md.coSimulation.modelIdentifier
-        by_causality = {
-            c: [v.name for v in md.modelVariables if v.causality == c] for c in ("input", "output")
-        }
-        script = tmp / f"Floor{model}.py"
-        script.write_text(
-            textwrap.dedent(
-                TRIVIAL.format(
-                    name=f"Floor{model}",
-                    model=model,
-                    inputs=by_causality["input"],
-                    outputs=by_causality["output"],
-                )
-            )
-        )
-        fmu = FmuBuilder.build_FMU(script, dest=tmp, needsExecutionTool=False)
-        # the real FMUs' runtime and layout: the slave in a package of its own
-        source = bundle.relative_imports(script.read_text(), f"Floor{model}").encode()
-        resources = bundle.package_resources(
-            f"floor_{model.lower()}", {"__init__.py": b"", "model.py": source}
-        )
-        install_library(Path(fmu), f"Floor{model}", {"linux64": library}, resources=resources)
-        components[name] = Component(name, str(fmu))
-    return SystemDescription("floor", components, list(real.connections))
 
 
 def monolithic(params: SystemParams, macro_steps: int):
@@ -113,26 +48,12 @@ def monolithic(params: SystemParams, macro_steps: int):
     return run
 
 
-def from_python(run):
-    """``run`` with the FMUs' native path off (PRHTS_FMU_NATIVE=0, read by each instance
-    when it enters Step Complete): the export library calls into Python for every FMI
-    call, and Python calls the compiled RK4."""
-
-    def wrapped():
-        os.environ["PRHTS_FMU_NATIVE"] = "0"
-        try:
-            run()
-        finally:
-            del os.environ["PRHTS_FMU_NATIVE"]
-
-    return wrapped
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--periods", type=int, default=100)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--ssp", type=Path, default=ROOT / "build" / "PRHTS.ssp")
+    parser.add_argument("--native-ssp", type=Path, default=ROOT / "build" / "PRHTS-native.ssp")
     args = parser.parse_args()
     params = SystemParams()
     period = params.gear.mesh_period
@@ -141,43 +62,32 @@ def main() -> None:
     compiled_values = run_values(params, M)
     plain_values = {c: {**v, "compiled": False} for c, v in compiled_values.items()}
     with tempfile.TemporaryDirectory() as tmp:
-        real = read_ssp(args.ssp, Path(tmp) / "ssp")
         with (
-            CoSimulation(floor_system(real, Path(tmp))) as floor,
-            CoSimulation(real) as sim,
+            CoSimulation(read_ssp(args.ssp, Path(tmp) / "ssp")) as sim,
+            CoSimulation(read_ssp(args.native_ssp, Path(tmp) / "native")) as native,
         ):
 
-            def cosim(values):
+            def cosim(master, values):
                 def run():
                     rec = Recorder(["gear.x"], every=M)
-                    sim.run(
+                    master.run(
                         stop, period / M, algorithm="extrapolation", values=values, recorder=rec
                     )
 
                 return run
 
             contenders = {
-                # (jacobi: the trivial FMUs take no input derivatives, which extrapolation
-                # sets; the same exchange otherwise)
-                "floor: two trivial PythonFMU FMUs": lambda: floor.run(
-                    stop,
-                    period / M,
-                    algorithm="jacobi",
-                    recorder=Recorder(["gear.x"], every=M),
-                ),
-                "co-simulation, compiled RK4 in the FMUs": cosim(compiled_values),
-                "co-simulation, compiled RK4 called from Python": from_python(
-                    cosim(compiled_values)
-                ),
-                "co-simulation, plain-Python RK4 in the FMUs": cosim(plain_values),
                 "monolithic numba RK4 (8 steps per macro step)": monolithic(params, steps),
+                "co-simulation, PythonFMU pair, compiled": cosim(sim, compiled_values),
+                "co-simulation, native pair": cosim(native, compiled_values),
+                "co-simulation, PythonFMU pair, plain Python": cosim(sim, plain_values),
             }
             logs = {}
             for label, run in contenders.items():  # warm up: FMU loading, numba compile/load
                 run()
-                if label.startswith("co-simulation") and label not in logs:
+                if "PythonFMU" in label:
                     logs[label] = [
-                        text for u in sim.units.values() for _, text in u.log if "do_step:" in text
+                        text for u in sim.units.values() for _, text in u.log if "RK4" in text
                     ]
             samples = {label: [] for label in contenders}
             for _ in range(args.repeats):
@@ -186,12 +96,12 @@ def main() -> None:
                     run()
                     samples[label].append((time.perf_counter() - t0) / steps * 1e6)
     med = {label: statistics.median(s) for label, s in samples.items()}
-    floor_us = med["floor: two trivial PythonFMU FMUs"]
+    ref_us = med["monolithic numba RK4 (8 steps per macro step)"]
     print(
         f"macro step H = T_m/{M}, extrapolation, {steps} macro steps; medians of {args.repeats} interleaved rounds"
     )
     for label, us in med.items():
-        print(f"  {label:48s} {us:9.2f} us per macro step   {us / floor_us:6.2f} x floor")
+        print(f"  {label:48s} {us:9.2f} us per macro step   {us / ref_us:6.2f} x monolithic")
     for label, texts in logs.items():
         print(f"  FMU logs, {label}:")
         for text in texts:

@@ -17,7 +17,7 @@ from prhts import __version__
 from . import bundle, export_library, model_description, reproducible
 from .runtime.spec import model_spec
 
-# PythonFMU's prebuilt export binaries are replaced by ours (fmu/export/prhts_fmi2.c,
+# PythonFMU's prebuilt export binaries are replaced by ours (the one FMI front end, fmu/export/fmi2Functions.c, over its Python back end,
 # docs/pythonfmu_faults.md): binaries/linux64/<model>.so and, when the mingw-w64 cross
 # compiler is there, binaries/win64/<model>.dll, from the same sources.
 SUFFIX = {"linux64": ".so", "win64": ".dll"}

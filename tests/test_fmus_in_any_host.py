@@ -146,13 +146,13 @@ def test_input_derivatives_are_checked(fmu_paths):
     host.close()
 
 
-@pytest.mark.parametrize("native", [True, False])
-def test_a_state_restores_into_a_fresh_instance(fmu_paths, monkeypatch, native):
+@pytest.mark.parametrize("variant", ["pythonfmu", "native"])
+def test_a_state_restores_into_a_fresh_instance(request, variant):
     """A serialized Step Complete state set into a just-instantiated instance brings it to
     Step Complete at the state's time (fmusim's --initial-fmu-state-file); it goes on as
     the original does."""
-    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
-    path = fmu_paths["PlanetaryGearTrain"]
+    paths = request.getfixturevalue("fmu_paths" if variant == "pythonfmu" else "native_paths")
+    path = paths["PlanetaryGearTrain"]
     first = Host(path, "original")
     first.init()
     for k in range(10):
@@ -172,12 +172,11 @@ def test_a_state_restores_into_a_fresh_instance(fmu_paths, monkeypatch, native):
         host.close()
 
 
-@pytest.mark.parametrize("native", [True, False])
-def test_a_string_that_is_not_utf8_is_an_error_and_the_instance_stays(
-    fmu_paths, monkeypatch, native
-):
-    monkeypatch.setenv("PRHTS_FMU_NATIVE", "1" if native else "0")
-    host = Host(fmu_paths["TorqueConverter"], "strings")
+@pytest.mark.parametrize("variant", ["pythonfmu", "native"])
+def test_a_string_that_is_not_utf8_is_an_error_and_the_instance_stays(request, variant):
+    """No variable is a String: any fmi2SetString is refused before its text is read."""
+    paths = request.getfixturevalue("fmu_paths" if variant == "pythonfmu" else "native_paths")
+    host = Host(paths["TorqueConverter"], "strings")
     host.init()
     host.fmu.doStep(0.0, H)
     raw = host.fmu.dll.fmi2SetString
@@ -188,7 +187,7 @@ def test_a_string_that_is_not_utf8_is_an_error_and_the_instance_stays(
         (ctypes.c_char_p * 1)(b"\xff\xfe not UTF-8"),
     )
     assert status == 3
-    assert "not UTF-8" in host.messages()
+    assert "is of type Real, not String" in host.messages()
     host.fmu.doStep(H, H)  # the instance goes on
     host.fmu.reset()  # and resets
     host.init()

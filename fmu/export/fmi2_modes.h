@@ -1,7 +1,7 @@
 /* fmi2_modes.h -- the FMI 2.0 co-simulation state machine of the prhts FMUs.
  *
- * Shared by both FMI layers: the PythonFMU pair's export library (prhts_fmi2.c) and the
- * native pair's (fmu/native/fmi2Functions.c).  As in the Modelica Reference-FMUs, each
+ * The rules of the one FMI front end (fmi2Functions.c) of both pairs.  As in the Modelica
+ * Reference-FMUs, each
  * instance is in one mode and each function has a mask of the modes it is allowed in,
  * checked on entry; the layer, never the model code behind it, moves the instance from
  * mode to mode.  The rules of FMU states are here too: the mode a state records and the

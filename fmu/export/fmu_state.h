@@ -1,7 +1,7 @@
 /* fmu_state.h -- the one serialized FMU-state format of both pairs (docs/interop.md, "FMU
  * states: the serialized format").
  *
- * Included by both FMI layers (prhts_fmi2.c, fmu/native/fmi2Functions.c), which keep
+ * Included by both FMI layers (fmi2Functions.c, for both pairs), which keep
  * each live state in this form too: a state is its serialized bytes.  A header (magic,
  * format version, total size, CRC-32 of all that follows the checksum, mode, model
  * identifier, GUID and the counts) and a payload of doubles in the byte order of the

@@ -1,6 +1,6 @@
 /* The FMI 2.0 Co-Simulation declarations our export library needs, written from the
  * FMI 2.0 standard (types, status codes, callbacks).  Our own minimal header: it declares
- * only what prhts_fmi2.c implements. */
+ * only what fmi2Functions.c implements. */
 #ifndef PRHTS_FMI2_H
 #define PRHTS_FMI2_H
 
