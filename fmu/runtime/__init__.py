@@ -1,4 +1,5 @@
-"""The FMUs' Python runtime: the slave base class (``slave.py``), its compiled RK4
-(``compiled.py``) and each FMU's declared variables (``spec.py``).  It imports and runs in
-place, on the installed ``prhts``; each FMU carries a copy next to its copy of the physics
-core, imports made relative (``fmu/bundle.py``)."""
+"""The FMUs' Python runtime: each FMU's declared variables (``spec.py``), the equations the
+one FMI front end calls through its Python back end (``equations.py``), their numba
+compilation (``compiled.py``) and the PythonFMU slave class the FMUs are built from
+(``slave.py``).  It imports and runs in place, on the installed ``prhts``; each FMU carries
+a copy next to its copy of the physics core, imports made relative (``fmu/bundle.py``)."""
