@@ -12,23 +12,17 @@ from pathlib import Path
 
 from prhts import GearTrainParams, SystemParams, TorqueConverterParams, solve_operating_point
 from prhts.characteristic import static_characteristic
+from prhts.parameters import value_text
 
 MODEL_MD = Path(__file__).resolve().parent / "model.md"
-
-
-def _value(value, unit):
-    if isinstance(value, int):
-        return str(value)
-    text = f"{value:.6g}"
-    if unit == "rad" and value != 0.0:
-        text += f" ({math.degrees(value):.2f} deg)"
-    return text
 
 
 def parameter_table(cls) -> str:
     rows = ["| symbol in code | value | unit | meaning | why this value |", "|---|---|---|---|---|"]
     for name, default, unit, description, reason in cls.describe():
-        rows.append(f"| `{name}` | {_value(default, unit)} | {unit} | {description} | {reason} |")
+        rows.append(
+            f"| `{name}` | {value_text(default, unit)} | {unit} | {description} | {reason} |"
+        )
     return "\n".join(rows)
 
 
@@ -174,7 +168,7 @@ RANGE_REASONS = {
 
 
 def _bound(value, unit) -> str:
-    return _value(value, unit) if value != 0 else "0"
+    return value_text(value, unit) if value != 0 else "0"
 
 
 def range_table() -> str:

@@ -13,6 +13,9 @@
     prhts calibrate                             parameters against the paper's sequence (Floquet)
     prhts bifurcation-points                    Floquet bifurcation points vs a brute-force sweep
     prhts libcosim --out run.npz                the FMUs under libcosim
+    prhts plot RESULT.nc [--figure F]           a sweep's diagram again, nothing recomputed
+    prhts export RESULT.nc --csv F              a sweep's section points as CSV
+    prhts params [NAME ...]                     the model parameters: value, unit, range, meaning
 
 ``prhts COMMAND --help`` shows each command's flags with their defaults.
 """
@@ -55,6 +58,9 @@ COMMANDS = {
         "Floquet bifurcation points against a brute-force sweep",
     ),
     "libcosim": ("orchestration.interop.libcosim", "run the FMUs under libcosim"),
+    "plot": ("orchestration.plot", "re-plot a sweep's bifurcation diagram from its NetCDF"),
+    "export": ("orchestration.export", "a sweep's Poincare-section points as CSV"),
+    "params": ("orchestration.params", "every model parameter: value, unit, range, meaning"),
 }
 
 

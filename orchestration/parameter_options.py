@@ -28,7 +28,7 @@ def add_parameter_options(parser: argparse.ArgumentParser, what: str = "paramete
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help=f"{what}, by the names of docs/model.md, e.g. Omega=1.2 (repeatable)",
+        help=f"{what}, by the names prhts params lists, e.g. Omega=1.2 (repeatable)",
     )
     parser.add_argument("--params-file", metavar="FILE", help=f"JSON object of {what} (--set wins)")
 

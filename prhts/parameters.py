@@ -7,6 +7,7 @@ Plain Python (stdlib only) so that the FMUs can carry it.
 """
 
 import dataclasses
+import difflib
 import inspect
 import math
 from dataclasses import dataclass, field
@@ -47,8 +48,22 @@ def _check(owner: str, name: str, value, check) -> None:
         if integer and value != int(value):
             raise ValueError(f"{label} must be an integer (got {value})")
         if not lo <= value < hi:
-            bounds = f"an integer in [{lo}, {hi - 1}]" if integer else f"in [{lo:g}, {hi:g})"
-            raise ValueError(f"{label} must be {bounds} (got {value})")
+            raise ValueError(f"{label} must be {range_text(check)} (got {value})")
+
+
+def range_text(check) -> str:
+    """The range a field's ``check`` allows, in words: "in [0.01, 1)", "an integer in
+    [1, 12]", "> 0", ">= 0"."""
+    if check == "positive":
+        return "> 0"
+    if check == "nonnegative":
+        return ">= 0"
+    if check == "integer":
+        return "an integer >= 1"
+    lo, hi = check
+    if isinstance(lo, int) and isinstance(hi, int):
+        return f"an integer in [{lo}, {hi - 1}]"
+    return f"in [{lo:g}, {hi:g})"
 
 
 class _Validated:
@@ -589,5 +604,34 @@ class SystemParams:
             elif key in names_c:
                 conv[key] = value
             else:
-                raise ValueError(f"unknown parameter {key!r}")
+                raise ValueError(unknown_parameter(key))
         return SystemParams(self.gear.replace(**gear), self.converter.replace(**conv))
+
+
+def parameter_fields() -> list:
+    """(owner class, field) of every PRHTS parameter: the gear train's, then the converter's."""
+    return [
+        (cls, f)
+        for cls in (GearTrainParams, TorqueConverterParams)
+        for f in dataclasses.fields(cls)
+    ]
+
+
+def value_text(value, unit: str) -> str:
+    """A parameter value as docs/model.md and ``prhts params`` show it (radians with degrees)."""
+    if isinstance(value, int):
+        return str(value)
+    text = f"{value:.6g}"
+    if unit == "rad" and value != 0.0:
+        text += f" ({math.degrees(value):.2f} deg)"
+    return text
+
+
+def unknown_parameter(name: str) -> str:
+    """The message for a parameter name that is none: the closest names suggested."""
+    names = [f.name for _, f in parameter_fields()]
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
+    if not close:  # a case slip ("omega") is closer than difflib's ratio says
+        close = [n for n in names if n.lower() == name.lower()]
+    hint = f"; did you mean {' or '.join(close)}?" if close else " (prhts params lists them)"
+    return f"unknown parameter {name!r}{hint}"

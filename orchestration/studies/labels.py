@@ -23,6 +23,7 @@ from pathlib import Path
 from prhts.analysis.classify import criterion_text
 from prhts.cli_parser import Parser
 
+from ..sweeps.results import open_sweep
 from ..sweeps.store import fixed_parameters
 
 INCOMPLETE = ("failed", "pending")  # the labels of a point without a result
@@ -137,21 +138,6 @@ def criterion(attrs: dict) -> str:
     return criterion_text(int(attrs.get("lle_periods", 0)))
 
 
-def _open(path):
-    import xarray as xr
-
-    try:
-        with xr.open_dataset(path) as ds:
-            ds = ds.load()
-    except (ValueError, OSError) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ValueError(f"{path} is not a sweep results file (NetCDF): {reason}") from None
-    missing = [v for v in ("label", "lle", "k01", "value", "branch") if v not in ds.variables]
-    if missing or "parameter" not in ds.attrs:
-        raise ValueError(f"{path} is not a sweep results file (no {(missing or ['parameter'])[0]})")
-    return ds
-
-
 def _settled(ds, i: int) -> bool:
     """Whether point i's section settled (sweeps written before the flag: True)."""
     return bool(ds["settled"].values[i]) if "settled" in ds.variables else True
@@ -160,7 +146,7 @@ def _settled(ds, i: int) -> bool:
 def compare_labels(reference: str | Path, other: str | Path) -> LabelComparison:
     """Both sweeps' labels point by point; ValueError if they are not sweeps of the
     same points or the reference has no exponents."""
-    ref, oth = _open(reference), _open(other)
+    ref, oth = open_sweep(reference), open_sweep(other)
     if ref.attrs.get("parameter") != oth.attrs.get("parameter"):
         raise ValueError(
             f"the sweeps vary different parameters ({ref.attrs.get('parameter')} and "

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from prhts import GearTrainParams, SystemParams, TorqueConverterParams
+from prhts.parameters import unknown_parameter
 
 from ..cosim.master import ALGORITHMS
 from ..cosim.ssp import require_ssp
@@ -54,7 +55,7 @@ class SweepConfig:
             f.name for f in dataclasses.fields(TorqueConverterParams)
         }
         if self.parameter not in names:
-            raise CoSimulationError(f"unknown parameter {self.parameter!r}")
+            raise CoSimulationError(f"--param: {unknown_parameter(self.parameter)}")
         if not (np.isfinite(self.start) and np.isfinite(self.stop)) or not self.start < self.stop:
             raise CoSimulationError(
                 f"--range: start must be below stop (got {self.start} .. {self.stop})"
@@ -88,7 +89,7 @@ class SweepConfig:
             require_ssp(self.ssp)
         for name in self.base:
             if name not in names:
-                raise CoSimulationError(f"unknown parameter {name!r}")
+                raise CoSimulationError(f"--set: {unknown_parameter(name)}")
         if self.parameter in self.base:
             raise CoSimulationError(
                 f"--set {self.parameter} conflicts with the swept parameter {self.parameter}"
