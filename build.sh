@@ -82,6 +82,24 @@ PYEOF
     fi
 done
 
+# what the main job made and where, after the sweeps' and the label table's long output
+main_job_summary() {
+    echo
+    echo "made (./build.sh):"
+    local f
+    for f in build/fmu/*.fmu build/PRHTS.ssp build/fmu-native/*.fmu build/PRHTS-native.ssp \
+        results/Omega_sweep_cosim.nc results/Omega_sweep_monolithic.nc \
+        results/bifurcation_Omega.png results/label_agreement.txt; do
+        if [ -f "$f" ]; then
+            printf '  %-46s %s\n' "$f" "$(du -h "$f" | cut -f1)"
+        else
+            printf '  %-46s %s\n' "$f" "missing"
+        fi
+    done
+    [ -f results/label_agreement.txt ] && echo "  $(tail -n 1 results/label_agreement.txt)"
+    return 0
+}
+
 case "${1:-main}" in
     main)
         .venv/bin/python -m pip install --quiet -e ".[test]"
@@ -96,8 +114,11 @@ case "${1:-main}" in
             --figure results/bifurcation_Omega.png
         .venv/bin/prhts sweep --engine monolithic --param Omega --range 1.0 1.6 --points 41 \
             --transient 1500 --record 200 --lle 1000 --out results/Omega_sweep_monolithic.nc --replace
+        agreement=0  # (1: labels differ; the summary is printed either way)
         .venv/bin/prhts compare-labels results/Omega_sweep_monolithic.nc \
-            results/Omega_sweep_cosim.nc --out results/label_agreement.txt
+            results/Omega_sweep_cosim.nc --out results/label_agreement.txt || agreement=$?
+        main_job_summary
+        exit "$agreement"
         ;;
     test)
         # lint with the pinned ruff and import-linter (the versions the test extra pins)

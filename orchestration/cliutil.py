@@ -87,6 +87,60 @@ class Status:
             thread.join()
 
 
+def duration_text(seconds: float) -> str:
+    """A duration as a person reads it: "45 s", "3 min 05 s", "2 h 10 min"."""
+    seconds = max(0, round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    minutes, sec = divmod(seconds, 60)
+    if minutes < 60:
+        return f"{minutes} min {sec:02d} s"
+    return f"{minutes // 60} h {minutes % 60:02d} min"
+
+
+class ProgressLog:
+    """Progress of ``total`` items as plain lines on stderr, for a log file (where a
+    progress bar is not shown): at most one line every ``every`` seconds, from ``tick``
+    (called as often as the caller likes) and ``done`` (an item finished), with the count,
+    the fraction, the failures and the time left at the rate of this run's items so far.
+    ``clock``: seconds, monotonic (a test passes its own)."""
+
+    def __init__(
+        self, what: str, total: int, found: int = 0, every: float = 30.0, clock=time.monotonic
+    ):
+        self.what, self.total, self.every, self.clock = what, total, every, clock
+        self.found = self.finished = found  # found: finished before this run
+        self.failed = 0
+        self.began = self.last = clock()
+
+    def done(self, failed: bool = False) -> None:
+        self.finished += 1
+        self.failed += bool(failed)
+        self.tick()
+
+    def line(self) -> str:
+        elapsed = self.clock() - self.began
+        text = (
+            f"[{duration_text(elapsed)}] {self.what}: {self.finished} of {self.total} points "
+            f"({100 * self.finished / max(self.total, 1):.0f} %)"
+        )
+        if self.failed:
+            text += f", {self.failed} failed"
+        computed = self.finished - self.found
+        if 0 < computed and self.finished < self.total:
+            left = elapsed / computed * (self.total - self.finished)
+            text += f"; about {duration_text(left)} left"
+        return text
+
+    def tick(self) -> None:
+        if self.last is None:  # the last line is said
+            return
+        now, end = self.clock(), self.finished == self.total
+        if end or now - self.last >= self.every:
+            self.last = None if end else now
+            print(self.line(), file=sys.stderr, flush=True)
+
+
 def check_output_file(path: Path, flag: str, suffixes: tuple) -> None:
     """Fail early, with one line, on an output file that could not be written."""
     path = Path(path)

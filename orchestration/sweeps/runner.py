@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..cliutil import ProgressLog
 from ..errors import CoSimulationError
 from .config import SweepConfig
 from .point import PointResult, compute_point
@@ -13,6 +14,7 @@ from .store import ResultStore
 
 log = logging.getLogger(__name__)
 WORKER_TIMEOUT = 60  # s to wait for a first worker of an existing cluster
+LOG_EVERY = 30.0  # s between progress lines when stderr is not a terminal (docs/sweep.md)
 
 
 def connect(scheduler: str | None, workers: int | None):
@@ -105,19 +107,20 @@ def run_sweep(
     if found == total:  # nothing to compute: no cluster either
         print(f"{out}: every point is computed already, none recomputed", file=sys.stderr)
         return store.assemble(branches, attrs)
-    # progress at a terminal only (a log file gets the summary lines), from the first second:
-    # the cluster takes seconds to start
-    progress = progress and sys.stderr.isatty()
+    # progress from the first second (the cluster takes seconds to start): a bar at a
+    # terminal, a line every LOG_EVERY seconds in a log file
+    what = f"{config.parameter} sweep ({config.engine})"
+    log_lines = ProgressLog(what, total, found, LOG_EVERY) if progress else None
     if progress:
         where = f"the Dask scheduler at {scheduler}" if scheduler else "a local Dask cluster"
         print(f"{out}: {total - found} points to compute; starting {where}", file=sys.stderr)
     client, cluster = connect(scheduler, workers)
     bar = None
     try:
-        if progress:
+        if progress and sys.stderr.isatty():
             from tqdm import tqdm
 
-            bar = tqdm(total=total, desc=f"{config.parameter} sweep ({config.engine})", unit="pt")
+            bar, log_lines = tqdm(total=total, desc=what, unit="pt"), None
         futures = as_completed()
         meta = {}
 
@@ -155,7 +158,7 @@ def run_sweep(
         else:
             for branch in branches:
                 advance(branch, 0, None)
-        for future in _finished(futures, client):
+        for future in _finished(futures, client, log_lines.tick if log_lines else None):
             branch, index = meta.pop(future.key)
             try:
                 # a finished point whose worker left before its result was fetched would
@@ -171,6 +174,8 @@ def run_sweep(
             if result.label == "failed":
                 log.info("%s = %s failed: %s", config.parameter, result.value, result.error)
             store.save(branch, index, result)
+            if log_lines:
+                log_lines.done(result.label == "failed")
             if bar:
                 bar.update()
                 bar.set_postfix_str(f"{config.parameter}={result.value:.5g} {result.label}")
@@ -187,12 +192,15 @@ def run_sweep(
     return store.assemble(branches, attrs)
 
 
-def _finished(futures, client, poll: float = 0.1, check_every: float = 2.0):
-    """The futures of ``futures`` as they finish; if the cluster has had no worker for
-    WORKER_TIMEOUT seconds while points are pending, a CoSimulationError (the points
-    saved so far stay saved: re-running the same command resumes)."""
+def _finished(futures, client, tick=None, poll: float = 0.1, check_every: float = 2.0):
+    """The futures of ``futures`` as they finish (``tick()`` called while waiting); if the
+    cluster has had no worker for WORKER_TIMEOUT seconds while points are pending, a
+    CoSimulationError (the points saved so far stay saved: re-running the same command
+    resumes)."""
     idle_since, last_check = None, 0.0
     while not futures.is_empty():
+        if tick:
+            tick()
         if futures.has_ready():
             yield from futures.next_batch(block=False)
             idle_since = None
