@@ -141,7 +141,7 @@ def test_fmu_error_mid_run_keeps_partial_results(ssp, monkeypatch):
 @pytest.mark.parametrize(
     "args,expected,code",
     [
-        (["--set", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'", 2),
+        (["--set", "Omegaa=1.2"], "error: unknown parameter 'Omegaa'; did you mean Omega?", 2),
         (["--set", "zeta=-0.1"], "error: GearTrainParams.zeta must be in [0, 1) (got -0.1)", 2),
         (["--steps-per-period", "7"], "error: --steps-per-period must divide 128 (got 7)", 2),
         (["--record", "gear.nothing"], "error: gear: no variable named 'nothing'", 2),

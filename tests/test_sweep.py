@@ -182,7 +182,7 @@ def test_a_killed_sweep_loses_only_the_points_in_flight(tmp_path):
     [
         (["--range", "1.6", "1.0"], "error: --range: start must be below stop (got 1.6 .. 1.0)"),
         (["--points", "1"], "error: --points must be >= 2 (got 1)"),
-        (["--param", "Omegaa"], "error: unknown parameter 'Omegaa'"),
+        (["--param", "Omegaa"], "error: --param: unknown parameter 'Omegaa'; did you mean Omega?"),
         (
             ["--param", "zeta", "--range", "-0.01", "0.05"],
             "error: GearTrainParams.zeta must be in [0, 1) (got -0.01)",

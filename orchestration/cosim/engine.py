@@ -23,7 +23,7 @@ from ..errors import CoSimulationError
 from . import fmu_state
 from .master import CoSimulation
 from .recorder import Recorder
-from .system import CONVERTER, GEAR, run_values
+from .system import CONVERTER, GEAR, edited_start_values, run_values
 
 
 class CoSimEngine:
@@ -45,7 +45,12 @@ class CoSimEngine:
         self._owned = simulation is None
         self.sim = simulation or CoSimulation.from_ssp(self.ssp)
         try:
-            self._values = run_values(self.params, steps_per_period)
+            # the SSP's edited start values are the run's, as in any SSP tool
+            edited = edited_start_values(self.sim.system, self.ssp)
+            self._values = run_values(self.params, steps_per_period, edited)
+        except CoSimulationError:
+            self.close()
+            raise
         except ValueError as err:  # e.g. no operating point for these parameters
             self.close()
             raise CoSimulationError(str(err)) from None

@@ -20,7 +20,7 @@ from ..parameter_options import add_parameter_options, parameter_changes
 from .master import ALGORITHMS, CoSimulation
 from .recorder import Recorder
 from .ssp import require_ssp
-from .system import run_values
+from .system import edited_start_values, run_values
 
 DEFAULT_RECORD = (
     "gear.x",
@@ -112,13 +112,14 @@ def main(argv=None) -> int:
                 variables.append(needed)
         csv_path, png_path = args.out / "run.csv", args.out / "run.png"
         period = params.gear.mesh_period
-        try:
-            values = run_values(params, args.steps_per_period)
-        except (ValueError, ArithmeticError) as err:  # e.g. no operating point for these
-            raise CoSimulationError(f"no operating point: {err}") from None
         require_ssp(args.ssp)
         sim = CoSimulation.from_ssp(args.ssp)
         try:
+            try:  # the SSP's edited start values are the run's, as in any SSP tool
+                edited = edited_start_values(sim.system, args.ssp)
+                values = run_values(params, args.steps_per_period, edited)
+            except (ValueError, ArithmeticError) as err:  # e.g. no operating point for these
+                raise CoSimulationError(f"no operating point: {err}") from None
             for var in variables:
                 sim.recorded_variable(var)
             try:  # last: a refused run leaves no folder behind

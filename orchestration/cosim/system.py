@@ -6,7 +6,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from prhts import SystemParams, solve_operating_point
+from prhts import GearTrainParams, SystemParams, TorqueConverterParams, solve_operating_point
 from prhts.cli_parser import Parser
 
 from ..defaults import (
@@ -57,6 +57,7 @@ def component_values(params: SystemParams | None = None) -> dict:
 
 # each component of the PRHTS system: the model its FMU must be (either variant)
 MODELS = {GEAR: "PlanetaryGearTrain", CONVERTER: "TorqueConverter"}
+PARAMETER_CLASSES = {GEAR: GearTrainParams, CONVERTER: TorqueConverterParams}
 
 
 def check_prhts_system(system: SystemDescription, path: str | Path) -> None:
@@ -95,9 +96,19 @@ def ssp_parameters(path: str | Path) -> dict:
     """The PRHTS parameters (name -> value) that the SSP's bindings set to other than
     the defaults: an SSP is data, and a run or sweep on it starts from its values.
     CoSimulationError if the SSP is not the PRHTS system (``check_prhts_system``)."""
+    return ssp_values(path)[0]
+
+
+def ssp_values(path: str | Path) -> tuple[dict, dict]:
+    """(``ssp_parameters``, ``edited_start_values``) of the SSP at ``path``, read once."""
     with tempfile.TemporaryDirectory(prefix="prhts_ssp_") as tmp:
         system = read_ssp(path, tmp)
         check_prhts_system(system, path)
+    return bound_parameters(system), edited_start_values(system, path)
+
+
+def bound_parameters(system: SystemDescription) -> dict:
+    """The PRHTS parameters the system's bindings set to other than the defaults."""
     defaults = SystemParams()
     out = {}
     for name, group in ((GEAR, defaults.gear), (CONVERTER, defaults.converter)):
@@ -109,6 +120,29 @@ def ssp_parameters(path: str | Path) -> dict:
     return out
 
 
+def edited_start_values(system: SystemDescription, path: str | Path = "SSP") -> dict:
+    """component -> {variable: value}: the bindings of variables that are no model
+    parameter (the start values of the state and of the inputs, the FMUs' settings) whose
+    value is not what ``prhts ssp`` writes for the system's own parameters (the operating
+    point's): edited, by hand or by another tool.  An SSP tool applies them to the FMU
+    instances, and so does ``run_values``."""
+    try:
+        written = component_values(SystemParams().replace(**bound_parameters(system)))
+    except (ValueError, ArithmeticError) as err:
+        raise CoSimulationError(f"{path}: {err}") from None
+    out = {}
+    for name, comp in system.components.items():
+        parameters = {f.name for f in dataclasses.fields(PARAMETER_CLASSES[name])}
+        edited = {
+            var: value
+            for var, value in comp.parameters.items()
+            if var not in parameters and written[name].get(var) != value
+        }
+        if edited:
+            out[name] = edited
+    return out
+
+
 def with_ssp(ssp: str | Path, changes: dict) -> tuple[dict, dict]:
     """(parameter changes, where each came from): the SSP's values (``ssp_parameters``)
     under the user's ``changes`` (--set, --params-file), which win."""
@@ -117,14 +151,25 @@ def with_ssp(ssp: str | Path, changes: dict) -> tuple[dict, dict]:
     return merged, {k: ("--set" if k in changes else "ssp") for k in merged}
 
 
-def run_values(params: SystemParams, macro_per_period: int) -> dict:
-    """Component values with the FMU sub-steps matching the reference RK4 step."""
+def run_values(params: SystemParams, macro_per_period: int, edited: dict | None = None) -> dict:
+    """Component values with the FMU sub-steps matching the reference RK4 step; ``edited``
+    (``edited_start_values`` of the SSP) over them, as any SSP tool applies an SSP's start
+    values: a start value edited in the SSP is the run's.  CoSimulationError for an edited
+    ``substeps``, which the macro step sets here."""
     if REFERENCE_STEPS % macro_per_period:
         raise ValueError(f"macro steps per period must divide {REFERENCE_STEPS}")
     values = component_values(params)
     for comp in values.values():
         comp["substeps"] = REFERENCE_STEPS // macro_per_period
         comp["compiled"] = True  # the FMUs' RK4 compiled when numba is importable (the default)
+    for name, changes in (edited or {}).items():
+        substeps = values[name]["substeps"]
+        if changes.get("substeps", substeps) != substeps:
+            raise CoSimulationError(
+                f"the SSP binds {name}.substeps = {changes['substeps']}, but the RK4 steps per "
+                f"macro step follow --steps-per-period ({substeps} here): remove the binding"
+            )
+        values[name].update(changes)
     return values
 
 

@@ -179,9 +179,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _validate(args) -> tuple[dict, SystemParams, list]:
-    from ..cosim.system import with_ssp
+    from ..cosim.system import ssp_values, with_ssp
 
     changes, _ = with_ssp(args.ssp, parameter_changes(args.set, args.params_file))
+    edited = ssp_values(args.ssp)[1] if Path(args.ssp).is_file() else {}
+    if edited:  # the co-simulation would start from them, the reference cannot: refused
+        names = ", ".join(f"{c}.{v}" for c, values in edited.items() for v in values)
+        raise CoSimulationError(
+            f"{args.ssp}: start values edited in the SSP ({names}): check compares with the "
+            "monolithic reference, which starts on the operating point; use an SSP without them"
+        )
     try:
         params = SystemParams().replace(**changes)
         mono.prepare(params)  # the operating point both engines start from

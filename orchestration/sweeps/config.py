@@ -16,7 +16,7 @@ from prhts.parameters import unknown_parameter
 
 from ..cosim.master import ALGORITHMS
 from ..cosim.ssp import require_ssp
-from ..cosim.system import ssp_parameters
+from ..cosim.system import run_values, ssp_values
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from ..parameter_options import INTEGER_PARAMETERS, parameter_changes, parse_set  # noqa: F401
@@ -43,12 +43,15 @@ class SweepConfig:
     max_transient: int | None = None  # None: 5 x transient
     # the parameter values the SSP's bindings set (co-simulation): data, under ``base``
     from_ssp: dict = dataclasses.field(default_factory=dict, init=False)
+    # the start values edited in the SSP (co-simulation): the FMUs start from them
+    # (orchestration/cosim/system.py edited_start_values)
+    ssp_starts: dict = dataclasses.field(default_factory=dict, init=False)
 
     def __post_init__(self):
         if self.max_transient is None:
             self.max_transient = 5 * self.transient
         if self.engine == "cosim" and Path(self.ssp).is_file():
-            self.from_ssp = ssp_parameters(self.ssp)
+            self.from_ssp, self.ssp_starts = ssp_values(self.ssp)
 
     def validate(self) -> None:
         names = {f.name for f in dataclasses.fields(GearTrainParams)} | {
@@ -106,9 +109,16 @@ class SweepConfig:
         # fails alone, and the sweep goes on
         for value in (self.start, self.stop):
             try:
-                SystemParams().replace(**self.fixed(), **{self.parameter: self._cast(value)})
+                params = SystemParams().replace(
+                    **self.fixed(), **{self.parameter: self._cast(value)}
+                )
             except (ValueError, ArithmeticError) as err:
                 raise CoSimulationError(str(err)) from None
+        if self.ssp_starts:  # an edited start value the FMUs cannot be given: refused now
+            try:
+                run_values(params, self.steps_per_period, self.ssp_starts)
+            except (ValueError, ArithmeticError):  # (no operating point: that point fails)
+                pass
 
     def fixed(self) -> dict:
         """The parameters every point shares: the SSP's values under ``base`` (--set
@@ -153,6 +163,8 @@ class SweepConfig:
         """What makes two sweeps the same: settings, the SSP's content (not its path), and
         the code that computes a point (the model, the analysis, the engines)."""
         d = dataclasses.asdict(self)
+        if not self.ssp_starts:  # (as before there were any: earlier sweeps still resume)
+            del d["ssp_starts"]
         d["code"] = code_digest()
         d["ssp"] = (
             hashlib.sha256(Path(self.ssp).read_bytes()).hexdigest()
