@@ -79,6 +79,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="largest Lyapunov exponent over PERIODS mesh periods (0: not computed)",
     )
     p.add_argument(
+        "--section-phase",
+        type=float,
+        default=0.0,
+        metavar="FRACTION",
+        help="the Poincare section at t = (k + FRACTION) T_m, FRACTION in [0, 1) a multiple "
+        "of 1/--steps-per-period (cosim) or 1/128 (monolithic)",
+    )
+    p.add_argument(
         "--steps-per-period",
         type=int,
         default=DEFAULT_STEPS_PER_PERIOD,
@@ -164,6 +172,7 @@ def _prepare(args) -> tuple[SweepConfig, Path]:
         algorithm=args.algorithm,
         ssp=args.ssp,
         max_transient=args.max_transient,
+        section_phase=args.section_phase,
     )
     out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
     check_output_file(out, "--out", (".nc",))

@@ -100,6 +100,23 @@ class MonolithicEngine:
             return Section(np.empty(0), np.empty(0), np.empty(0))
         return Section(run.t[1:], run["x"][1:], run["x_dot"][1:])
 
+    def advance_steps(self, steps: int) -> None:
+        """Advance ``steps`` RK4 steps (1/steps_per_period of a mesh period each), unsampled:
+        moves the section's phase (``shift_phase``)."""
+        if steps < 0:
+            raise ValueError(f"steps must be >= 0 (got {steps})")
+        if steps:
+            run = monolithic.simulate(
+                self.params,
+                periods=steps / self.steps_per_period,
+                steps_per_period=self.steps_per_period,
+                record_every=steps,
+                y0=self._y,
+                t0=self._t,
+                packed=(self._pg, self._pc),
+            )
+            self._y, self._t = run.y_final, run.t_final
+
     def get_state(self) -> np.ndarray:
         return self._y.copy()
 
@@ -124,6 +141,28 @@ class MonolithicEngine:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def phase_steps(phase: float, steps_per_period: int) -> int:
+    """The engine steps a section phase (a fraction of the mesh period in [0, 1)) is;
+    ValueError unless it is a whole number of them (the section is sampled at step times,
+    never interpolated)."""
+    steps = phase * steps_per_period
+    if not (0 <= phase < 1) or abs(steps - round(steps)) > 1e-9:
+        raise ValueError(
+            f"must be in [0, 1) and a multiple of 1/{steps_per_period} of the mesh period "
+            f"(got {phase:g})"
+        )
+    return int(round(steps))
+
+
+def shift_phase(engine, phase: float) -> None:
+    """Move ``engine`` (from t = k T_m) on by ``phase`` mesh periods, so that each later
+    period's end, its section, is at t = (k + phase) T_m.  The engine has
+    ``steps_per_period`` and ``advance_steps`` (both engines do)."""
+    steps = phase_steps(phase, engine.steps_per_period)
+    if steps:
+        engine.advance_steps(steps)
 
 
 def poincare(

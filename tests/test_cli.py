@@ -38,6 +38,7 @@ BAD = {
     "sweep-scheduler-garbage": ["sweep", "--engine", "monolithic", "--scheduler", "garbage://x"],
     "sweep-out-unwritable": ["sweep", "--engine", "monolithic", "--out", "/proc/x.nc"],
     "sweep-out-directory": ["sweep", "--engine", "monolithic", "--out", "{tmp}"],
+    "sweep-section-phase": ["sweep", "--engine", "monolithic", "--section-phase", "0.3"],
     "sweep-figure-suffix": ["sweep", "--engine", "monolithic", "--figure", "{tmp}/x.txt"],
     # run
     "run-unknown-param": ["run", "--set", "Omegaa=1.2"],

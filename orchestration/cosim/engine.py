@@ -85,6 +85,13 @@ class CoSimEngine:
         t, values = rec.arrays()
         return Section(t, values["gear.x"], values["gear.x_dot"])
 
+    def advance_steps(self, steps: int) -> None:
+        """Advance ``steps`` macro steps, unsampled (``prhts.engine.shift_phase``)."""
+        if steps < 0:
+            raise ValueError(f"steps must be >= 0 (got {steps})")
+        self._known = None
+        self.sim.advance(steps, None)
+
     # --- state --------------------------------------------------------------------------
     def _documents(self) -> dict:
         return {name: fmu_state.decode(blob) for name, blob in self.sim.snapshots().items()}

@@ -64,6 +64,7 @@ def _settings_text(attrs: dict) -> str:
     parts.append(
         f"{attrs.get('engine')}, {'fresh starts' if starts == 'none' else 'continuation ' + starts}, "
         f"transient ≥ {attrs.get('transient')} periods, {attrs.get('record')} section points"
+        + (f" at phase {float(attrs['section_phase']):g} T_m" if "section_phase" in attrs else "")
     )
     return "; ".join(parts)
 

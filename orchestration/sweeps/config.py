@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from prhts import GearTrainParams, SystemParams, TorqueConverterParams
+from prhts.engine import phase_steps
 from prhts.parameters import unknown_parameter
 
 from ..cosim.master import ALGORITHMS
@@ -41,6 +42,7 @@ class SweepConfig:
     algorithm: str = DEFAULT_ALGORITHM
     ssp: str = DEFAULT_SSP
     max_transient: int | None = None  # None: 5 x transient
+    section_phase: float = 0.0  # the Poincaré section at t = (k + section_phase) T_m
     # the parameter values the SSP's bindings set (co-simulation): data, under ``base``
     from_ssp: dict = dataclasses.field(default_factory=dict, init=False)
     # the start values edited in the SSP (co-simulation): the FMUs start from them
@@ -86,6 +88,11 @@ class SweepConfig:
             raise CoSimulationError(
                 f"--steps-per-period must divide {REFERENCE_STEPS} (got {self.steps_per_period})"
             )
+        steps = REFERENCE_STEPS if self.engine == "monolithic" else self.steps_per_period
+        try:
+            phase_steps(self.section_phase, steps)
+        except (ValueError, TypeError) as err:  # (cosim: of --steps-per-period)
+            raise CoSimulationError(f"--section-phase {err}") from None
         if self.algorithm not in ALGORITHMS:
             raise CoSimulationError(f"unknown algorithm {self.algorithm!r}")
         if self.engine == "cosim":
@@ -157,14 +164,19 @@ class SweepConfig:
             self.algorithm,
             str(Path(self.ssp).resolve()),
             self.max_transient,
+            self.section_phase,
         )
 
     def manifest(self) -> dict:
         """What makes two sweeps the same: settings, the SSP's content (not its path), and
         the code that computes a point (the model, the analysis, the engines)."""
         d = dataclasses.asdict(self)
-        if not self.ssp_starts:  # (as before there were any: earlier sweeps still resume)
+        # settings added later are the identity only when not at their default (which is
+        # what every sweep before them computed): earlier sweeps still resume
+        if not self.ssp_starts:
             del d["ssp_starts"]
+        if not self.section_phase:
+            del d["section_phase"]
         d["code"] = code_digest()
         d["ssp"] = (
             hashlib.sha256(Path(self.ssp).read_bytes()).hexdigest()

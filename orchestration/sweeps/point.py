@@ -17,7 +17,7 @@ from prhts.analysis import classify
 from prhts.analysis.floquet import attracting_orbit
 from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.analysis.settle import settle
-from prhts.engine import Engine, MonolithicEngine
+from prhts.engine import Engine, MonolithicEngine, phase_steps, shift_phase
 
 from ..defaults import REFERENCE_STEPS
 
@@ -39,6 +39,7 @@ class PointSpec:
     algorithm: str
     ssp: str
     max_transient: int = 0  # the transient extends until the section settles, up to this
+    section_phase: float = 0.0  # the section at t = (k + section_phase) T_m
 
     def params(self) -> SystemParams:
         return SystemParams().replace(**dict(self.base), **{self.parameter: self.value})
@@ -109,12 +110,26 @@ def make_engine(spec: PointSpec, params: SystemParams) -> Engine:
     )
 
 
+def _at_period_start(params: SystemParams, y: np.ndarray, spec: PointSpec) -> np.ndarray:
+    """The monolithic state ``y`` of the section at ``spec.section_phase`` carried on to
+    the next t = k T_m, where the Floquet shooting's period map starts (an orbit of the
+    one section is an orbit of the other, of the same period)."""
+    if not spec.section_phase:
+        return y
+    engine = MonolithicEngine(params, REFERENCE_STEPS)
+    shift_phase(engine, spec.section_phase)  # to t = phase T_m, then its state is y
+    engine.set_state(y)
+    engine.advance_steps(REFERENCE_STEPS - phase_steps(spec.section_phase, REFERENCE_STEPS))
+    return engine.get_state()
+
+
 def compute_point(spec: PointSpec, start: dict | None = None) -> PointResult:
     """Run one point; never raises: a failure comes back as label 'failed' + error."""
     began = time.perf_counter()
     try:
         params = spec.params()
         engine = make_engine(spec, params)
+        shift_phase(engine, spec.section_phase)
         run = settle(
             engine,
             spec.transient,
@@ -133,7 +148,7 @@ def compute_point(spec: PointSpec, start: dict | None = None) -> PointResult:
         c = classify(sec.x, sec.x_dot, lle)
         settled, settled_by = run.settled, "window" if run.settled else ""
         if not settled and spec.engine == "monolithic" and c.period > 0:
-            orbit = attracting_orbit(params, final, c.period)
+            orbit = attracting_orbit(params, _at_period_start(params, final, spec), c.period)
             if orbit is not None:
                 c = dataclasses.replace(
                     c,

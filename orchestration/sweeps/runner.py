@@ -92,7 +92,8 @@ def run_sweep(
     attrs = {
         **manifest,
         "title": f"PRHTS bifurcation sweep of {config.parameter}",
-        "section": "stroboscopic, once per mesh period, at t = k T_m",
+        "section": "stroboscopic, once per mesh period, at t = "
+        + (f"(k + {config.section_phase:g}) T_m" if config.section_phase else "k T_m"),
     }
     # every part is read once: (branch, index) -> the finished point
     finished = {
