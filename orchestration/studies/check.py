@@ -438,6 +438,21 @@ def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[C
     return report, {"mono": sec_m, "cosim": sec_c, "tail": tuple(tail)}
 
 
+def check(parameters: dict | None = None, **options) -> CheckReport:
+    """``prhts check`` from Python: the co-simulation against the monolithic reference at
+    ``parameters`` (name -> value, over the SSP's), ``options`` the command's by their
+    Python names (``transient=800``, ``ssp="build/PRHTS.ssp"``, ``tol_section=0.01``, ...;
+    the rest at the command's defaults).  CoSimulationError for bad input."""
+    args = build_parser().parse_args([])
+    for name, value in options.items():
+        if name in ("set", "params_file", "out") or not hasattr(args, name):
+            raise TypeError(f"check() has no option {name!r}")
+        setattr(args, name, value)
+    args.set, args.no_progress = [f"{k}={v}" for k, v in (parameters or {}).items()], True
+    changes, params, steps = _validate(args)
+    return run_check(args, changes, params, steps)[0]
+
+
 # --- output -------------------------------------------------------------------------------
 def _motion(c: dict) -> str:
     lam = "" if math.isnan(c["lle"]) else f", lambda = {c['lle']:+.4f} per tau"
