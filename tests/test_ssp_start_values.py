@@ -108,7 +108,8 @@ def test_the_edited_start_values_are_part_of_the_sweeps_identity_only_when_there
     assert "ssp_starts" not in default  # a sweep of an unedited SSP: the identity it had
     assert edited["ssp_starts"] == {CONVERTER: {"omega_pump_start": ssps["slow"]}}
     assert set(edited) - set(default) == {"ssp_starts"}
-    assert {f.name for f in dataclasses.fields(SweepConfig)} - set(default) == {"ssp_starts"}
+    left_out = {f.name for f in dataclasses.fields(SweepConfig)} - set(default)
+    assert left_out == {"ssp_starts", "section_phase"}  # (at their defaults: not the identity)
 
 
 def test_what_cannot_be_honoured_is_refused_in_one_line(ssps, capsys):
