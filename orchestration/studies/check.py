@@ -179,9 +179,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _validate(args) -> tuple[dict, SystemParams, list]:
-    from ..cosim.system import with_ssp
+    from ..cosim.system import ssp_values, with_ssp
 
     changes, _ = with_ssp(args.ssp, parameter_changes(args.set, args.params_file))
+    edited = ssp_values(args.ssp)[1] if Path(args.ssp).is_file() else {}
+    if edited:  # the co-simulation would start from them, the reference cannot: refused
+        names = ", ".join(f"{c}.{v}" for c, values in edited.items() for v in values)
+        raise CoSimulationError(
+            f"{args.ssp}: start values edited in the SSP ({names}): check compares with the "
+            "monolithic reference, which starts on the operating point; use an SSP without them"
+        )
     try:
         params = SystemParams().replace(**changes)
         mono.prepare(params)  # the operating point both engines start from
@@ -429,6 +436,21 @@ def run_check(args, changes: dict, params: SystemParams, steps: list) -> tuple[C
         time.perf_counter() - began,
     )
     return report, {"mono": sec_m, "cosim": sec_c, "tail": tuple(tail)}
+
+
+def check(parameters: dict | None = None, **options) -> CheckReport:
+    """``prhts check`` from Python: the co-simulation against the monolithic reference at
+    ``parameters`` (name -> value, over the SSP's), ``options`` the command's by their
+    Python names (``transient=800``, ``ssp="build/PRHTS.ssp"``, ``tol_section=0.01``, ...;
+    the rest at the command's defaults).  CoSimulationError for bad input."""
+    args = build_parser().parse_args([])
+    for name, value in options.items():
+        if name in ("set", "params_file", "out") or not hasattr(args, name):
+            raise TypeError(f"check() has no option {name!r}")
+        setattr(args, name, value)
+    args.set, args.no_progress = [f"{k}={v}" for k, v in (parameters or {}).items()], True
+    changes, params, steps = _validate(args)
+    return run_check(args, changes, params, steps)[0]
 
 
 # --- output -------------------------------------------------------------------------------

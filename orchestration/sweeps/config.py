@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from prhts import GearTrainParams, SystemParams, TorqueConverterParams
+from prhts.engine import phase_steps
+from prhts.parameters import unknown_parameter
 
 from ..cosim.master import ALGORITHMS
 from ..cosim.ssp import require_ssp
-from ..cosim.system import ssp_parameters
+from ..cosim.system import run_values, ssp_values
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
 from ..parameter_options import INTEGER_PARAMETERS, parameter_changes, parse_set  # noqa: F401
@@ -40,21 +42,25 @@ class SweepConfig:
     algorithm: str = DEFAULT_ALGORITHM
     ssp: str = DEFAULT_SSP
     max_transient: int | None = None  # None: 5 x transient
+    section_phase: float = 0.0  # the Poincaré section at t = (k + section_phase) T_m
     # the parameter values the SSP's bindings set (co-simulation): data, under ``base``
     from_ssp: dict = dataclasses.field(default_factory=dict, init=False)
+    # the start values edited in the SSP (co-simulation): the FMUs start from them
+    # (orchestration/cosim/system.py edited_start_values)
+    ssp_starts: dict = dataclasses.field(default_factory=dict, init=False)
 
     def __post_init__(self):
         if self.max_transient is None:
             self.max_transient = 5 * self.transient
         if self.engine == "cosim" and Path(self.ssp).is_file():
-            self.from_ssp = ssp_parameters(self.ssp)
+            self.from_ssp, self.ssp_starts = ssp_values(self.ssp)
 
     def validate(self) -> None:
         names = {f.name for f in dataclasses.fields(GearTrainParams)} | {
             f.name for f in dataclasses.fields(TorqueConverterParams)
         }
         if self.parameter not in names:
-            raise CoSimulationError(f"unknown parameter {self.parameter!r}")
+            raise CoSimulationError(f"--param: {unknown_parameter(self.parameter)}")
         if not (np.isfinite(self.start) and np.isfinite(self.stop)) or not self.start < self.stop:
             raise CoSimulationError(
                 f"--range: start must be below stop (got {self.start} .. {self.stop})"
@@ -82,13 +88,18 @@ class SweepConfig:
             raise CoSimulationError(
                 f"--steps-per-period must divide {REFERENCE_STEPS} (got {self.steps_per_period})"
             )
+        steps = REFERENCE_STEPS if self.engine == "monolithic" else self.steps_per_period
+        try:
+            phase_steps(self.section_phase, steps)
+        except (ValueError, TypeError) as err:  # (cosim: of --steps-per-period)
+            raise CoSimulationError(f"--section-phase {err}") from None
         if self.algorithm not in ALGORITHMS:
             raise CoSimulationError(f"unknown algorithm {self.algorithm!r}")
         if self.engine == "cosim":
             require_ssp(self.ssp)
         for name in self.base:
             if name not in names:
-                raise CoSimulationError(f"unknown parameter {name!r}")
+                raise CoSimulationError(f"--set: {unknown_parameter(name)}")
         if self.parameter in self.base:
             raise CoSimulationError(
                 f"--set {self.parameter} conflicts with the swept parameter {self.parameter}"
@@ -105,9 +116,16 @@ class SweepConfig:
         # fails alone, and the sweep goes on
         for value in (self.start, self.stop):
             try:
-                SystemParams().replace(**self.fixed(), **{self.parameter: self._cast(value)})
+                params = SystemParams().replace(
+                    **self.fixed(), **{self.parameter: self._cast(value)}
+                )
             except (ValueError, ArithmeticError) as err:
                 raise CoSimulationError(str(err)) from None
+        if self.ssp_starts:  # an edited start value the FMUs cannot be given: refused now
+            try:
+                run_values(params, self.steps_per_period, self.ssp_starts)
+            except (ValueError, ArithmeticError):  # (no operating point: that point fails)
+                pass
 
     def fixed(self) -> dict:
         """The parameters every point shares: the SSP's values under ``base`` (--set
@@ -146,12 +164,19 @@ class SweepConfig:
             self.algorithm,
             str(Path(self.ssp).resolve()),
             self.max_transient,
+            self.section_phase,
         )
 
     def manifest(self) -> dict:
         """What makes two sweeps the same: settings, the SSP's content (not its path), and
         the code that computes a point (the model, the analysis, the engines)."""
         d = dataclasses.asdict(self)
+        # settings added later are the identity only when not at their default (which is
+        # what every sweep before them computed): earlier sweeps still resume
+        if not self.ssp_starts:
+            del d["ssp_starts"]
+        if not self.section_phase:
+            del d["section_phase"]
         d["code"] = code_digest()
         d["ssp"] = (
             hashlib.sha256(Path(self.ssp).read_bytes()).hexdigest()
