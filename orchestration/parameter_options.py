@@ -21,6 +21,23 @@ INTEGER_PARAMETERS = {
 }
 
 
+def default_values() -> dict:
+    """Every parameter's default by name (docs/model.md); a name in both parts is the gear
+    train's, as ``SystemParams.replace`` looks it up."""
+    out = {}
+    for part in (TorqueConverterParams(), GearTrainParams()):
+        out.update({f.name: getattr(part, f.name) for f in dataclasses.fields(part)})
+    return out
+
+
+def effective_changes(changes: dict, under: dict | None = None) -> dict:
+    """``changes`` without the settings that change nothing: those equal to the value they
+    replace (``under``'s, else the default), e.g. ``--set zeta=0.035``, zeta's default."""
+    under = under or {}
+    defaults = default_values()
+    return {k: v for k, v in changes.items() if k not in defaults or v != under.get(k, defaults[k])}
+
+
 def add_parameter_options(parser: argparse.ArgumentParser, what: str = "parameters") -> None:
     """``--set NAME=VALUE`` (repeatable) and ``--params-file FILE`` (--set wins)."""
     parser.add_argument(

@@ -28,11 +28,17 @@ from orchestration.cliutil import FIGURE_SUFFIXES, check_output_file, positive_i
 from orchestration.cosim.master import ALGORITHMS
 from orchestration.defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD
 from orchestration.errors import CoSimulationError
+from orchestration.output_lock import output_lock
 from orchestration.parameter_options import add_parameter_options, parameter_changes
 from orchestration.sweeps.config import CONTINUATION, SweepConfig
 from orchestration.sweeps.point import ENGINES
 from orchestration.sweeps.runner import check_scheduler_address, run_sweep, summary
-from orchestration.sweeps.store import ResultStore, is_any_sweep_file
+from orchestration.sweeps.store import (
+    ResultStore,
+    check_parts_folder,
+    is_any_sweep_file,
+    is_damaged_result,
+)
 from prhts.cli_parser import Parser
 
 __all__ = ["SweepConfig", "build_parser", "main", "run_sweep"]
@@ -78,21 +84,22 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PERIODS",
         help="largest Lyapunov exponent over PERIODS mesh periods (0: not computed)",
     )
+    # (None: not given, refused with another --engine; the defaults are set in main)
     p.add_argument(
         "--steps-per-period",
         type=int,
-        default=DEFAULT_STEPS_PER_PERIOD,
-        help="macro steps per mesh period (cosim)",
+        help=f"macro steps per mesh period (cosim only; default {DEFAULT_STEPS_PER_PERIOD})",
     )
     p.add_argument(
         "--algorithm",
         choices=ALGORITHMS,
-        default=DEFAULT_ALGORITHM,
-        help="master algorithm (cosim)",
+        help=f"master algorithm (cosim only; default {DEFAULT_ALGORITHM})",
     )
-    p.add_argument("--ssp", default=DEFAULT_SSP, help="system of the two FMUs (cosim)")
+    p.add_argument("--ssp", help=f"system of the two FMUs (cosim only; default {DEFAULT_SSP})")
     p.add_argument(
-        "--workers", type=positive_int, help="local Dask workers (default: one per core)"
+        "--workers",
+        type=positive_int,
+        help="local Dask workers (default: one per core; not with --scheduler)",
     )
     p.add_argument(
         "--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786"
@@ -111,11 +118,53 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+COSIM_ONLY = {  # option -> (attribute, default): meaningful with --engine cosim only
+    "--steps-per-period": ("steps_per_period", DEFAULT_STEPS_PER_PERIOD),
+    "--algorithm": ("algorithm", DEFAULT_ALGORITHM),
+    "--ssp": ("ssp", DEFAULT_SSP),
+}
+
+
 def main(argv=None) -> int:
     """Exit 2 for bad input (found before any work starts), 1 for failed work."""
     args = build_parser().parse_args(argv)
+    out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
     try:
-        config, out = _prepare(args)
+        _check_options(args)
+        check_output_file(out, "--out", (".nc",))
+        check_parts_folder(out)
+        if args.figure:
+            check_output_file(args.figure, "--figure", FIGURE_SUFFIXES)
+        with output_lock(out):  # held until the file is written: a second run is refused
+            return _run(args, out)
+    except CoSimulationError as err:  # (bad input, or --out in use by another run)
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as err:  # (Interrupted says what is kept)
+        print(f"error: {err or 'interrupted'}", file=sys.stderr)
+        return 130
+
+
+def _check_options(args) -> None:
+    """Refuse options that would be ignored; fill in the cosim-only options' defaults."""
+    given = [flag for flag, (name, _) in COSIM_ONLY.items() if getattr(args, name) is not None]
+    if args.engine != "cosim" and given:
+        raise CoSimulationError(
+            f"{', '.join(given)}: co-simulation only, not with --engine {args.engine}"
+        )
+    for name, default in COSIM_ONLY.values():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+    if args.workers is not None and args.scheduler:
+        raise CoSimulationError(
+            "--workers: the local cluster's size, not with --scheduler (the existing "
+            "cluster has its own workers)"
+        )
+
+
+def _run(args, out: Path) -> int:
+    try:
+        config = _prepare(args, out)
     except CoSimulationError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -146,8 +195,8 @@ def main(argv=None) -> int:
         return 1
 
 
-def _prepare(args) -> tuple[SweepConfig, Path]:
-    """The checked sweep and its results file (CoSimulationError: bad input)."""
+def _prepare(args, out: Path) -> SweepConfig:
+    """The checked sweep (CoSimulationError: bad input)."""
     base = parameter_changes(args.set, args.params_file)
     config = SweepConfig(
         parameter=args.param,
@@ -165,14 +214,10 @@ def _prepare(args) -> tuple[SweepConfig, Path]:
         ssp=args.ssp,
         max_transient=args.max_transient,
     )
-    out = args.out or Path("results") / f"{args.param}_sweep_{args.engine}.nc"
-    check_output_file(out, "--out", (".nc",))
-    if args.figure:
-        check_output_file(args.figure, "--figure", FIGURE_SUFFIXES)
     config.validate()
     if args.scheduler:
         check_scheduler_address(args.scheduler)
-    if args.replace and out.exists() and not is_any_sweep_file(out):
+    if args.replace and out.exists() and not is_any_sweep_file(out) and not is_damaged_result(out):
         raise CoSimulationError(  # (the store says the same, later: refused now)
             f"{out} exists and is not a sweep's NetCDF file: it is never overwritten, even "
             "with --replace; choose another --out or move it away"
@@ -184,7 +229,7 @@ def _prepare(args) -> tuple[SweepConfig, Path]:
             raise CoSimulationError(
                 f"--out {out}: cannot make {err.filename}: {err.strerror}"
             ) from None
-    return config, out
+    return config
 
 
 if __name__ == "__main__":

@@ -18,7 +18,12 @@ from ..cosim.ssp import require_ssp
 from ..cosim.system import ssp_parameters
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
 from ..errors import CoSimulationError
-from ..parameter_options import INTEGER_PARAMETERS, parameter_changes, parse_set  # noqa: F401
+from ..parameter_options import (  # noqa: F401
+    INTEGER_PARAMETERS,
+    effective_changes,
+    parameter_changes,
+    parse_set,
+)
 from .point import ENGINES, PointSpec
 
 CONTINUATION = ("none", "up", "down", "both")
@@ -62,6 +67,8 @@ class SweepConfig:
         if self.points < 2:
             raise CoSimulationError(f"--points must be >= 2 (got {self.points})")
         _check_size(self.points, self.max_transient, self.record, self.lle_periods)
+        if self.parameter in INTEGER_PARAMETERS:
+            self._check_integer_grid()
         if self.engine not in ENGINES:
             raise CoSimulationError(
                 f"--engine must be one of {', '.join(ENGINES)} (got {self.engine!r})"
@@ -109,6 +116,18 @@ class SweepConfig:
             except (ValueError, ArithmeticError) as err:
                 raise CoSimulationError(str(err)) from None
 
+    def _check_integer_grid(self) -> None:
+        """An integer parameter's grid of repeated values (1, 2, 2, 2, 3) is refused."""
+        grid = self.grid()
+        distinct = len(set(grid))
+        if distinct < len(grid):
+            shown = ", ".join(map(str, grid[:12])) + (", ..." if len(grid) > 12 else "")
+            raise CoSimulationError(
+                f"--param {self.parameter} is an integer: --range {self.start:g} {self.stop:g} "
+                f"--points {self.points} repeats values ({shown}); give --points {distinct} "
+                "or fewer"
+            )
+
     def fixed(self) -> dict:
         """The parameters every point shares: the SSP's values under ``base`` (--set
         wins), the swept one left out."""
@@ -152,6 +171,8 @@ class SweepConfig:
         """What makes two sweeps the same: settings, the SSP's content (not its path), and
         the code that computes a point (the model, the analysis, the engines)."""
         d = dataclasses.asdict(self)
+        # a --set equal to the value it replaces is no difference (as if not given)
+        d["base"] = effective_changes(self.base, self.from_ssp)
         d["code"] = code_digest()
         d["ssp"] = (
             hashlib.sha256(Path(self.ssp).read_bytes()).hexdigest()

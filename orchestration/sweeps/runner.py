@@ -1,12 +1,16 @@
 """Run a sweep on a Dask cluster: every unfinished point, each saved as it finishes."""
 
+import contextlib
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 from ..errors import CoSimulationError
+from ..output_lock import output_lock
 from .config import SweepConfig
 from .point import PointResult, compute_point
 from .store import ResultStore
@@ -47,13 +51,33 @@ def local_cluster(workers: int, threads_per_worker: int = 1):
     on the machine gives no "Port 8787 is already in use"."""
     from dask.distributed import LocalCluster
 
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=threads_per_worker,
-        processes=True,
-        dashboard_address=None,
-        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-    )
+    with _sigint_ignored():  # (inherited: Ctrl-C reaches this process only, see Interrupted)
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=threads_per_worker,
+            processes=True,
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+        )
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while the worker processes start, so that they inherit it: Ctrl-C at a
+    terminal, sent to the whole process group, then stops the sweep (its process closes
+    the cluster) instead of printing each worker's and nanny's traceback."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep; its message says what is kept."""
 
 
 def check_scheduler_address(address: str) -> None:
@@ -78,11 +102,16 @@ def run_sweep(
 ) -> Path:
     """Compute every unfinished point, save each as it finishes, write the NetCDF file.
     ``replace``: results of a different sweep at ``out`` are deleted, not refused."""
-    from dask.distributed import as_completed
-
     config.validate()
     if scheduler:  # a malformed address is bad input: refused before anything is written
         check_scheduler_address(scheduler)
+    with output_lock(out):  # (one run at a time at ``out``: a second is refused)
+        return _run_locked(config, Path(out), scheduler, workers, progress, replace)
+
+
+def _run_locked(config, out, scheduler, workers, progress, replace) -> Path:
+    from dask.distributed import as_completed
+
     manifest = config.manifest()  # (hashes the SSP and the code: once)
     store = ResultStore(out, manifest, replace)
     branches = config.branches()
@@ -114,6 +143,8 @@ def run_sweep(
     client, cluster = connect(scheduler, workers)
     bar = None
     try:
+        if cluster is not None:  # (our own workers: quiet when Ctrl-C cancels their work)
+            client.run(_quiet_dask, "distributed.worker.state_machine")
         if progress:
             from tqdm import tqdm
 
@@ -178,6 +209,13 @@ def run_sweep(
                 advance(
                     branch, index + 1, result.final_state or None
                 )  # a failed point restarts fresh
+    except KeyboardInterrupt:
+        _quiet_dask()  # (its warnings about the work in flight, as the cluster closes)
+        kept = len(list(store.parts.glob("*.npz")))
+        raise Interrupted(
+            f"interrupted: {kept} of {total} points are kept in {store.parts}; re-run the "
+            "same command to resume"
+        ) from None
     finally:
         if bar:
             bar.close()
@@ -185,6 +223,12 @@ def run_sweep(
         if cluster is not None:
             cluster.close()
     return store.assemble(branches, attrs)
+
+
+def _quiet_dask(*names: str) -> None:
+    """Dask's loggers (``names``: these only) to errors and worse."""
+    for name in names or ("distributed", "tornado"):
+        logging.getLogger(name).setLevel(logging.ERROR)
 
 
 def _finished(futures, client, poll: float = 0.1, check_every: float = 2.0):

@@ -50,6 +50,7 @@ class ResultStore:
         ).hexdigest()
         manifest_file = self.parts / "manifest.json"
         replaced = False
+        damaged = replace and is_damaged_result(self.out)  # (before the parts are replaced)
         if manifest_file.exists():
             try:
                 old = json.loads(manifest_file.read_text())
@@ -78,7 +79,19 @@ class ResultStore:
                         f"{self.out}: replacing the results of a different sweep", file=sys.stderr
                     )
                 self.out.unlink()
+            elif damaged:
+                aside = set_aside(self.out)
+                print(
+                    f"{self.out}: unreadable, beside a sweep's parts folder (a damaged results "
+                    f"file): moved aside to {aside.name}, assembled again from the parts",
+                    file=sys.stderr,
+                )
         if self.out.exists() and not _is_sweep_file(self.out, manifest):
+            if is_damaged_result(self.out):
+                raise CoSimulationError(
+                    f"{self.out} is unreadable, beside a sweep's parts folder (a damaged "
+                    "results file): --replace moves it aside and assembles it again"
+                )
             raise CoSimulationError(
                 f"{self.out} exists and is not this sweep's NetCDF file: it is never "
                 "overwritten; choose another --out or move it away"
@@ -283,6 +296,41 @@ def is_any_sweep_file(path: Path) -> bool:
     except Exception:  # noqa: BLE001 - not NetCDF, unreadable: not a sweep's
         return False
     return title.startswith("PRHTS bifurcation sweep of ")
+
+
+def check_parts_folder(out: Path) -> None:
+    """Refuse, before any work, a ``<out>.parts`` that is there but is no folder."""
+    parts = Path(out).with_name(Path(out).name + ".parts")
+    if parts.exists() and not parts.is_dir():
+        raise CoSimulationError(
+            f"--out {out}: {parts.name} exists and is not a folder (where the sweep keeps its "
+            "finished points); move it away"
+        )
+
+
+def is_damaged_result(out: Path) -> bool:
+    """Whether ``out`` is a file no sweep could have written as it is now, that sits where a
+    sweep writes its results: no sweep's NetCDF, but ``<out>.parts/manifest.json`` beside
+    it (a results file damaged by a crash, or by concurrent runs of an older version)."""
+    out = Path(out)
+    parts = out.with_name(out.name + ".parts")
+    return (
+        out.is_file()
+        and not parts.is_symlink()
+        and (parts / "manifest.json").is_file()
+        and not is_any_sweep_file(out)
+    )
+
+
+def set_aside(out: Path) -> Path:
+    """Rename ``out`` to ``<out>.damaged`` (``.damaged-2`` ... if taken): kept, not deleted."""
+    out = Path(out)
+    aside, n = out.with_name(out.name + ".damaged"), 1
+    while aside.exists():
+        n += 1
+        aside = out.with_name(f"{out.name}.damaged-{n}")
+    os.replace(out, aside)
+    return aside
 
 
 def fixed_parameters(attrs: dict) -> dict:
