@@ -28,7 +28,7 @@ from .errors import CoSimulationError
 # command -> (module with main(argv), one-line summary)
 COMMANDS = {
     "build-fmus": ("fmu.build", "build the two FMUs"),
-    "ssp": ("orchestration.cosim.system", "write the SSP file of the coupled system"),
+    "ssp": ("orchestration.ssp_command", "write the SSP file of the coupled system"),
     "run": ("orchestration.cosim.run", "one co-simulation run: CSV and figure"),
     "sweep": ("orchestration.sweep", "bifurcation sweep of one parameter"),
     "figures": ("orchestration.figures.paper", "every figure of the paper's section 4"),

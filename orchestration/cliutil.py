@@ -3,6 +3,7 @@ argument types, progress on stderr, early checks of output files."""
 
 import argparse
 import contextlib
+import os
 import sys
 import threading
 import time
@@ -94,27 +95,45 @@ def check_output_file(path: Path, flag: str, suffixes: tuple) -> None:
         raise CoSimulationError(f"{flag} {path}: the file name must end in {' or '.join(suffixes)}")
     if path.is_dir():
         raise CoSimulationError(f"{flag} {path} is a folder; give a file name")
+    _check_folder(path.parent, f"{flag} {path}")
+
+
+def check_output_folder(folder: Path, flag: str) -> None:
+    """Fail early, with one line, on an output folder that could not be made or written."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise CoSimulationError(f"{flag} {folder} is a file; give a folder")
+    _check_folder(folder, f"{flag} {folder}")
+
+
+def _check_folder(folder: Path, what: str) -> None:
+    existing = next(p for p in (folder, *folder.parents) if p.exists() or p == p.parent)
+    if existing.exists() and not existing.is_dir():
+        raise CoSimulationError(f"{what}: {existing} is a file, not a folder")
     try:  # (made and removed again: a refused command leaves no folder behind)
-        probe_folder(path.parent)
+        probe_folder(folder)
     except OSError as err:
-        raise CoSimulationError(
-            f"{flag} {path}: cannot create {path.parent}: {err.strerror}"
-        ) from None
-    if path.parent.exists() and not _writable(path.parent):
-        raise CoSimulationError(f"{flag} {path}: {path.parent} is not writable")
+        raise CoSimulationError(f"{what}: cannot write in {folder}: {err.strerror}") from None
 
 
 def probe_folder(folder: Path) -> None:
-    """Raise OSError (with the folder's name) if ``folder`` cannot be made; leaves nothing:
-    what was made to find out is removed again."""
+    """Raise OSError if ``folder`` cannot be made or written in; leaves nothing: what was
+    made to find out is removed again."""
     folder = Path(folder)
     made = [p for p in (folder, *folder.parents) if not p.exists()]
     folder.mkdir(parents=True, exist_ok=True)
-    for p in made:  # deepest first
-        p.rmdir()
+    try:
+        _probe_write(folder)
+    finally:
+        for p in made:  # deepest first
+            p.rmdir()
 
 
-def _writable(folder: Path) -> bool:
-    import os
+def _probe_write(folder: Path) -> None:
+    """Raise OSError if no file can be made in ``folder`` (a file made and removed: the
+    permission bits say nothing to root, nor on a read-only file system)."""
+    import tempfile
 
-    return os.access(folder, os.W_OK | os.X_OK)
+    fd, name = tempfile.mkstemp(dir=folder, prefix=".prhts-probe-")
+    os.close(fd)
+    os.unlink(name)

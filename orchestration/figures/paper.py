@@ -30,7 +30,7 @@ from prhts.cli_parser import Parser
 from prhts.engine import MonolithicEngine
 from prhts.numerics import REFERENCE_STEPS
 
-from ..cliutil import Status, positive_int
+from ..cliutil import Status, check_output_folder, positive_int
 from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_SSP
 from ..errors import CoSimulationError
@@ -381,6 +381,10 @@ def main(argv=None) -> int:
         "--no-progress", action="store_true", help="no progress on stderr (at a terminal)"
     )
     args = parser.parse_args(argv)
+    try:
+        check_output_folder(args.out, "--out")
+    except CoSimulationError as err:
+        parser.error(str(err))
     if not args.no_cosim:
         try:  # the co-simulation figures need the FMUs: said now, not skipped in silence
             require_ssp(args.ssp)

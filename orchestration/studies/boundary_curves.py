@@ -21,7 +21,7 @@ import numpy as np
 from prhts import SystemParams
 from prhts.cli_parser import Parser
 
-from ..cliutil import positive_int
+from ..cliutil import check_output_file, positive_int
 from ..errors import CoSimulationError
 from ..parameter_options import add_parameter_options, parameter_changes
 from .calibrate import sequence_boundaries
@@ -83,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         if scanned:
             raise CoSimulationError(f"{', '.join(scanned)} cannot be set: the curves scan them")
         params = SystemParams().replace(**changes)
+        check_output_file(args.out, "--out", (".json",))
     except (CoSimulationError, ValueError) as err:
         parser.error(str(err).splitlines()[0])
     rows = boundary_curves(

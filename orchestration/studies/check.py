@@ -41,7 +41,7 @@ from prhts.analysis.lyapunov import largest_lyapunov
 from prhts.cli_parser import Parser
 from prhts.engine import MonolithicEngine, Section, poincare
 
-from ..cliutil import Status
+from ..cliutil import Status, check_output_folder
 from ..cosim.master import ALGORITHMS, CoSimulation
 from ..cosim.recorder import Recorder
 from ..cosim.ssp import require_ssp
@@ -181,6 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _validate(args) -> tuple[dict, SystemParams, list]:
     from ..cosim.system import with_ssp
 
+    if args.out:
+        check_output_folder(args.out, "--out")
     changes, _ = with_ssp(args.ssp, parameter_changes(args.set, args.params_file))
     try:
         params = SystemParams().replace(**changes)

@@ -14,6 +14,7 @@ from prhts import SystemParams
 from prhts import monolithic as mono
 from prhts.cli_parser import Parser
 
+from ..cliutil import check_output_folder
 from ..cosim import CoSimulation, Recorder, run_values
 from ..cosim.ssp import require_ssp
 from ..defaults import DEFAULT_ALGORITHM, DEFAULT_SSP, DEFAULT_STEPS_PER_PERIOD, REFERENCE_STEPS
@@ -132,6 +133,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:  # bad input before any work: one line, exit 2
         require_ssp(args.ssp)
+        check_output_folder(args.out, "--out")
     except CoSimulationError as err:
         parser.error(str(err))
     params = SystemParams()
