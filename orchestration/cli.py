@@ -29,7 +29,7 @@ from .errors import CoSimulationError
 COMMANDS = {
     "build-fmus": ("fmu.build", "build the two FMUs"),
     "ssp": ("orchestration.ssp_command", "write the SSP file of the coupled system"),
-    "run": ("orchestration.cosim.run", "one co-simulation run: CSV and figure"),
+    "run": ("orchestration.run_command", "one co-simulation run: CSV and figure"),
     "sweep": ("orchestration.sweep", "bifurcation sweep of one parameter"),
     "figures": ("orchestration.figures.paper", "every figure of the paper's section 4"),
     "study": ("orchestration.studies.convergence", "co-simulation convergence study"),
