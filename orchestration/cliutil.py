@@ -7,6 +7,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from .errors import CoSimulationError
@@ -73,19 +74,29 @@ class Status:
         if not self.enabled:
             yield
             return
-        done, start = threading.Event(), time.perf_counter()
-
-        def beat():
-            while not done.wait(self.every):
-                self.say(f"... {text} ({time.perf_counter() - start:.0f} s so far)")
-
-        thread = threading.Thread(target=beat, daemon=True)
-        thread.start()
-        try:
+        with every_while(
+            self.every, lambda elapsed: self.say(f"... {text} ({elapsed:.0f} s so far)")
+        ):
             yield
-        finally:
-            done.set()
-            thread.join()
+
+
+@contextlib.contextmanager
+def every_while(seconds: float, beat: Callable[[float], None]) -> Iterator[None]:
+    """Call ``beat(seconds elapsed)`` every ``seconds`` on a thread of its own while the
+    block runs."""
+    done, start = threading.Event(), time.perf_counter()
+
+    def loop():
+        while not done.wait(seconds):
+            beat(time.perf_counter() - start)
+
+    thread = threading.Thread(target=loop, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
 
 
 def check_output_file(path: Path, flag: str, suffixes: tuple) -> None:

@@ -12,10 +12,9 @@ import argparse
 import contextlib
 import shutil
 import sys
-import threading
-import time
 from pathlib import Path
 
+from .cliutil import every_while
 from .cosim import run
 from .defaults import DEFAULT_STEPS_PER_PERIOD
 from .errors import CoSimulationError
@@ -72,21 +71,14 @@ def _heartbeat(csv_path: Path, rows: int | None, every: float = 10.0):
     if rows is None or not sys.stderr.isatty():
         yield
         return
-    done, began = threading.Event(), time.monotonic()
 
-    def beat():
-        while not done.wait(every):
-            line = progress_line(csv_path, rows, time.monotonic() - began)
-            if line:
-                print(line, file=sys.stderr, flush=True)
+    def beat(elapsed: float) -> None:
+        line = progress_line(csv_path, rows, elapsed)
+        if line:
+            print(line, file=sys.stderr, flush=True)
 
-    thread = threading.Thread(target=beat, daemon=True)
-    thread.start()
-    try:
+    with every_while(every, beat):
         yield
-    finally:
-        done.set()
-        thread.join()
 
 
 def progress_line(csv_path: Path, rows: int, elapsed: float) -> str:

@@ -1,15 +1,11 @@
 """``prhts run``: a run that cannot plausibly fit is refused with its estimate before it
 starts, the heartbeat's fraction and time left, and what an interrupted run left."""
 
-import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
 from collections import namedtuple
 
 import pytest
+from interrupting import interrupted
 
 from orchestration import run_command
 from orchestration.cosim import write_prhts_ssp
@@ -78,36 +74,10 @@ def ssp(fmu_paths, tmp_path):
 
 def test_ctrl_c_during_a_run_says_what_run_csv_holds(ssp, tmp_path):
     out = tmp_path / "r"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "orchestration.cli",
-            "run",
-            "--ssp",
-            str(ssp),
-            "--periods",
-            "200000",
-            "--every",
-            "10",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
     csv = out / "run.csv"
-    deadline = time.monotonic() + 300
-    while proc.poll() is None and time.monotonic() < deadline:
-        if csv.is_file() and csv.stat().st_size > 10_000:
-            break
-        time.sleep(0.2)
-    assert proc.poll() is None, proc.communicate()
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    args = ["run", "--ssp", str(ssp), "--periods", "200000", "--every", "10", "--out", str(out)]
+    rc, err = interrupted(args, lambda: csv.is_file() and csv.stat().st_size > 10_000)
+    assert rc == 130, err
     lines = err.strip().splitlines()
     assert lines[0].startswith("prhts run: 3,200,000 macro steps"), err
     assert len(lines) == 2 and "Traceback" not in err, err

@@ -2,13 +2,12 @@
 file recovered by --replace, Ctrl-C in one line, and options refused before any work."""
 
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import pytest
 import xarray as xr
+from interrupting import interrupted
 
 from orchestration import sweep
 from orchestration.output_lock import lock_path, output_lock
@@ -102,44 +101,14 @@ def test_replace_still_never_touches_a_foreign_file(tmp_path):
 
 
 def test_ctrl_c_prints_one_line_and_keeps_the_parts(tmp_path):
-    out = tmp_path / "i.nc"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "orchestration.sweep",
-            "--engine",
-            "monolithic",
-            "--points",
-            "10",
-            "--transient",
-            "20000",
-            "--record",
-            "100",
-            "--lle",
-            "10",
-            "--workers",
-            "2",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # (its own process group: Ctrl-C at a terminal reaches all)
-    )
-    parts = tmp_path / "i.nc.parts"
-    deadline = time.monotonic() + 300
-    while not list(parts.glob("*.npz")) and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert proc.poll() is None, proc.communicate()
-    os.killpg(proc.pid, signal.SIGINT)
-    rc, err = finish(proc)
+    out, parts = tmp_path / "i.nc", tmp_path / "i.nc.parts"
+    args = ["sweep", "--engine", "monolithic", "--points", "10", "--transient", "20000"]
+    args += ["--record", "100", "--lle", "10", "--workers", "2", "--out", str(out)]
+    rc, err = interrupted(args, lambda: bool(list(parts.glob("*.npz"))))
     assert rc == 130
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
-    kept = len(list(parts.glob("*.npz")))
-    assert kept >= 1
+    assert len(list(parts.glob("*.npz"))) >= 1
     assert lines[0].startswith("error: interrupted: ") and f"kept in {parts}" in lines[0], err
     assert "re-run the same command to resume" in lines[0]
 
