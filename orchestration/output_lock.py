@@ -48,15 +48,26 @@ def output_lock(out: str | Path, flag: str = "--out") -> Iterator[None]:
             if not _HELD[path]:
                 del _HELD[path]
         return
-    fd = _acquire(path, flag, out)
-    _HELD[path] = 1
+    made = [p for p in (path.parent, *path.parent.parents) if not p.exists()]
+    if made:  # (the folder of --out: removed again below if the command leaves it empty)
+        with contextlib.suppress(OSError):  # (_acquire says why it cannot be made)
+            path.parent.mkdir(parents=True)
     try:
-        yield
+        fd = _acquire(path, flag, out)
+        _HELD[path] = 1
+        try:
+            yield
+        finally:
+            del _HELD[path]
+            with contextlib.suppress(OSError):  # (unlinked while held: no one else has it)
+                path.unlink()
+            os.close(fd)
     finally:
-        del _HELD[path]
-        with contextlib.suppress(OSError):  # (unlinked while held: no one else has it)
-            path.unlink()
-        os.close(fd)
+        for folder in made:  # deepest first; a folder with results in it stays
+            try:
+                folder.rmdir()
+            except OSError:
+                break
 
 
 def _acquire(path: Path, flag: str, out) -> int:

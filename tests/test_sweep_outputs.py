@@ -54,6 +54,16 @@ def test_four_runs_at_one_out_give_one_result_and_clear_refusals(tmp_path):
     assert not lock_path(out).exists()
 
 
+def test_out_in_a_new_folder(tmp_path, capsys):
+    out = tmp_path / "new" / "sub" / "n.nc"
+    assert sweep.main(["--engine", "monolithic", "--points", "1", "--out", str(out)]) == 2
+    assert "--points must be >= 2" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()  # (refused: no folder left behind)
+    rc, err = finish(start(out))
+    assert rc == 0, err
+    assert len(labels(out)) == 2 and not lock_path(out).exists()
+
+
 def test_a_held_lock_refuses_at_once_naming_its_pid(tmp_path):
     out = tmp_path / "held.nc"
     with output_lock(out):  # (this process holds it: the child must refuse)
