@@ -72,13 +72,12 @@ def parsed(module: str, args: list[str], monkeypatch) -> argparse.Namespace:
     def parse_and_stop(self, args=None, namespace=None):
         raise _Parsed(original(self, args, namespace))
 
-    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", parse_and_stop)
-    try:
-        importlib.import_module(module).main(list(args))
-    except _Parsed as done:
-        return done.namespace
-    finally:
-        monkeypatch.undo()
+    with monkeypatch.context() as patch:  # (undoes only this patch, not the caller's chdir)
+        patch.setattr(argparse.ArgumentParser, "parse_args", parse_and_stop)
+        try:
+            importlib.import_module(module).main(list(args))
+        except _Parsed as done:
+            return done.namespace
     raise AssertionError(f"{module} {args}: did not parse its arguments")
 
 

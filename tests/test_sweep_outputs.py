@@ -116,7 +116,8 @@ def test_ctrl_c_prints_one_line_and_keeps_the_parts(tmp_path):
     args += ["--record", "100", "--lle", "10", "--workers", "2", "--out", str(out)]
     rc, err = interrupted(args, lambda: bool(list(parts.glob("*.npz"))))
     assert rc == 130
-    lines = err.strip().splitlines()
+    # (off a terminal the sweep logs its progress: those lines name the output, or the time)
+    lines = [line for line in err.strip().splitlines() if not line.startswith((str(out), "["))]
     assert len(lines) == 1, err
     assert len(list(parts.glob("*.npz"))) >= 1
     assert lines[0].startswith("error: interrupted: ") and f"kept in {parts}" in lines[0], err

@@ -216,7 +216,8 @@ def _run_locked(config, out, scheduler, workers, progress, replace) -> Path:
                     branch, index + 1, result.final_state or None
                 )  # a failed point restarts fresh
     except KeyboardInterrupt:
-        _quiet_dask()  # (its warnings about the work in flight, as the cluster closes)
+        # (Dask's warnings and errors about the work in flight, as the cluster closes)
+        _quiet_dask(level=logging.CRITICAL)
         kept = len(list(store.parts.glob("*.npz")))
         raise Interrupted(
             f"interrupted: {kept} of {total} points are kept in {store.parts}; re-run the "
@@ -231,10 +232,10 @@ def _run_locked(config, out, scheduler, workers, progress, replace) -> Path:
     return store.assemble(branches, attrs)
 
 
-def _quiet_dask(*names: str) -> None:
-    """Dask's loggers (``names``: these only) to errors and worse."""
+def _quiet_dask(*names: str, level: int = logging.ERROR) -> None:
+    """Dask's loggers (``names``: these only) to ``level`` and worse."""
     for name in names or ("distributed", "tornado"):
-        logging.getLogger(name).setLevel(logging.ERROR)
+        logging.getLogger(name).setLevel(level)
 
 
 def _finished(futures, client, tick=None, poll: float = 0.1, check_every: float = 2.0):
