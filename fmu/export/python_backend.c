@@ -312,16 +312,23 @@ static char *resource_path(const char *uri)
     return out;
 }
 
-/* The first line of resources/slavemodule.txt (malloc'd), or NULL. */
-static char *slave_module(const char *resources)
+/* The file `name` of the resources folder, opened with `mode` (NULL if it cannot be). */
+static FILE *open_in(const char *resources, const char *name, const char *mode)
 {
-    size_t n = strlen(resources) + 32;
+    size_t n = strlen(resources) + strlen(name) + 2;
     char *path = malloc(n);
     if (path == NULL)
         return NULL;
-    snprintf(path, n, "%s/slavemodule.txt", resources);
-    FILE *f = fopen(path, "r");
+    snprintf(path, n, "%s/%s", resources, name);
+    FILE *f = fopen(path, mode);
     free(path);
+    return f;
+}
+
+/* The first line of resources/slavemodule.txt (malloc'd), or NULL. */
+static char *slave_module(const char *resources)
+{
+    FILE *f = open_in(resources, "slavemodule.txt", "r");
     if (f == NULL)
         return NULL;
     char line[512];
@@ -383,13 +390,7 @@ static int check_guid(const char *resources, const char *guid, char *expected, s
     int missing = guid == NULL ? -1 : 0;
     snprintf(expected, n, "(no readable model description)");
     other[0] = '\0';
-    size_t len = strlen(resources) + 32;
-    char *path = malloc(len);
-    if (path == NULL)
-        return missing;
-    snprintf(path, len, "%s/../modelDescription.xml", resources);
-    FILE *f = fopen(path, "rb");
-    free(path);
+    FILE *f = open_in(resources, "../modelDescription.xml", "rb");
     if (f == NULL)
         return missing;
     char head[8192];
