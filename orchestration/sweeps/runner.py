@@ -147,8 +147,11 @@ def _run_locked(config, out, scheduler, workers, progress, replace) -> Path:
     client, cluster = connect(scheduler, workers)
     bar = None
     try:
-        if cluster is not None:  # (our own workers: quiet when Ctrl-C cancels their work)
-            client.run(_quiet_dask, "distributed.worker.state_machine")
+        if cluster is not None:
+            # our own workers: quiet when Ctrl-C cancels their work and the scheduler goes
+            # (their heartbeat then fails, logged as an error); a point's failure reaches the
+            # client with its future, and a lost worker as WORKER_TIMEOUT's error
+            client.run(_quiet_dask, level=logging.CRITICAL)
         if progress and sys.stderr.isatty():
             from tqdm import tqdm
 
