@@ -1,7 +1,9 @@
-"""The README's Python example runs as written, at smaller settings: a sweep, a check at its
+"""The README's Python example runs as written, as a script, at smaller settings: a sweep, a check at its
 first P1 point, and the NetCDF file read with xarray."""
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 from orchestration.cosim import write_prhts_ssp
@@ -23,27 +25,38 @@ def _example() -> str:
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
-def test_the_readme_python_example_runs(tmp_path, monkeypatch, capsys, fmu_paths):
+# appended to the example: what the test checks of its variables
+REPORT = """
+    print("SHAPE", x.shape, "FIRST_P1", round(first_p1, 3))
+    print("SETTINGS", report.settings["transient"], report.changes == {"Omega": first_p1})
+    print("CRITERIA", len(report.criteria))
+"""
+
+
+def test_the_readme_python_example_runs(tmp_path, fmu_paths):
+    """Run as a user runs it: a script in a fresh process (its Dask workers are processes
+    that import it again: without its __main__ guard it would sweep in every worker)."""
     code = _example()
     for line, smaller in SMALLER.items():
         assert line in code, f"the README's example no longer has {line!r}"
         code = code.replace(line, smaller)
-    monkeypatch.chdir(tmp_path)  # results/ and build/PRHTS.ssp of the example: here
     write_prhts_ssp(tmp_path / "build" / "PRHTS.ssp", fmu_paths["TorqueConverter"].parent)
-    namespace = {}
-    exec(compile(code, str(README), "exec"), namespace)
-    out = capsys.readouterr().out.splitlines()
+    (tmp_path / "example.py").write_text(code + REPORT)
+    proc = subprocess.run(
+        [sys.executable, "example.py"], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = proc.stdout.splitlines()
     points = [ln for ln in out if ln.startswith("Omega = ")]
     labels = {float(ln.split()[2].rstrip(":")): ln.split()[3] for ln in points}
-    assert len(labels) == 13 and labels[round(namespace["first_p1"], 3)] == "P1"
-    assert namespace["x"].shape == (13, 40)
+    shape = next(ln for ln in out if ln.startswith("SHAPE")).split()
+    assert len(labels) == 13 and labels[float(shape[-1])] == "P1"
+    assert shape[1:3] == ["(13,", "40)"]
     assert (tmp_path / "results" / "omega_python.nc").is_file()
-    report = namespace["report"]
-    assert report.settings["transient"] == 300 and report.changes == {
-        "Omega": namespace["first_p1"]
-    }
+    assert "SETTINGS 300 True" in out
+    n_criteria = int(next(ln for ln in out if ln.startswith("CRITERIA")).split()[1])
     assert any(ln.startswith("check passed") or ln.startswith("check failed") for ln in out)
-    assert sum("PASS" in ln or "FAIL" in ln for ln in out) == len(report.criteria)
+    assert sum("PASS" in ln or "FAIL" in ln for ln in out) == n_criteria > 0
 
 
 def test_check_from_python_refuses_what_the_command_refuses():
