@@ -13,8 +13,9 @@ from ..cliutil import ProgressLog
 from ..errors import CoSimulationError
 from ..output_lock import output_lock
 from .config import SweepConfig
-from .point import PointResult, compute_point
+from .point import PointResult
 from .store import ResultStore
+from .travel import check_workers, run_point, ssp_payload
 
 log = logging.getLogger(__name__)
 WORKER_TIMEOUT = 60  # s to wait for a first worker of an existing cluster
@@ -152,6 +153,11 @@ def _run_locked(config, out, scheduler, workers, progress, replace) -> Path:
             # (their heartbeat then fails, logged as an error); a point's failure reaches the
             # client with its future, and a lost worker as WORKER_TIMEOUT's error
             client.run(_quiet_dask, level=logging.CRITICAL)
+        check_workers(client)  # (before any point: a worker of other code is refused now)
+        # the SSP travels with the work: a worker never reads the client's files
+        ssp = None
+        if config.engine == "cosim":
+            ssp = client.scatter(ssp_payload(config.ssp), broadcast=True)
         if progress and sys.stderr.isatty():
             from tqdm import tqdm
 
@@ -161,7 +167,7 @@ def _run_locked(config, out, scheduler, workers, progress, replace) -> Path:
 
         def submit(branch, index, start):
             spec = config.spec(branches[branch][index])
-            f = client.submit(compute_point, spec, start, pure=False)
+            f = client.submit(run_point, spec, start, ssp, pure=False)
             meta[f.key] = (branch, index)
             futures.add(f)
 
