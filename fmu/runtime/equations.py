@@ -82,6 +82,7 @@ class Equations:
         self.model = self.spec.ode_model
         self._error = None  # the exception a plain callback caught, until failure() reads it
         self._callbacks = None  # the plain callbacks (kept alive while their addresses are used)
+        self._rows = None  # the plain step's scratch rows (_work)
         self._kernels = [
             compile(v.kernel, f"<{v.name}>", "eval") for v in self.spec.variables if v.kernel
         ]
@@ -152,13 +153,19 @@ class Equations:
             self._callbacks = (STEP_TYPE(self._plain_step), OUTPUTS_TYPE(self._plain_outputs))
         return tuple(ctypes.cast(f, ctypes.c_void_p).value for f in self._callbacks)
 
+    def _work(self, m: int) -> list:
+        """The plain path's scratch rows for states of m entries (made once per size)."""
+        if self._rows is None or len(self._rows[0]) != m:
+            self._rows = [[0.0] * m for _ in range(fmu_ode.WORK_ROWS)]
+        return self._rows
+
     def _plain_step(self, model, t, y, m, step, substeps, h_max, u, nu, p, n_p, work):
         try:
             if not fmu_ode.internal_steps(step, substeps, h_max) <= PLAIN_MAX_STEPS:
                 return fmu_ode.TOO_MANY_STEPS  # (bounded time per call)
             state = _doubles(y, m)
             trial = list(state)
-            rows = [[0.0] * m for _ in range(fmu_ode.WORK_ROWS)]
+            rows = self._work(m)
             u_ = list(_doubles(u, nu))
             code = fmu_ode.advance(
                 model, t, trial, step, substeps, h_max, u_, list(_doubles(p, n_p)), rows
@@ -184,8 +191,7 @@ class Equations:
     # --- the cold paths ----------------------------------------------------------------------
     def max_step(self, t: float, y: list, u: list, p: list) -> float:
         """fmu_ode.max_step of the state y (the start state's step bound)."""
-        work = [[0.0] * len(y) for _ in range(fmu_ode.WORK_ROWS)]
-        return fmu_ode.max_step(self.model, t, y, u, p, work)
+        return fmu_ode.max_step(self.model, t, y, u, p, self._work(len(y)))
 
     @staticmethod
     def internal_steps(step: float, substeps: int, h_max: float) -> float:
@@ -205,8 +211,9 @@ class Equations:
             try:
                 if what == "step":
                     model, t, y, step, substeps, h_max, u, p = args
-                    rows = [[0.0] * len(y) for _ in range(fmu_ode.WORK_ROWS)]
-                    fmu_ode.advance(model, t, list(y), step, substeps, h_max, u, p, rows)
+                    fmu_ode.advance(
+                        model, t, list(y), step, substeps, h_max, u, p, self._work(len(y))
+                    )
                 else:
                     model, t, y, u, p, n_out = args
                     fmu_ode.outputs(model, t, y, u, p, [0.0] * n_out, [0.0] * len(y))

@@ -30,13 +30,23 @@ def ssp_payload(path: str | Path) -> tuple[str, bytes]:
     return hashlib.sha256(data).hexdigest(), data
 
 
+# copies this process has checked: path -> (size, mtime) when checked (a point then only
+# stats its copy instead of reading and hashing it again)
+_CHECKED: dict[Path, tuple[int, int]] = {}
+
+
 def local_ssp(digest: str, data: bytes) -> str:
     """The path of this machine's copy of the SSP ``data`` (written once, atomically; a
     copy whose bytes are not ``digest``'s is written again)."""
     folder = Path(os.environ.get(CACHE_ENV) or Path(tempfile.gettempdir()) / "prhts-ssp")
     path = folder / f"{digest}.ssp"
-    if path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() == digest:
-        return str(path)
+    if path.is_file():
+        stat = path.stat()
+        if _CHECKED.get(path) == (stat.st_size, stat.st_mtime_ns):
+            return str(path)
+        if hashlib.sha256(path.read_bytes()).hexdigest() == digest:
+            _CHECKED[path] = (stat.st_size, stat.st_mtime_ns)
+            return str(path)
     if hashlib.sha256(data).hexdigest() != digest:
         raise ValueError(f"the SSP sent is not the one named {digest[:12]}")
     folder.mkdir(parents=True, exist_ok=True)
